@@ -202,7 +202,9 @@ def solve(
     highspy = _highspy()
     start = time.perf_counter()
     compiled = compile_model(model)
-    h = _configured_highs(highspy, compiled, options)
+    # compiling a large model takes time too: HiGHS gets what is left of the limit
+    left = max(options.time_limit_s - (time.perf_counter() - start), 0.1)
+    h = _configured_highs(highspy, compiled, options, time_limit_s=left)
     if warm_start:
         _set_start(h, compiled, warm_start)
     if progress is not None:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from milp_uav.errors import InputError
@@ -240,7 +240,8 @@ def solve_with_column_elimination(
     record: dict[str, Any] = {"lp_bound": lp.info.objective, "incumbent": upper}
     if not lp.info.has_solution or upper is None:
         details[f"elimination_{name}"] = record
-        return solve(model, options, warm_start=ws, method=method)
+        remaining = max(options.time_limit_s - (time.perf_counter() - start), 0.5)
+        return solve(model, replace(options, time_limit_s=remaining), warm_start=ws, method=method)
     z = float(lp.info.objective or 0.0)
     integral = all(abs(c - round(c)) < 1e-9 for c in _objective_coefficients(model, objective))
     if integral and math.ceil(z - 1e-6) >= round(upper):
@@ -268,7 +269,9 @@ def solve_with_column_elimination(
             removed += 1
     record.update({"routes_removed": removed, "routes_kept": len(model.ROUTES) - removed})
     details[f"elimination_{name}"] = record
-    info = solve(model, options, warm_start=ws, method=method)
+    # the LP and the elimination count against the same time limit as the MILP
+    remaining = max(options.time_limit_s - (time.perf_counter() - start), 0.5)
+    info = solve(model, replace(options, time_limit_s=remaining), warm_start=ws, method=method)
     bound = info.best_bound
     if bound is not None:
         bound = max(bound, z)
