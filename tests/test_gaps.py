@@ -102,3 +102,26 @@ def test_gap_command_writes_table_csv_plot_and_resumes(
     assert (tmp_path / "gaps.png").stat().st_size > 5000
     assert main(args) == 0
     assert "0 instances run, 2 taken from the cache" in capsys.readouterr().out
+
+
+def test_summary_groups_by_the_size_asked_for_and_shows_what_the_fields_had() -> None:
+    from milp_uav.experiments.gaps import summary_rows
+
+    def row(chs: int, seed: int, level: str, gap: float | None) -> dict[str, object]:
+        return {
+            "size": 48,
+            "chs": chs,
+            "seed": seed,
+            "method": "tabu",
+            "budget_s": 1.0,
+            "runtime_s": 0.5,
+            "level": level,
+            "served_short": 0,
+            "excess_uavs": 1 if level == "vehicles" else 0,
+            "energy_gap": gap,
+            "ref_proven": True,
+        }
+
+    [summary] = summary_rows([row(42, 0, "optimal", 0.0), row(46, 1, "vehicles", None)])
+    assert (summary["size"], summary["chs"], summary["instances"]) == (48, "42-46", 2)
+    assert summary["optimal"] == 1 and summary["mean_excess_uavs"] == 0.5

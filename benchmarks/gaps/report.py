@@ -73,6 +73,12 @@ def main() -> None:
         "instances in parallel (`--jobs 2`): every method ran under the same load.",
         "",
     ]
+    timing = HERE / "time.log"
+    if timing.exists():
+        out += [f"Measured: {timing.read_text().strip()}.", ""]
+    notes = HERE / "notes.md"
+    if notes.exists():  # the write-up, by hand, from the tables below
+        out += [notes.read_text().rstrip(), ""]
     for regime, label in REGIMES.items():
         rows = load(regime)
         if not rows:
@@ -89,7 +95,7 @@ def main() -> None:
             markdown_table(per_method(rows), list(per_method(rows)[0].keys())),
             "",
         ]
-        sizes = sorted({int(r["chs"]) for r in rows})
+        sizes = sorted({int(r["size"] or r["chs"]) for r in rows})
         table = []
         for k in sizes:
             row: dict[str, object] = {"CHs": k}
@@ -97,7 +103,7 @@ def main() -> None:
                 items = [
                     r
                     for r in rows
-                    if int(r["chs"]) == k
+                    if int(r["size"] or r["chs"]) == k
                     and r["method"] == method
                     and r["budget_s"].startswith("5")
                 ]

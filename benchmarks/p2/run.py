@@ -11,7 +11,7 @@
     python benchmarks/p2/run.py --part pmedcap --time-limit 60
     python benchmarks/p2/run.py --part paper --seeds 10 --time-limit 120
     python benchmarks/p2/run.py --part lp
-    python benchmarks/p2/run.py --part bound --seeds 3 --time-limit 400
+    python benchmarks/p2/run.py --part bound --seeds 2 --time-limit 300
 """
 
 from __future__ import annotations

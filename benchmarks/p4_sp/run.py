@@ -1,9 +1,11 @@
 """Benchmark of exact P4 at the paper's scale (issue 5): enumeration + set partitioning.
 
 (a) uav: fields from the default scenario (M = 2000, Algorithm 1) with about 48 CHs
-    (d_th = 600 m), about 30 CHs (a 30-CH subset) and about 90 CHs (d_th = 400 m);
-    deadlines 60-240 s and batteries 1500-3500 mAh: routes enumerated, time, proven
-    optimum or bound and gap.
+    (d_th = 600 m), about 30 CHs (a 30-CH subset) and 90 CHs (a 90-CH subset of the
+    d_th = 400 m field, whose Algorithm 1 clustering has 128 CHs; the whole 128-CH field
+    is run for deadlines up to 140 s only, where it already stops proving); deadlines
+    60-240 s and batteries 1500-3500 mAh: routes enumerated, time, proven optimum or
+    bound and gap.
 (b) solomon: the Solomon 25- and 50-customer instances with every published optimum:
     set partitioning when the enumeration completes, else column generation, else the
     arc MILP; how many optima are proven and how fast.
@@ -73,12 +75,15 @@ def uav(args: argparse.Namespace) -> None:
 
     log = CsvLog(HERE / "uav.csv", UAV_FIELDS, resume=args.resume)
     base = Scenario()
+    range400 = base.replace(range_m=400.0)
+    # name: (scenario, CH subset size or None, longest deadline run)
     fields = {
-        "paper-48": (base, None),
-        "paper-30": (base, 30),
-        "range400-90": (base.replace(range_m=400.0), None),
+        "paper-48": (base, None, None),
+        "paper-30": (base, 30, None),
+        "range400-90": (range400, 90, None),
+        "range400-128": (range400, None, 140.0),
     }
-    for name, (sc, subset) in fields.items():
+    for name, (sc, subset, longest) in fields.items():
         clustering = cluster(sc, generate_field(sc), "algo1")
         chs = clustering.ch_positions
         if subset is not None:
@@ -87,6 +92,8 @@ def uav(args: argparse.Namespace) -> None:
             (140.0, b) for b in args.batteries if b != 3500.0
         ]
         for deadline, battery in grid:
+            if longest is not None and (deadline > longest or battery != 3500.0):
+                continue
             if log.has(field=name, deadline_s=deadline, battery_mah=battery):
                 continue
             scenario = sc.replace(deadline_s=deadline, battery_mah=battery)

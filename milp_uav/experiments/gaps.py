@@ -27,6 +27,7 @@ from milp_uav.scenario import Scenario
 HEURISTICS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto", "pyvrp")
 CSV_FIELDS = [
     "instance",
+    "size",  # the size asked for (--chs); "chs" is what the instance has
     "chs",
     "seed",
     "method",
@@ -347,13 +348,22 @@ def gap_tasks(instances: list[dict[str, Any]], config: GapConfig) -> list[Any]:
     return tasks
 
 
+def _size(row: dict[str, Any]) -> int:
+    return int(row.get("size") or row["chs"])
+
+
+def _chs_range(items: list[dict[str, Any]]) -> str:
+    low, high = min(int(r["chs"]) for r in items), max(int(r["chs"]) for r in items)
+    return str(low) if low == high else f"{low}-{high}"
+
+
 def summary_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per method, budget and size: how often optimal, mean excess UAVs, mean energy gap."""
     groups: dict[tuple[str, float, int], list[dict[str, Any]]] = {}
     for r in rows:
-        groups.setdefault((r["method"], float(r["budget_s"]), int(r["chs"])), []).append(r)
+        groups.setdefault((r["method"], float(r["budget_s"]), _size(r)), []).append(r)
     out = []
-    for (method, budget, chs), items in sorted(
+    for (method, budget, size), items in sorted(
         groups.items(), key=lambda kv: (kv[0][2], kv[0][0], kv[0][1])
     ):
         gaps = [r["energy_gap"] for r in items if r["energy_gap"] is not None]
@@ -362,7 +372,9 @@ def summary_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
         ]
         out.append(
             {
-                "chs": chs,
+                "size": size,
+                # a field with fewer CHs than asked for gives all it has
+                "chs": _chs_range(items),
                 "method": method,
                 "budget_s": budget,
                 "instances": len(items),
@@ -379,66 +391,82 @@ def summary_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def plot_gaps(rows: list[dict[str, Any]], path: Path) -> Path:
-    """Gap against instance size, one line per method (and budget), spread over seeds."""
+    """Gap against instance size, one line per method, spread over seeds; a row per budget."""
     from milp_uav.plots import _pyplot, save_figure
 
     plt = _pyplot()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    series: dict[str, dict[int, list[dict[str, Any]]]] = {}
     budgets = sorted({float(r["budget_s"]) for r in rows})
-    for r in rows:
-        label = r["method"] if len(budgets) == 1 else f"{r['method']} ({float(r['budget_s']):g} s)"
-        series.setdefault(label, {}).setdefault(int(r["chs"]), []).append(r)
-    for label, by_size in sorted(series.items()):
-        sizes = sorted(by_size)
-        excess = [
-            [(x["excess_uavs"] or 0) + (x["served_short"] or 0) for x in by_size[k]] for k in sizes
-        ]
-        gaps = [
-            [100 * (x["energy_gap"] or 0.0) for x in by_size[k] if x["energy_gap"] is not None]
-            for k in sizes
-        ]
-        mean_e = [float(np.mean(e)) for e in excess]
-        line = ax1.plot(sizes, mean_e, marker="o", label=label)[0]
-        ax1.fill_between(
-            sizes,
-            [float(np.min(e)) for e in excess],
-            [float(np.max(e)) for e in excess],
-            color=line.get_color(),
-            alpha=0.12,
+    methods = sorted({r["method"] for r in rows})
+    colours = {m: f"C{i % 10}" for i, m in enumerate(methods)}
+    sizes = sorted({_size(r) for r in rows})
+    ticks = [
+        f"{k}" if _chs_range(g) == str(k) else f"{k}\n({_chs_range(g)})"
+        for k, g in ((k, [r for r in rows if _size(r) == k]) for k in sizes)
+    ]
+    fig, axes = plt.subplots(len(budgets), 2, figsize=(11, 3.6 * len(budgets)), squeeze=False)
+    for (ax1, ax2), budget in zip(axes, budgets, strict=True):
+        for method in methods:
+            by_size = {
+                k: [
+                    r
+                    for r in rows
+                    if r["method"] == method and float(r["budget_s"]) == budget and _size(r) == k
+                ]
+                for k in sizes
+            }
+            present = [k for k in sizes if by_size[k]]
+            if not present:
+                continue
+            excess = [
+                [(x["excess_uavs"] or 0) + (x["served_short"] or 0) for x in by_size[k]]
+                for k in present
+            ]
+            colour = colours[method]
+            ax1.plot(
+                present, [float(np.mean(e)) for e in excess], marker="o", color=colour, label=method
+            )
+            ax1.fill_between(
+                present,
+                [float(np.min(e)) for e in excess],
+                [float(np.max(e)) for e in excess],
+                color=colour,
+                alpha=0.1,
+            )
+            gaps = [
+                (k, [100 * x["energy_gap"] for x in by_size[k] if x["energy_gap"] is not None])
+                for k in present
+            ]
+            ok = [(k, g) for k, g in gaps if g]
+            if ok:
+                ks = [k for k, _ in ok]
+                ax2.plot(
+                    ks, [float(np.mean(g)) for _, g in ok], marker="o", color=colour, label=method
+                )
+                ax2.fill_between(
+                    ks,
+                    [float(np.min(g)) for _, g in ok],
+                    [float(np.max(g)) for _, g in ok],
+                    color=colour,
+                    alpha=0.1,
+                )
+        ax1.set_ylabel("UAVs above the minimum\n(+ CHs missed)")
+        ax1.set_title(f"fleet level, {budget:g} s per run: mean, min-max over seeds", fontsize=10)
+        ax2.set_ylabel("energy gap (E - E*)/E, %")
+        ax2.set_title(
+            f"energy level, {budget:g} s per run, where the fleet is minimal", fontsize=10
         )
-        ok = [(k, g) for k, g in zip(sizes, gaps, strict=True) if g]
-        if ok:
-            ks = [k for k, _ in ok]
-            ax2.plot(
-                ks,
-                [float(np.mean(g)) for _, g in ok],
-                marker="o",
-                color=line.get_color(),
-                label=label,
-            )
-            ax2.fill_between(
-                ks,
-                [float(np.min(g)) for _, g in ok],
-                [float(np.max(g)) for _, g in ok],
-                color=line.get_color(),
-                alpha=0.12,
-            )
-    ax1.set_xlabel("CHs in the instance")
-    ax1.set_ylabel("UAVs above the proven minimum (+ CHs missed)")
-    ax1.set_title("fleet level: mean, min-max over seeds", fontsize=10)
-    ax2.set_xlabel("CHs in the instance")
-    ax2.set_ylabel("energy gap (E - E*)/E, % (same fleet as the optimum)")
-    ax2.set_title("energy level, where the fleet is minimal", fontsize=10)
-    for ax in (ax1, ax2):
-        ax.grid(alpha=0.3)
-    ax2.legend(fontsize=7)
+        for ax in (ax1, ax2):
+            ax.set_xticks(sizes, ticks)
+            ax.set_xlabel("CHs in the instance (asked for; in brackets: what the fields had)")
+            ax.grid(alpha=0.3)
+        ax2.legend(fontsize=7)
     fig.tight_layout()
     return save_figure(fig, path)
 
 
 def format_table(summary: list[dict[str, Any]]) -> str:
     cols = [
+        "size",
         "chs",
         "method",
         "budget_s",
@@ -501,13 +529,16 @@ def run_gap(
         description="gap instances",
     )
     rows = [row for r in report.results if r.get("ok", True) for row in r.get("rows", [])]
+    asked = {inst["name"]: inst.get("chs") for inst in instances}
+    for row in rows:
+        row["size"] = asked.get(row["instance"]) or row["chs"]
     failures = [r for r in report.results if not r.get("ok", True)]
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "gaps.csv"
     _write_csv(csv_path, rows, CSV_FIELDS)
     summary = summary_rows(rows)
     summary_path = out / "summary.csv"
-    _write_csv(summary_path, summary, list(summary[0]) if summary else ["chs"])
+    _write_csv(summary_path, summary, list(summary[0]) if summary else ["size", "chs"])
     plot_path = plot_gaps(rows, out / "gaps.png") if plot and rows else None
     return GapRun(
         rows,
