@@ -95,7 +95,7 @@ def main() -> None:
             markdown_table(per_method(rows), list(per_method(rows)[0].keys())),
             "",
         ]
-        sizes = sorted({int(r["size"] or r["chs"]) for r in rows})
+        sizes = sorted({int(r.get("size") or r["chs"]) for r in rows})
         table = []
         for k in sizes:
             row: dict[str, object] = {"CHs": k}
@@ -103,7 +103,7 @@ def main() -> None:
                 items = [
                     r
                     for r in rows
-                    if int(r["size"] or r["chs"]) == k
+                    if int(r.get("size") or r["chs"]) == k
                     and r["method"] == method
                     and r["budget_s"].startswith("5")
                 ]
