@@ -97,5 +97,17 @@ def peak_memory_mb() -> float:
     return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
 
 
+def read_rows(path: Path) -> list[dict[str, str]]:
+    """The rows of a result CSV, or none when the benchmark has not been run."""
+    return list(csv.DictReader(path.open())) if path.exists() else []
+
+
+def read_meta(path: Path) -> dict[str, object]:
+    """A benchmark's ``*_run.json`` (command, machine, total time), or nothing."""
+    import json
+
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
 def command_line() -> str:
     return "python " + " ".join([str(Path(sys.argv[0]).as_posix()), *sys.argv[1:]])

@@ -5,25 +5,21 @@ python benchmarks/p4_arc/report.py
 
 from __future__ import annotations
 
-import csv
-import json
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from common import markdown_table  # noqa: E402
+from common import markdown_table, read_meta, read_rows  # noqa: E402
 
 
 def rows(name: str) -> list[dict[str, str]]:
-    path = HERE / name
-    return list(csv.DictReader(path.open())) if path.exists() else []
+    return read_rows(HERE / name)
 
 
 def meta(name: str) -> dict[str, object]:
-    path = HERE / name
-    return json.loads(path.read_text()) if path.exists() else {}
+    return read_meta(HERE / name)
 
 
 def main() -> None:

@@ -5,25 +5,21 @@ python benchmarks/p4_sp/report.py
 
 from __future__ import annotations
 
-import csv
-import json
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from common import markdown_table  # noqa: E402
+from common import markdown_table, read_meta, read_rows  # noqa: E402
 
 
 def rows(name: str) -> list[dict[str, str]]:
-    path = HERE / name
-    return list(csv.DictReader(path.open())) if path.exists() else []
+    return read_rows(HERE / name)
 
 
 def meta(name: str) -> dict[str, object]:
-    path = HERE / name
-    return json.loads(path.read_text()) if path.exists() else {}
+    return read_meta(HERE / name)
 
 
 def uav_section(uav: list[dict[str, str]]) -> list[str]:
@@ -39,29 +35,7 @@ def uav_section(uav: list[dict[str, str]]) -> list[str]:
         "at 140 s. Set partitioning over the enumerated routes, warm-started from OR-Tools GLS (2 s), "
         "60 s for all levels; `routes` counts CH subsets after dominance.",
         "",
-        markdown_table(
-            uav,
-            [
-                "field",
-                "chs",
-                "deadline_s",
-                "battery_mah",
-                "routes",
-                "enumeration_s",
-                "enumeration_complete",
-                "status",
-                "served",
-                "uavs",
-                "uavs_bound",
-                "energy_kj",
-                "energy_bound_kj",
-                "gap",
-                "gap_level",
-                "time_s",
-                "warm_start_uavs",
-                "warm_start_energy_kj",
-            ],
-        ),
+        markdown_table(uav, list(uav[0])),  # every column of uav.csv
         "",
     ]
     for name in dict.fromkeys(r["field"] for r in uav):
@@ -142,10 +116,10 @@ def main() -> None:
     ]
     uav = rows("uav.csv")
     if uav:
-        out += uav_section(uav) + [""]
+        out += [*uav_section(uav), ""]
     sol = rows("solomon.csv")
     if sol:
-        out += solomon_section(sol) + [""]
+        out += [*solomon_section(sol), ""]
     notes = HERE / "notes.md"
     if notes.exists():
         out += [notes.read_text().rstrip(), ""]
