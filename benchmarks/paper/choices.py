@@ -1,10 +1,10 @@
 """The choices the paper leaves open, and what each does to the results (issue 7).
 
 On the default field (Algorithm 1, seed 1): the dock at the centre or at a corner, the
-battery voltage (2S 7.4 V, 3S 11.1 V, 4S 14.8 V), the collection-time reading (the whole
-volume rounded up once, or the literal per-packet rounding) and the battery capacity at
-which the results saturate. Routed by Tabu search (as in the paper, 5 s) and exactly
-(set partitioning).
+battery voltage (2S 7.4 V, 3S 11.1 V, 4S 14.8 V; at 3500 and at 1500 mAh), the
+collection-time reading (the whole volume rounded up once, or the literal per-packet
+rounding) and the battery capacity at which the results saturate. Routed by Tabu search
+(as in the paper, 5 s) and exactly (set partitioning).
 
     python benchmarks/paper/choices.py
 """
@@ -42,6 +42,16 @@ def main() -> None:
         ("collection_time_model", "volume", {}),
         ("collection_time_model", "per-packet", {"collection_time_model": "per-packet"}),
     ]
+    # at 3500 mAh no mission can empty even a 2S pack (240 s x 356 W = 85.5 kJ < 93.2 kJ):
+    # the voltage matters where the battery binds
+    for volts, label in ((7.4, "2S"), (11.1, "3S"), (14.8, "4S")):
+        cases.append(
+            (
+                "battery_voltage_v at 1500 mAh",
+                f"{volts:g} ({label})",
+                {"battery_voltage_v": volts, "battery_mah": 1500.0},
+            )
+        )
     for mah in (1500.0, 2000.0, 2250.0, 2500.0, 3500.0):
         cases.append(("battery_mah (11.1 V)", f"{mah:g}", {"battery_mah": mah}))
     for choice, value, changes in cases:

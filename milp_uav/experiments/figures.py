@@ -355,8 +355,10 @@ def _write_fig1(results: list[dict[str, Any]], out: Path) -> list[Path]:
         ("milp_bound", "MILP bound (candidate sites)", "--"),
         ("continuous_bound", "bound, any CH positions", ":"),
     ):
+        # a bound of 0 is what a time limit leaves before the first master solve: not shown
         vals = [
-            [x[key] for x in rows if x["range_m"] == r and x[key] not in (None, "")] for r in ranges
+            [x[key] for x in rows if x["range_m"] == r and x[key] not in (None, "") and x[key] > 0]
+            for r in ranges
         ]
         if any(vals):
             _band(ax, ranges, vals, label, linestyle=style, color="black")
@@ -454,6 +456,7 @@ def _write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) -
                 label,
                 linestyle="--" if router == "sp" else "-",
             )
+        _mark_unproven(ax, rows, "battery_mah")
         ax.set_xlabel("battery capacity (mAh)")
         ax.set_ylabel("total energy (kJ)")
         ax.set_title(f"Fig. 3: energy against battery, {fields} fields", fontsize=9)
@@ -467,6 +470,8 @@ def _write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) -
             style = "--" if router == "sp" else "-"
             _band(ax1, xs, series(router, "served"), label, linestyle=style)
             _band(ax2, xs, series(router, "uavs"), label, linestyle=style)
+        _mark_unproven(ax1, rows, "battery_mah", "served")
+        _mark_unproven(ax2, rows, "battery_mah", "uavs")
         for ax, ylabel in ((ax1, "CHs visited"), (ax2, "UAVs deployed")):
             ax.set_xlabel("battery capacity (mAh)")
             ax.set_ylabel(ylabel)
@@ -521,6 +526,7 @@ def _write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) -
                 color=colours[variant],
                 linestyle="--",
             )
+            _mark_unproven(ax, [r for r in rows if r["variant"] == variant], "deadline_s")
         ax.set_xlabel("deadline T_d (s)")
         ax.set_ylabel("total energy (kJ)")
         ax.set_title(f"Fig. 5: energy against deadline, {fields} fields", fontsize=9)
@@ -549,6 +555,10 @@ def _write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) -
                     color=colours[variant],
                     linestyle=style,
                 )
+        for variant in labels:
+            mine = [r for r in rows if r["variant"] == variant]
+            _mark_unproven(ax1, mine, "deadline_s", "served")
+            _mark_unproven(ax2, mine, "deadline_s", "uavs")
         for ax, ylabel in ((ax1, "CHs visited"), (ax2, "UAVs deployed")):
             ax.set_xlabel("deadline T_d (s)")
             ax.set_ylabel(ylabel)
@@ -558,6 +568,23 @@ def _write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) -
         fig.tight_layout()
         files.append(save_figure(fig, out / "fig6.png"))
     return files
+
+
+def _mark_unproven(ax: Any, rows: list[dict[str, Any]], axis: str, key: str = "energy_kj") -> None:
+    """Ring the exact points whose optimum was not proven within the limit (best found)."""
+    points = [(r[axis], r[key]) for r in rows if r["router"] == "sp" and r["proven"] is False]
+    if points:
+        label = "not proven within the limit (best found)"
+        seen = any(c.get_label() == label for c in ax.collections)
+        ax.scatter(
+            [x for x, _ in points],
+            [y for _, y in points],
+            s=90,
+            facecolors="none",
+            edgecolors="black",
+            zorder=5,
+            label="_" + label if seen else label,  # one legend entry per axes
+        )
 
 
 def _exact_label(variant: str) -> str:
