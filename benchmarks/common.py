@@ -65,7 +65,8 @@ class CsvLog:
                 csv.DictWriter(handle, self.fields).writeheader()
 
     def has(self, **key: Any) -> bool:
-        return any(all(row.get(k) == str(v) for k, v in key.items()) for row in self.done)
+        # compare as written: 100.0 is stored as "100"
+        return any(all(row.get(k) == _fmt(v) for k, v in key.items()) for row in self.done)
 
     def write(self, row: dict[str, Any]) -> None:
         with self.path.open("a", newline="") as handle:
