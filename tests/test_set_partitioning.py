@@ -65,6 +65,37 @@ def test_incomplete_enumeration_is_feasible_but_not_proven() -> None:
     assert sol.value.feasible
 
 
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(4))
+def test_incomplete_enumeration_is_never_worse_than_its_warm_start(seed: int) -> None:
+    """Found on a 90-CH field: the warm start's routes were not listed, its partial image
+    "proved" a fleet of 5 for 20 of 90 CHs. The warm start must stay representable."""
+    from milp_uav.problems.routing import evaluate_routes
+
+    inst = random_uav_instance(40 + seed, 8, deadline_s=200.0)
+    warm = route(inst, "gls", time_limit_s=0.5)
+    sol = solve_set_partitioning(inst, SetPartitioningOptions(max_routes=4), warm_start=warm)
+    assert not sol.info.details["enumeration_complete"]
+    assert sol.info.details["warm_start_routes_added"] >= 1
+    assert sol.lex <= warm.lex, (sol.value, warm.value)
+    assert evaluate_routes(inst, list(sol.routes)).feasible
+
+
+def test_a_start_is_feasible_only_when_the_model_has_its_routes_and_rows() -> None:
+    from milp_uav.models.p4_set_partitioning import build_p4_sp_model, start_is_feasible
+
+    routes, costs = [(1,), (2,), (3,), (1, 2)], [1.0, 1.0, 1.0, 1.5]
+    partition = build_p4_sp_model(routes, costs, partition=True, objective="fleet")
+    assert start_is_feasible(partition, [(1, 2), (3,)])
+    assert not start_is_feasible(partition, [(1, 2)])  # leaves 3 out of a partition
+    assert not start_is_feasible(partition, [(2, 3), (1,)])  # (2, 3) is not listed
+    assert not start_is_feasible(partition, [(1, 2), (2,), (3,)])  # 2 twice
+    packing = build_p4_sp_model(routes, costs, min_served=2, max_vehicles=1)
+    assert start_is_feasible(packing, [(1, 2)])
+    assert not start_is_feasible(packing, [(1,), (3,)])  # two UAVs, one allowed
+    assert not start_is_feasible(packing, [(3,)])  # one CH served, two asked for
+
+
 def test_bad_budget_is_a_clear_error() -> None:
     with pytest.raises(InputError, match="max_routes must be >= 1"):
         EnumerationBudget(max_routes=0)

@@ -67,6 +67,9 @@ def build_p4_sp_model(
             serving[j].append(k)
     m._routes = list(routes)
     m._serving = serving
+    m._partition = partition
+    m._most_vehicles = min((v for v in (max_vehicles, fleet_limit) if v is not None), default=None)
+    m._min_served = min_served
 
     # [snippet p4sp-cover]
     def cover(m: Any, j: int) -> Any:
@@ -95,6 +98,23 @@ def build_p4_sp_model(
 def chosen_routes(m: Any) -> list[tuple[int, ...]]:
     """The routes a solved model flies."""
     return [m._routes[k] for k in m.ROUTES if (m.use[k].value or 0.0) > 0.5]
+
+
+def start_is_feasible(m: Any, routes: Sequence[tuple[int, ...]]) -> bool:
+    """Whether these routes are a feasible point of the model: each one a listed route,
+    disjoint, covering every customer when the model partitions, within its fleet and
+    served levels. Only such a start bounds the model's optimum."""
+    listed = {frozenset(r) for r in m._routes}
+    if any(frozenset(r) not in listed for r in routes):
+        return False
+    served = [j for r in routes for j in r]
+    if len(served) != len(set(served)):
+        return False
+    if m._partition and set(served) != set(m.CUSTOMERS):
+        return False
+    if m._min_served is not None and len(served) < m._min_served:
+        return False
+    return m._most_vehicles is None or len(routes) <= m._most_vehicles
 
 
 def start_from_routes(m: Any, routes: Sequence[tuple[int, ...]]) -> list[tuple[Any, float]]:

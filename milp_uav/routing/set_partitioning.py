@@ -17,7 +17,12 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from milp_uav.errors import InputError
-from milp_uav.models.p4_set_partitioning import build_p4_sp_model, chosen_routes, start_from_routes
+from milp_uav.models.p4_set_partitioning import (
+    build_p4_sp_model,
+    chosen_routes,
+    start_from_routes,
+    start_is_feasible,
+)
 from milp_uav.objective import relative_gap
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
@@ -76,6 +81,10 @@ def solve_set_partitioning(
         "unreachable": {str(j): r for j, r in route_set.unreachable.items()},
     }
     routes, costs = list(route_set.routes), list(route_set.costs)
+    if warm_start is not None and warm_start.value.feasible:
+        # an incomplete enumeration may miss the warm start's routes: list them, so the
+        # result is never worse than the warm start and the start bounds every level
+        details["warm_start_routes_added"] = _add_routes(instance, routes, costs, warm_start.routes)
     reachable = sorted({j for r in routes for j in r})
     incumbent = (
         list(warm_start.routes) if warm_start is not None and warm_start.value.feasible else None
@@ -195,6 +204,32 @@ def solve_set_partitioning(
     return _finish(instance, incumbent or [], levels, start, details, route_set.complete, options)
 
 
+def _add_routes(
+    instance: RoutingInstance,
+    routes: list[tuple[int, ...]],
+    costs: list[float],
+    extra: Any,
+) -> int:
+    """Add feasible routes whose customer set is not listed, or cheaper orders of one that is."""
+    from milp_uav.problems.routing import evaluate_routes
+
+    index = {frozenset(r): k for k, r in enumerate(routes)}
+    added = 0
+    for route in extra:
+        value = evaluate_routes(instance, [tuple(route)])
+        if not value.feasible:
+            continue
+        k = index.get(frozenset(route))
+        if k is None:
+            index[frozenset(route)] = len(routes)
+            routes.append(tuple(route))
+            costs.append(float(value.cost))
+            added += 1
+        elif value.cost < costs[k] - 1e-9 * max(1.0, abs(costs[k])):
+            routes[k], costs[k] = tuple(route), float(value.cost)
+    return added
+
+
 def _cheapest(
     instance: RoutingInstance, candidates: list[Any], served: int, vehicles: int
 ) -> list[tuple[int, ...]]:
@@ -234,7 +269,9 @@ def solve_with_column_elimination(
     start = time.perf_counter()
     ws = start_from_routes(model, incumbent)
     objective = next(model.component_data_objects(pyo.Objective, active=True))
-    upper = _value_of(model, objective, ws)
+    # a start that is not a feasible point (a route not listed, a CH left out of a
+    # partition) bounds nothing: its value must not prove or eliminate anything
+    upper = _value_of(model, objective, ws) if start_is_feasible(model, incumbent) else None
     lp = solve_lp(model, options)
     name = method.rsplit("-", 1)[-1]
     record: dict[str, Any] = {"lp_bound": lp.info.objective, "incumbent": upper}
