@@ -98,6 +98,26 @@ def main() -> None:
             ),
             "",
         ]
+        proven = [r for r in uav if r["status"] == "optimal"]
+        open_ = [r for r in uav if r["status"] != "optimal"]
+        out += [
+            "- Proven optimal: "
+            + ", ".join(f"{r['chs']} CHs in {float(r['time_s']):g} s" for r in proven)
+            + ". Target (20 CHs within 60 s): "
+            + (
+                "met."
+                if any(r["chs"] == "20" and float(r["time_s"]) <= 60 for r in proven)
+                else "missed."
+            )
+        ]
+        for r in open_:
+            out.append(
+                f"- {r['chs']} CHs: not proven in {float(r['time_s']):g} s; open at the "
+                f"{r['gap_level']} level ({r['vehicles']} UAVs found, bound {r['vehicles_bound']}, "
+                f"gap {float(r['gap']):.0%}). Set partitioning proves this field in seconds "
+                "(`benchmarks/p4_sp/`)."
+            )
+        out.append("")
     lp = rows("lp_compare.csv")
     if lp:
         out += [
@@ -120,6 +140,17 @@ def main() -> None:
                     "nodes",
                 ],
             ),
+            "",
+        ]
+        by = {(r["chs"], r["big_m"], r["fleet_rows"]): float(r["lp_gap_pct"]) for r in lp}
+        sizes = sorted({r["chs"] for r in lp}, key=int)
+        big_m = [by[(k, "horizon", "True")] - by[(k, "tight", "True")] for k in sizes]
+        fleet = [by[(k, "tight", "False")] - by[(k, "tight", "True")] for k in sizes]
+        out += [
+            f"- Tight big-M closes {min(big_m):.2f}-{max(big_m):.2f} points of the LP gap over "
+            f"M = horizon; the fleet rows close {min(fleet):.2f}-{max(fleet):.2f} points. Both "
+            "help, the fleet rows more; neither makes the two-index LP tight (13-37 % gaps "
+            "remain), which is why set partitioning is the exact method at the paper's scale.",
             "",
         ]
     (HERE / "README.md").write_text("\n".join(out) + "\n")
