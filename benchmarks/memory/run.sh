@@ -6,6 +6,7 @@
 #
 # Writes benchmarks/memory/memory.csv (one row per command).
 set -euo pipefail
+command -v milp-uav > /dev/null || { echo "milp-uav is not on PATH: install the package (pip install .) or activate its environment" >&2; exit 2; }
 here=$(dirname "$0")
 out="$here/memory.csv"
 tmp=$(mktemp)
