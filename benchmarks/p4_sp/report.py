@@ -64,9 +64,14 @@ def solomon_section(sol: list[dict[str, str]]) -> list[str]:
         "",
         f"`{m.get('command', 'python benchmarks/p4_sp/run.py --part solomon')}` "
         f"({m.get('total_s', '?')} s in all, peak memory {m.get('peak_memory_mb', '?')} MB). "
-        "Enumeration (at most 200,000 routes and 20 s); when it completes, set partitioning "
-        "(`sp`); otherwise column generation with half the time limit (`cg`) and, when that does "
-        "not prove, the arc MILP warm-started from it with the other half (`cg+milp`).",
+        "OR-Tools GLS (2 s) for a warm start, then enumeration (at most 200,000 routes and "
+        "20 s); when it completes, set partitioning (`sp`); otherwise column generation with "
+        "half the time limit (`cg`) and, when that does not prove, the arc MILP warm-started "
+        "from the better of the two with the other half (`cg+milp`), keeping the better "
+        "incumbent and the better bound. `time_s` counts all of it. The file was filled in "
+        "two passes: a first pass without the GLS warm start and keeping the column "
+        "generation incumbent (`solomon_first_pass.csv`, `solomon_first_pass_run.json`) proved "
+        "34; its 22 unproven instances were rerun as described (the command above).",
         "",
         markdown_table(
             sol,

@@ -137,7 +137,9 @@ def uav(args: argparse.Namespace) -> None:
 
 def solomon(args: argparse.Namespace) -> None:
     from milp_uav.datasets import require_data_dir
+    from milp_uav.objective import relative_gap
     from milp_uav.problems.solomon import read_solomon
+    from milp_uav.routing import route
     from milp_uav.routing.column_generation import ColumnGenerationOptions, solve_column_generation
     from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
     from milp_uav.routing.exact import ArcMilpOptions, solve_arc_milp
@@ -156,12 +158,15 @@ def solomon(args: argparse.Namespace) -> None:
                 continue
             inst = read_solomon(data / "solomon" / f"{name}.txt", customers=n)
             start = time.perf_counter()
+            warm = route(inst, "gls", time_limit_s=2.0)
+            warm = warm if warm.value.feasible else None
             routes = enumerate_routes(inst, EnumerationBudget(max_routes=200_000, max_seconds=20))
             if routes.complete:
                 method = "sp"
                 sol = solve_set_partitioning(
                     inst,
                     SetPartitioningOptions(time_limit_s=args.time_limit, threads=args.threads),
+                    warm_start=warm,
                     route_set=routes,
                 )
             else:
@@ -169,29 +174,27 @@ def solomon(args: argparse.Namespace) -> None:
                 sol = solve_column_generation(
                     inst,
                     ColumnGenerationOptions(time_limit_s=args.time_limit / 2, threads=args.threads),
+                    warm_start=warm,
                 )
                 if not sol.info.proven_optimal:
                     method = "cg+milp"
+                    best = sol if sol.value.feasible else warm
                     arc = solve_arc_milp(
                         inst,
                         ArcMilpOptions(time_limit_s=args.time_limit / 2, threads=args.threads),
-                        warm_start=sol if sol.value.feasible else None,
+                        warm_start=best,
                     )
+                    # the better incumbent of the two, and the better of their valid bounds
+                    bounds = [
+                        b for b in (arc.info.best_bound, sol.info.best_bound) if b is not None
+                    ]
                     if arc.info.proven_optimal or (
-                        arc.value.feasible and arc.value.cost < sol.value.cost
+                        arc.value.feasible
+                        and (not sol.value.feasible or arc.value.cost < sol.value.cost)
                     ):
-                        bound = (
-                            max(
-                                b
-                                for b in (arc.info.best_bound, sol.info.best_bound)
-                                if b is not None
-                            )
-                            if (arc.info.best_bound is not None or sol.info.best_bound is not None)
-                            else None
-                        )
-                        sol = arc if arc.info.proven_optimal else sol
-                        if not arc.info.proven_optimal:
-                            sol.info.details["combined_bound"] = bound
+                        sol = arc
+                    if bounds and not sol.info.proven_optimal:
+                        sol.info.details["combined_bound"] = max(bounds)
             elapsed = time.perf_counter() - start
             info = sol.info
             log.write(
@@ -201,9 +204,11 @@ def solomon(args: argparse.Namespace) -> None:
                     "published": optimum,
                     "method": method,
                     "objective": round(sol.value.cost, 6) if sol.routes else None,
-                    "bound": info.best_bound,
+                    "bound": info.details.get("combined_bound", info.best_bound),
                     "status": info.termination.value,
-                    "gap": info.gap,
+                    "gap": relative_gap(sol.value.cost, info.details["combined_bound"])
+                    if "combined_bound" in info.details and sol.routes
+                    else info.gap,
                     "time_s": round(elapsed, 2),
                     "routes": len(routes),
                     "matches_published": abs(sol.value.cost - optimum) < 1e-6
