@@ -14,14 +14,6 @@ sys.path.insert(0, str(HERE.parent))
 from common import markdown_table, read_meta, read_rows  # noqa: E402
 
 
-def rows(name: str) -> list[dict[str, str]]:
-    return read_rows(HERE / name)
-
-
-def meta(name: str) -> dict[str, object]:
-    return read_meta(HERE / name)
-
-
 def main() -> None:
     out: list[str] = ["# P4 arc-based MILP benchmarks", ""]
     out += [
@@ -29,9 +21,9 @@ def main() -> None:
         "facts and total times in `*_run.json`. Two cores, shared with other jobs during the runs.",
         "",
     ]
-    sol = rows("solomon25.csv")
+    sol = read_rows(HERE / "solomon25.csv")
     if sol:
-        m = meta("solomon_run.json")
+        m = read_meta(HERE / "solomon_run.json")
         proven = [r for r in sol if r["status"] == "optimal"]
         type1 = [r for r in sol if r["type"] in ("C1", "R1", "RC1")]
         t1 = [r for r in type1 if r["status"] == "optimal" and float(r["time_s"]) <= 60]
@@ -68,9 +60,9 @@ def main() -> None:
             "(`benchmarks/p4_sp/`) prove most of them.",
             "",
         ]
-    uav = rows("uav_sizes.csv")
+    uav = read_rows(HERE / "uav_sizes.csv")
     if uav:
-        m = meta("uav_run.json")
+        m = read_meta(HERE / "uav_run.json")
         out += [
             "## (b) UAV instances from the default scenario",
             "",
@@ -118,7 +110,7 @@ def main() -> None:
                 "(`benchmarks/p4_sp/`)."
             )
         out.append("")
-    lp = rows("lp_compare.csv")
+    lp = read_rows(HERE / "lp_compare.csv")
     if lp:
         out += [
             "## (c) LP bounds of the variants",

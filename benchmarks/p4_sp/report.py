@@ -14,16 +14,8 @@ sys.path.insert(0, str(HERE.parent))
 from common import markdown_table, read_meta, read_rows  # noqa: E402
 
 
-def rows(name: str) -> list[dict[str, str]]:
-    return read_rows(HERE / name)
-
-
-def meta(name: str) -> dict[str, object]:
-    return read_meta(HERE / name)
-
-
 def uav_section(uav: list[dict[str, str]]) -> list[str]:
-    m = meta("uav_run.json")
+    m = read_meta(HERE / "uav_run.json")
     out = [
         "## (a) UAV fields from the default scenario",
         "",
@@ -57,7 +49,7 @@ def uav_section(uav: list[dict[str, str]]) -> list[str]:
 
 
 def solomon_section(sol: list[dict[str, str]]) -> list[str]:
-    m = meta("solomon_run.json")
+    m = read_meta(HERE / "solomon_run.json")
     proven = [r for r in sol if r["status"] == "optimal"]
     out = [
         "## (b) Solomon, 25 customers",
@@ -73,21 +65,7 @@ def solomon_section(sol: list[dict[str, str]]) -> list[str]:
         "generation incumbent (`solomon_first_pass.csv`, `solomon_first_pass_run.json`) proved "
         "34; its 22 unproven instances were rerun as described (the command above).",
         "",
-        markdown_table(
-            sol,
-            [
-                "instance",
-                "published",
-                "method",
-                "objective",
-                "bound",
-                "status",
-                "gap",
-                "time_s",
-                "routes",
-                "matches_published",
-            ],
-        ),
+        markdown_table(sol, [c for c in sol[0] if c != "customers"]),
         "",
         f"- **{len(proven)} of {len(sol)} proven optimal; every proven value equals the published "
         f"optimum: {all(r['matches_published'] == 'True' for r in proven)} "
@@ -119,10 +97,10 @@ def main() -> None:
         "`python benchmarks/p4_sp/report.py`. Two cores.",
         "",
     ]
-    uav = rows("uav.csv")
+    uav = read_rows(HERE / "uav.csv")
     if uav:
         out += [*uav_section(uav), ""]
-    sol = rows("solomon.csv")
+    sol = read_rows(HERE / "solomon.csv")
     if sol:
         out += [*solomon_section(sol), ""]
     notes = HERE / "notes.md"
