@@ -465,21 +465,19 @@ def _write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) -
         fig.tight_layout()
         files.append(save_figure(fig, out / "fig3.png"))
     if 4 in figures:
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-        for router, label in names.items():
-            style = "--" if router == "sp" else "-"
-            _band(ax1, xs, series(router, "served"), label, linestyle=style)
-            _band(ax2, xs, series(router, "uavs"), label, linestyle=style)
-        _mark_unproven(ax1, rows, "battery_mah", "served")
-        _mark_unproven(ax2, rows, "battery_mah", "uavs")
-        for ax, ylabel in ((ax1, "CHs visited"), (ax2, "UAVs deployed")):
-            ax.set_xlabel("battery capacity (mAh)")
-            ax.set_ylabel(ylabel)
-            ax.grid(alpha=0.3)
-        ax2.legend(fontsize=7)
-        fig.suptitle(f"Fig. 4: CHs visited and UAVs against battery, {fields} fields", fontsize=9)
-        fig.tight_layout()
-        files.append(save_figure(fig, out / "fig4.png"))
+        lines = [
+            (
+                label,
+                series(router, "served"),
+                series(router, "uavs"),
+                {"linestyle": "--" if router == "sp" else "-"},
+            )
+            for router, label in names.items()
+        ]
+        title = f"Fig. 4: CHs visited and UAVs against battery, {fields} fields"
+        files.append(
+            _counts_figure(xs, lines, rows, "battery_mah", title, out / "fig4.png", legend_size=7)
+        )
     return files
 
 
@@ -526,7 +524,7 @@ def _write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) -
                 color=colours[variant],
                 linestyle="--",
             )
-            _mark_unproven(ax, [r for r in rows if r["variant"] == variant], "deadline_s")
+        _mark_unproven(ax, rows, "deadline_s")
         ax.set_xlabel("deadline T_d (s)")
         ax.set_ylabel("total energy (kJ)")
         ax.set_title(f"Fig. 5: energy against deadline, {fields} fields", fontsize=9)
@@ -535,47 +533,56 @@ def _write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) -
         fig.tight_layout()
         files.append(save_figure(fig, out / "fig5.png"))
     if 6 in figures:
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-        for variant, label in labels.items():
-            for router, style in (("tabu", "-"), ("sp", "--")):
-                name = f"{label}, {'Tabu' if router == 'tabu' else _exact_label(variant)}"
-                _band(
-                    ax1,
-                    xs,
-                    series(variant, router, "served"),
-                    name,
-                    color=colours[variant],
-                    linestyle=style,
-                )
-                _band(
-                    ax2,
-                    xs,
-                    series(variant, router, "uavs"),
-                    name,
-                    color=colours[variant],
-                    linestyle=style,
-                )
-        for variant in labels:
-            mine = [r for r in rows if r["variant"] == variant]
-            _mark_unproven(ax1, mine, "deadline_s", "served")
-            _mark_unproven(ax2, mine, "deadline_s", "uavs")
-        for ax, ylabel in ((ax1, "CHs visited"), (ax2, "UAVs deployed")):
-            ax.set_xlabel("deadline T_d (s)")
-            ax.set_ylabel(ylabel)
-            ax.grid(alpha=0.3)
-        ax2.legend(fontsize=6)
-        fig.suptitle(f"Fig. 6: CHs visited and UAVs against deadline, {fields} fields", fontsize=9)
-        fig.tight_layout()
-        files.append(save_figure(fig, out / "fig6.png"))
+        lines = [
+            (
+                f"{label}, {'Tabu' if router == 'tabu' else _exact_label(variant)}",
+                series(variant, router, "served"),
+                series(variant, router, "uavs"),
+                {"color": colours[variant], "linestyle": style},
+            )
+            for variant, label in labels.items()
+            for router, style in (("tabu", "-"), ("sp", "--"))
+        ]
+        title = f"Fig. 6: CHs visited and UAVs against deadline, {fields} fields"
+        files.append(
+            _counts_figure(xs, lines, rows, "deadline_s", title, out / "fig6.png", legend_size=6)
+        )
     return files
+
+
+def _counts_figure(
+    xs: list[float],
+    lines: list[tuple[str, list[list[float]], list[list[float]], dict[str, Any]]],
+    rows: list[dict[str, Any]],
+    axis: str,
+    title: str,
+    path: Path,
+    legend_size: int,
+) -> Path:
+    """Figs. 4 and 6: CHs visited and UAVs deployed side by side, one line per (label, style)."""
+    from milp_uav.plots import _pyplot, save_figure
+
+    fig, (ax1, ax2) = _pyplot().subplots(1, 2, figsize=(11, 4.2))
+    for label, served, uavs, style in lines:
+        _band(ax1, xs, served, label, **style)
+        _band(ax2, xs, uavs, label, **style)
+    _mark_unproven(ax1, rows, axis, "served")
+    _mark_unproven(ax2, rows, axis, "uavs")
+    xlabel = {"battery_mah": "battery capacity (mAh)", "deadline_s": "deadline T_d (s)"}[axis]
+    for ax, ylabel in ((ax1, "CHs visited"), (ax2, "UAVs deployed")):
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+    ax2.legend(fontsize=legend_size)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 def _mark_unproven(ax: Any, rows: list[dict[str, Any]], axis: str, key: str = "energy_kj") -> None:
     """Ring the exact points whose optimum was not proven within the limit (best found)."""
     points = [(r[axis], r[key]) for r in rows if r["router"] == "sp" and r["proven"] is False]
     if points:
-        label = "not proven within the limit (best found)"
-        seen = any(c.get_label() == label for c in ax.collections)
         ax.scatter(
             [x for x, _ in points],
             [y for _, y in points],
@@ -583,7 +590,7 @@ def _mark_unproven(ax: Any, rows: list[dict[str, Any]], axis: str, key: str = "e
             facecolors="none",
             edgecolors="black",
             zorder=5,
-            label="_" + label if seen else label,  # one legend entry per axes
+            label="not proven within the limit (best found)",
         )
 
 
