@@ -34,21 +34,8 @@ def main() -> None:
             "Distances truncated to one decimal, travel time = distance, objective = total distance, "
             "fleet unlimited (`../shared/data/README.md`); the arc MILP alone (no warm start), 60 s each.",
             "",
-            markdown_table(
-                sol,
-                [
-                    "instance",
-                    "type",
-                    "published",
-                    "objective",
-                    "bound",
-                    "status",
-                    "gap",
-                    "time_s",
-                    "vehicles",
-                    "matches_published",
-                ],
-            ),
+            # every column of the CSV but the model size (arcs) and the subset seed
+            markdown_table(sol, [c for c in sol[0] if c not in ("arcs", "arcs_total")]),
             "",
             f"- **{len(proven)} of {len(sol)} proven optimal; every proven value equals the published "
             f"optimum ({sum(r['matches_published'] == 'True' for r in proven)} of {len(proven)}).**",
@@ -70,24 +57,8 @@ def main() -> None:
             "Subsets of k CHs of the default field (Algorithm 1, seed 1; subset seeds fixed), warm start from "
             "OR-Tools GLS (2 s), time limit per instance as in the command.",
             "",
-            markdown_table(
-                uav,
-                [
-                    "chs",
-                    "status",
-                    "gap_level",
-                    "gap",
-                    "served",
-                    "vehicles",
-                    "vehicles_bound",
-                    "energy_kj",
-                    "energy_bound_kj",
-                    "time_s",
-                    "fleet_level_s",
-                    "cost_level_s",
-                    "warm_start_vehicles",
-                ],
-            ),
+            # every column of the CSV but the model size (arcs) and the subset seed
+            markdown_table(uav, [c for c in uav[0] if c not in ("seed", "arcs", "arcs_total")]),
             "",
         ]
         proven = [r for r in uav if r["status"] == "optimal"]
