@@ -34,7 +34,7 @@ def main() -> None:
             "Distances truncated to one decimal, travel time = distance, objective = total distance, "
             "fleet unlimited (`../shared/data/README.md`); the arc MILP alone (no warm start), 60 s each.",
             "",
-            # every column of the CSV but the model size (arcs) and the subset seed
+            # every column of the CSV but the model size (arcs)
             markdown_table(sol, [c for c in sol[0] if c not in ("arcs", "arcs_total")]),
             "",
             f"- **{len(proven)} of {len(sol)} proven optimal; every proven value equals the published "
