@@ -66,6 +66,7 @@ def build_p4_sp_model(
         for j in r:
             serving[j].append(k)
     m._routes = list(routes)
+    m._index = {frozenset(r): k for k, r in enumerate(routes)}  # customer set -> route
     m._serving = serving
     m._partition = partition
     m._most_vehicles = min((v for v in (max_vehicles, fleet_limit) if v is not None), default=None)
@@ -104,8 +105,7 @@ def start_is_feasible(m: Any, routes: Sequence[tuple[int, ...]]) -> bool:
     """Whether these routes are a feasible point of the model: each one a listed route,
     disjoint, covering every customer when the model partitions, within its fleet and
     served levels. Only such a start bounds the model's optimum."""
-    listed = {frozenset(r) for r in m._routes}
-    if any(frozenset(r) not in listed for r in routes):
+    if any(frozenset(r) not in m._index for r in routes):
         return False
     served = [j for r in routes for j in r]
     if len(served) != len(set(served)):
@@ -119,6 +119,5 @@ def start_is_feasible(m: Any, routes: Sequence[tuple[int, ...]]) -> bool:
 
 def start_from_routes(m: Any, routes: Sequence[tuple[int, ...]]) -> list[tuple[Any, float]]:
     """A MIP start: use the model's route for each given route's customer set (if listed)."""
-    index = {frozenset(r): k for k, r in enumerate(m._routes)}
-    chosen = {index[frozenset(r)] for r in routes if frozenset(r) in index}
+    chosen = {m._index[frozenset(r)] for r in routes if frozenset(r) in m._index}
     return [(m.use[k], 1.0 if k in chosen else 0.0) for k in m.ROUTES]
