@@ -100,7 +100,7 @@ def compile_model(model: Any) -> CompiledModel:
     objectives = list(model.component_data_objects(pyo.Objective, active=True))
     if len(objectives) != 1:
         raise ValueError(f"the model must have exactly one active objective, has {len(objectives)}")
-    info = LinearStandardFormCompiler().write(model, mixed_form=True, set_sense=None)
+    info = LinearStandardFormCompiler().write(model, set_sense=None, **_mixed_form_option())
     inf = math.inf
     n_cols = len(info.columns)
     col_lower = np.array([-inf if v.lb is None else v.lb for v in info.columns], dtype=float)
@@ -125,6 +125,20 @@ def compile_model(model: Any) -> CompiledModel:
         row_upper=row_upper,
         matrix=info.A.tocsc(),
     )
+
+
+def _mixed_form_option() -> dict[str, Any]:
+    """The compiler option for rows of mixed sense (<=, =, >=), in the installed Pyomo's words.
+
+    Pyomo 6.11 names it ``format=MIXED_STANDARD_FORM`` and deprecates ``mixed_form=True``
+    (with a warning on stdout); older releases know only ``mixed_form``.
+    """
+    from pyomo.repn.plugins import standard_form
+
+    kind = getattr(standard_form, "StandardFormFormat", None)
+    if kind is None:  # Pyomo < 6.11
+        return {"mixed_form": True}
+    return {"format": kind.MIXED_STANDARD_FORM}
 
 
 _BANNER_SHOWN = False
@@ -177,7 +191,9 @@ def _to_highs(compiled: CompiledModel, *, names: bool = False) -> Any:
         lp.col_names_ = [_sanitise(v.name) for v in compiled.columns]
         lp.row_names_ = _unique_row_names(compiled.rows)
     status = h.passModel(lp)
-    if status != highspy.HighsStatus.kOk:
+    # kWarning: HiGHS accepted the model after a harmless change (it drops matrix entries
+    # below 1e-9, round-off of big-M terms); only kError is a refusal
+    if status == highspy.HighsStatus.kError:
         raise RuntimeError(f"HiGHS refused the model (passModel returned {status})")
     return h
 
