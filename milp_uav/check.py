@@ -1,19 +1,28 @@
 """The independent checker: the only judge of a solution document.
 
 It trusts nothing a solver reports. From the scenario and the positions in the
-document alone it recomputes, with the paper's equations (:mod:`milp_uav.physics`),
+document alone it recomputes, with its own implementation of the paper's equations
+(:mod:`milp_uav.check_physics`, which shares no code with :mod:`milp_uav.physics`),
 every flight and collection time, every completion time and the energy of every
 route, and verifies:
 
+- the field: as many sensors as the scenario says, all in the area, the dock where the
+  scenario puts it, the recorded SHA-256 of sensors and dock, and, for a field the
+  document says was generated, the very positions the scenario's seed generates;
 - every sensor is assigned to exactly one CH, within range d_th (P2.a), and no CH has
-  more than F members (P2.b); every sensor lies in the area;
-- every CH is visited at most once (P4.a), and every CH not visited is listed as
-  unvisited with a reason;
+  more than F members (P2.b) or none; CH ids are unique and CHs lie in the area;
+- every CH is visited at most once (P4.a); once there is a routing stage, every CH is
+  visited or listed as unvisited, once, with a reason; a routing stage that claims a
+  solution holds routes unless no CH can be served at all; a routing stage without a
+  solution holds no routes; a claimed optimum leaves no CH unvisited that a spare UAV
+  could serve on its own;
 - each UAV hovers within the allowed radius of the CH it collects (0: directly above);
 - the deadline holds at every stop (eq. 11, P1.c) and every UAV is back at the dock by
   T_F;
 - the battery never falls below S_min (P1.b, P4.d);
-- the fleet limit, when there is one;
+- the fleet limit, when there is one, and one route per UAV;
+- on the time-slotted trajectories, UAVs at least d_safe apart (P1.d) and at most
+  v_max delta per slot (P1.e);
 - the reported completion times, return times, route energies and totals equal the
   recomputed ones.
 
@@ -29,16 +38,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from milp_uav.physics.collection import collection_time_s
-from milp_uav.physics.energy import hover_power_w, propulsion_power_w
-from milp_uav.physics.flight import flight_time_s
-from milp_uav.solution import SolutionDocument
+from milp_uav import check_physics as phys
+from milp_uav.field import generate_field
+from milp_uav.result import SolutionStatus, Termination
+from milp_uav.solution import RouteRecord, SolutionDocument, field_sha256
 
 # Relative and absolute tolerances when comparing a reported number with the recomputed one.
 REL_TOL = 1e-6
 ABS_TOL = 1e-6
 # How far (m) a hover point may be from where it should be before it counts as misplaced.
 POSITION_TOL_M = 1e-6
+# The trajectory check samples every slot; beyond these sizes it refuses (and says so)
+# rather than run for hours: slots of the longest mission, and UAV pairs x slots.
+MAX_TRAJECTORY_SLOTS = 10_000_000
+MAX_TRAJECTORY_PAIR_SLOTS = 2_000_000_000
+_CHUNK_SAMPLES = 2_000_000  # UAVs x slots held in memory at once
+# How many offenders a violation lists, at most.
+_SHOWN = 20
 
 
 @dataclass(frozen=True)
@@ -73,53 +89,88 @@ class RouteTiming:
     energy_j: float
 
 
-def route_timing(doc: SolutionDocument, route_index: int) -> RouteTiming:
-    """Recompute the timeline and energy of one route from positions and the scenario."""
+def _ch_positions(doc: SolutionDocument) -> dict[int, tuple[float, float]]:
+    """CH id -> position (the first CH of a duplicated id; duplicates are reported)."""
+    out: dict[int, tuple[float, float]] = {}
+    for c in doc.cluster_heads:
+        out.setdefault(c.id, (c.x, c.y))
+    return out
+
+
+def _distance(p: tuple[float, float], q: tuple[float, float]) -> float:
+    return math.hypot(p[0] - q[0], p[1] - q[1])
+
+
+def route_timing(
+    doc: SolutionDocument,
+    route_index: int,
+    ch_positions: dict[int, tuple[float, float]] | None = None,
+) -> RouteTiming:
+    """Recompute the timeline and energy of one route from positions and the scenario.
+
+    A stop at a CH the document does not have is timed as if hovering right above it
+    (the unknown CH is reported elsewhere).
+    """
     sc = doc.scenario
+    positions = _ch_positions(doc) if ch_positions is None else ch_positions
     route = doc.routes[route_index]
     speed = sc.uav.speed_mps
-    fly_w = float(propulsion_power_w(speed, sc.rotor))
-    hover_w = hover_power_w(sc.rotor)
-    position = np.asarray(doc.dock, dtype=float)
+    fly_w = phys.propulsion_power_w(speed, sc.rotor)
+    hover_w = phys.hover_power_w(sc.rotor)
+    here = doc.dock
     t = 0.0
     energy = 0.0
     stops = []
-    for ch_id, point in zip(route.chs, route.hover_points, strict=True):
-        hover = np.asarray(point, dtype=float)
-        leg = float(flight_time_s(np.linalg.norm(hover - position), speed))
+    for ch_id, hover in zip(route.chs, route.hover_points, strict=True):
+        leg = phys.flight_time_s(_distance(here, hover), speed)
         t += leg
-        energy += fly_w * leg
+        energy += phys.energy_j(fly_w, leg)
         arrival = t
-        ch = _ch_position(doc, ch_id)
-        offset = float(np.linalg.norm(hover - ch)) if ch is not None else 0.0
-        collect = float(collection_time_s(offset, sc))
+        ch = positions.get(ch_id)
+        offset = _distance(hover, ch) if ch is not None else 0.0
+        collect = phys.collection_time_s(offset, sc)
         t += collect
-        energy += hover_w * collect
+        energy += phys.energy_j(hover_w, collect)
         stops.append(StopTiming(ch_id, arrival, collect, t, energy))
-        position = hover
-    leg = float(flight_time_s(np.linalg.norm(np.asarray(doc.dock) - position), speed))
+        here = hover
+    leg = phys.flight_time_s(_distance(here, doc.dock), speed)
     t += leg
-    energy += fly_w * leg
+    energy += phys.energy_j(fly_w, leg)
     return RouteTiming(tuple(stops), t, energy)
-
-
-def _ch_position(doc: SolutionDocument, ch_id: int) -> np.ndarray | None:
-    """Position of a CH by id; None if the document has no such CH (reported elsewhere)."""
-    return next((np.array([c.x, c.y]) for c in doc.cluster_heads if c.id == ch_id), None)
 
 
 def _close(a: float, b: float) -> bool:
     return math.isclose(a, b, rel_tol=REL_TOL, abs_tol=ABS_TOL)
 
 
+def _above(value: float, limit: float) -> bool:
+    """value exceeds limit beyond the tolerances (NaN counts as exceeding)."""
+    return not value <= limit * (1 + REL_TOL) + ABS_TOL
+
+
+def _shown(items: list[int]) -> str:
+    return ", ".join(str(i) for i in items[:_SHOWN]) + (" ..." if len(items) > _SHOWN else "")
+
+
 def check_solution(doc: SolutionDocument) -> list[Violation]:
     """Every violation found in the document; an empty list means it is valid."""
+    positions = _ch_positions(doc)
+    timings = {
+        i: route_timing(doc, i, positions)
+        for i, r in enumerate(doc.routes)
+        if r.chs and all(c in positions for c in r.chs)
+    }
     out: list[Violation] = []
     out += _check_field(doc)
     out += _check_clustering(doc)
-    out += _check_routes(doc)
-    out += _check_totals(doc)
+    out += _check_routes(doc, timings)
+    out += _check_routing_stage(doc)
+    out += _check_totals(doc, timings)
+    out += check_trajectories(doc, timings).violations
     return out
+
+
+# -- the field --------------------------------------------------------------------------
 
 
 def _check_field(doc: SolutionDocument) -> list[Violation]:
@@ -138,12 +189,12 @@ def _check_field(doc: SolutionDocument) -> list[Violation]:
         )
     s = np.asarray(doc.sensors, dtype=float).reshape(-1, 2)
     outside = np.flatnonzero(
-        (s[:, 0] < -ABS_TOL)
-        | (s[:, 0] > sc.field.width_m + ABS_TOL)
-        | (s[:, 1] < -ABS_TOL)
-        | (s[:, 1] > sc.field.height_m + ABS_TOL)
+        (s[:, 0] < 0.0)
+        | (s[:, 0] > sc.field.width_m)
+        | (s[:, 1] < 0.0)
+        | (s[:, 1] > sc.field.height_m)
     )
-    for i in outside[:20]:
+    for i in outside[:_SHOWN]:
         out.append(
             Violation(
                 "field",
@@ -153,16 +204,52 @@ def _check_field(doc: SolutionDocument) -> list[Violation]:
             )
         )
     dock = sc.field.dock
-    if not (_close(doc.dock[0], dock[0]) and _close(doc.dock[1], dock[1])):
+    if tuple(doc.dock) != tuple(dock):
         out.append(
             Violation(
                 "field",
                 "dock",
-                f"at ({doc.dock[0]:g}, {doc.dock[1]:g}), the "
-                f"scenario puts it at ({dock[0]:g}, {dock[1]:g})",
+                f"at ({doc.dock[0]!r}, {doc.dock[1]!r}), the "
+                f"scenario puts it at ({dock[0]!r}, {dock[1]!r})",
             )
         )
+    origin = doc.origin
+    if field_sha256(s, doc.dock) != origin.sha256:
+        out.append(
+            Violation(
+                "field",
+                "field.sha256",
+                "the sensors and dock do not have the recorded hash "
+                f"{origin.sha256[:16]}... (moved, added or removed since it was recorded)",
+            )
+        )
+    if origin.source == "generated" and n == sc.field.n_sensors:
+        out += _check_generated_field(doc, s)
     return out
+
+
+def _check_generated_field(doc: SolutionDocument, sensors: np.ndarray) -> list[Violation]:
+    """A field said to be generated must be the scenario's, bit for bit."""
+    expected = generate_field(doc.scenario).sensors
+    differ = np.flatnonzero(np.any(sensors != expected, axis=1))
+    if not differ.size:
+        return []
+    i = int(differ[0])
+    return [
+        Violation(
+            "field",
+            "sensors",
+            f"{differ.size} sensors differ from the field generated from seed "
+            f"{doc.scenario.seed} (the document says generated): sensor {i} at "
+            f"({float(sensors[i, 0])!r}, {float(sensors[i, 1])!r}), generated at "
+            f"({float(expected[i, 0])!r}, {float(expected[i, 1])!r})",
+            float(differ.size),
+            0.0,
+        )
+    ]
+
+
+# -- the clustering -------------------------------------------------------------------
 
 
 def _check_clustering(doc: SolutionDocument) -> list[Violation]:
@@ -177,6 +264,8 @@ def _check_clustering(doc: SolutionDocument) -> list[Violation]:
     sensors = np.asarray(doc.sensors, dtype=float).reshape(-1, 2)
     for c in doc.cluster_heads:
         where = f"CH {c.id}"
+        if not c.members:
+            out.append(Violation("cluster", where, "has no member sensors"))
         if len(c.members) > sc.cluster.capacity:
             out.append(
                 Violation(
@@ -201,7 +290,7 @@ def _check_clustering(doc: SolutionDocument) -> list[Violation]:
                 continue
             owner_count[s] += 1
             d = float(np.hypot(sensors[s, 0] - c.x, sensors[s, 1] - c.y))
-            if d > sc.cluster.range_m * (1 + REL_TOL) + ABS_TOL:
+            if _above(d, sc.cluster.range_m):
                 out.append(
                     Violation(
                         "range",
@@ -211,30 +300,30 @@ def _check_clustering(doc: SolutionDocument) -> list[Violation]:
                         sc.cluster.range_m,
                     )
                 )
-    missing = np.flatnonzero(owner_count == 0)
-    if missing.size:
-        shown = ", ".join(str(i) for i in missing[:10]) + (" ..." if missing.size > 10 else "")
+    missing = [int(i) for i in np.flatnonzero(owner_count == 0)]
+    if missing:
         out.append(
             Violation(
                 "assignment",
                 "sensors",
-                f"{missing.size} sensors are assigned to no CH: {shown}",
-                float(missing.size),
+                f"{len(missing)} sensors are assigned to no CH: {_shown(missing)}",
+                float(len(missing)),
                 0.0,
             )
         )
-    for s in np.flatnonzero(owner_count > 1)[:20]:
+    for s in np.flatnonzero(owner_count > 1)[:_SHOWN]:
         out.append(Violation("assignment", f"sensor {s}", f"assigned to {owner_count[s]} CHs"))
     return out
 
 
-def _check_routes(doc: SolutionDocument) -> list[Violation]:
+# -- the routes -----------------------------------------------------------------------
+
+
+def _check_routes(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> list[Violation]:
     sc = doc.scenario
     out = []
-    ch_ids = {c.id for c in doc.cluster_heads}
-    visits: Counter[int] = Counter()
-    uavs = Counter(r.uav for r in doc.routes)
-    for uav, count in uavs.items():
+    positions = _ch_positions(doc)
+    for uav, count in Counter(r.uav for r in doc.routes).items():
         if count > 1:
             out.append(Violation("fleet", f"UAV {uav}", f"flies {count} routes"))
     flying = [r for r in doc.routes if r.chs]
@@ -249,165 +338,221 @@ def _check_routes(doc: SolutionDocument) -> list[Violation]:
                 limit,
             )
         )
-    usable = sc.uav.usable_energy_j
+    visits: Counter[int] = Counter()
     for i, r in enumerate(doc.routes):
         where = f"route {i} (UAV {r.uav})"
+        visits.update(r.chs)
         if not r.chs:
             out.append(Violation("route", where, "visits no CH"))
             continue
-        unknown = [c for c in r.chs if c not in ch_ids]
+        unknown = [c for c in r.chs if c not in positions]
         if unknown:
             out.append(Violation("route", where, f"visits CHs that do not exist: {unknown}"))
             continue
-        visits.update(r.chs)
-        timing = route_timing(doc, i)
-        for k, (stop, point) in enumerate(zip(timing.stops, r.hover_points, strict=True)):
-            at = f"{where}, stop {k} (CH {stop.ch})"
-            ch = _ch_position(doc, stop.ch)
-            assert ch is not None
-            offset = float(np.linalg.norm(np.asarray(point) - ch))
-            if offset > sc.uav.hover_radius_m + POSITION_TOL_M:
-                out.append(
-                    Violation(
-                        "hover",
-                        at,
-                        f"hovers {offset:.3f} m from its CH, allowed {sc.uav.hover_radius_m:g} m",
-                        offset,
-                        sc.uav.hover_radius_m,
-                    )
-                )
-            if stop.completion_s > sc.mission.deadline_s * (1 + REL_TOL) + ABS_TOL:
-                out.append(
-                    Violation(
-                        "deadline",
-                        at,
-                        f"collection ends at {stop.completion_s:.3f} s, "
-                        f"deadline {sc.mission.deadline_s:g} s (eq. 11, P1.c)",
-                        stop.completion_s,
-                        sc.mission.deadline_s,
-                    )
-                )
-            if stop.energy_used_j > usable * (1 + REL_TOL) + ABS_TOL:
-                out.append(
-                    Violation(
-                        "battery",
-                        at,
-                        f"{stop.energy_used_j:.1f} J used by the end "
-                        f"of this stop, battery allows {usable:.1f} J above S_min "
-                        "(P1.b, P4.d)",
-                        stop.energy_used_j,
-                        usable,
-                    )
-                )
-            if not _close(r.completion_times_s[k], stop.completion_s):
-                out.append(
-                    Violation(
-                        "report",
-                        at,
-                        f"reported completion {r.completion_times_s[k]!r} s, "
-                        f"recomputed {stop.completion_s!r} s",
-                        r.completion_times_s[k],
-                        stop.completion_s,
-                    )
-                )
-        if timing.return_time_s > sc.mission.mission_time_s * (1 + REL_TOL) + ABS_TOL:
-            out.append(
-                Violation(
-                    "mission_time",
-                    where,
-                    f"back at the dock at "
-                    f"{timing.return_time_s:.3f} s, mission time T_F = "
-                    f"{sc.mission.mission_time_s:g} s",
-                    timing.return_time_s,
-                    sc.mission.mission_time_s,
-                )
-            )
-        if timing.energy_j > usable * (1 + REL_TOL) + ABS_TOL:
-            out.append(
-                Violation(
-                    "battery",
-                    where,
-                    f"mission energy {timing.energy_j:.1f} J, "
-                    f"battery allows {usable:.1f} J above S_min (P4.d)",
-                    timing.energy_j,
-                    usable,
-                )
-            )
-        if not _close(r.return_time_s, timing.return_time_s):
-            out.append(
-                Violation(
-                    "report",
-                    where,
-                    f"reported return time {r.return_time_s!r} s, "
-                    f"recomputed {timing.return_time_s!r} s",
-                    r.return_time_s,
-                    timing.return_time_s,
-                )
-            )
-        if not _close(r.energy_j, timing.energy_j):
-            out.append(
-                Violation(
-                    "report",
-                    where,
-                    f"reported energy {r.energy_j!r} J, recomputed {timing.energy_j!r} J",
-                    r.energy_j,
-                    timing.energy_j,
-                )
-            )
+        out += _check_route(doc, r, where, timings[i], positions)
     for ch_id, count in visits.items():
         if count > 1:
             out.append(Violation("visit", f"CH {ch_id}", f"visited {count} times (P4.a)", count, 1))
+    return out
+
+
+def _check_route(
+    doc: SolutionDocument,
+    r: RouteRecord,
+    where: str,
+    timing: RouteTiming,
+    positions: dict[int, tuple[float, float]],
+) -> list[Violation]:
+    """Hover radius, deadline, battery and reported times of every stop; return and energy."""
+    sc = doc.scenario
+    usable = phys.usable_energy_j(sc.uav)
+    out = []
+    for k, (stop, point) in enumerate(zip(timing.stops, r.hover_points, strict=True)):
+        at = f"{where}, stop {k} (CH {stop.ch})"
+        offset = _distance(point, positions[stop.ch])
+        if not offset <= sc.uav.hover_radius_m + POSITION_TOL_M:
+            out.append(
+                Violation(
+                    "hover",
+                    at,
+                    f"hovers {offset:.3f} m from its CH, allowed {sc.uav.hover_radius_m:g} m",
+                    offset,
+                    sc.uav.hover_radius_m,
+                )
+            )
+        if _above(stop.completion_s, sc.mission.deadline_s):
+            out.append(
+                Violation(
+                    "deadline",
+                    at,
+                    f"collection ends at {stop.completion_s:.3f} s, "
+                    f"deadline {sc.mission.deadline_s:g} s (eq. 11, P1.c)",
+                    stop.completion_s,
+                    sc.mission.deadline_s,
+                )
+            )
+        if _above(stop.energy_used_j, usable):
+            out.append(
+                Violation(
+                    "battery",
+                    at,
+                    f"{stop.energy_used_j:.1f} J used by the end of this stop, battery allows "
+                    f"{usable:.1f} J above S_min (P1.b, P4.d)",
+                    stop.energy_used_j,
+                    usable,
+                )
+            )
+        if not _close(r.completion_times_s[k], stop.completion_s):
+            out.append(
+                _misreport(at, "completion", r.completion_times_s[k], stop.completion_s, "s")
+            )
+    if _above(timing.return_time_s, sc.mission.mission_time_s):
+        out.append(
+            Violation(
+                "mission_time",
+                where,
+                f"back at the dock at {timing.return_time_s:.3f} s, mission time T_F = "
+                f"{sc.mission.mission_time_s:g} s",
+                timing.return_time_s,
+                sc.mission.mission_time_s,
+            )
+        )
+    if _above(timing.energy_j, usable):
+        out.append(
+            Violation(
+                "battery",
+                where,
+                f"mission energy {timing.energy_j:.1f} J, "
+                f"battery allows {usable:.1f} J above S_min (P4.d)",
+                timing.energy_j,
+                usable,
+            )
+        )
+    if not _close(r.return_time_s, timing.return_time_s):
+        out.append(_misreport(where, "return time", r.return_time_s, timing.return_time_s, "s"))
+    if not _close(r.energy_j, timing.energy_j):
+        out.append(_misreport(where, "energy", r.energy_j, timing.energy_j, "J"))
+    return out
+
+
+def _misreport(where: str, what: str, reported: float, recomputed: float, unit: str) -> Violation:
+    return Violation(
+        "report",
+        where,
+        f"reported {what} {reported!r} {unit}, recomputed {recomputed!r} {unit}",
+        reported,
+        recomputed,
+    )
+
+
+# -- the routing stage and the unvisited CHs ------------------------------------------
+
+
+def _check_routing_stage(doc: SolutionDocument) -> list[Violation]:
+    """Every CH visited or listed as unvisited; the routing stage's claims against its routes."""
+    info = doc.solver.get("routing")
+    ran = info is not None and info.termination is not Termination.NOT_RUN
+    if not (ran or doc.routes or doc.unvisited):
+        return []  # a clustering-only document
+    out = []
+    ch_ids = {c.id for c in doc.cluster_heads}
+    visited = {c for r in doc.routes for c in r.chs}
     listed = Counter(u.ch for u in doc.unvisited)
     for u in doc.unvisited:
         if u.ch not in ch_ids:
             out.append(
                 Violation("unvisited", f"CH {u.ch}", "listed as unvisited but does not exist")
             )
-        elif u.ch in visits:
+        elif u.ch in visited:
             out.append(Violation("unvisited", f"CH {u.ch}", "listed as unvisited but is visited"))
         if not u.reason.strip():
             out.append(Violation("unvisited", f"CH {u.ch}", "listed as unvisited without a reason"))
     for ch_id, count in listed.items():
         if count > 1:
             out.append(Violation("unvisited", f"CH {ch_id}", f"listed {count} times as unvisited"))
-    has_routing = bool(doc.routes) or bool(doc.unvisited)
-    if has_routing:
-        silent = sorted(ch_ids - set(visits) - set(listed))
-        if silent:
+    silent = sorted(ch_ids - visited - set(listed))
+    if silent:
+        out.append(
+            Violation(
+                "unvisited",
+                "routes",
+                f"{len(silent)} CHs neither visited nor listed as unvisited: {_shown(silent)}",
+                float(len(silent)),
+                0.0,
+            )
+        )
+    if info is None or not ran:
+        return out
+    stage = f"solver.routing ({info.method}: {info.termination.value}, {info.status.value})"
+    flying = [r for r in doc.routes if r.chs]
+    if not info.has_solution and flying:
+        out.append(
+            Violation(
+                "stage", stage, f"holds no solution, yet the document has {len(flying)} routes"
+            )
+        )
+    if info.has_solution and not flying and ch_ids:
+        servable = [c for c in sorted(ch_ids) if _servable_alone(doc, c)]
+        if servable:
             out.append(
                 Violation(
-                    "unvisited",
-                    "routes",
-                    f"CHs neither visited nor listed as unvisited: {silent[:20]}",
+                    "stage",
+                    stage,
+                    "claims a solution but holds no routes, though these CHs can each be "
+                    f"served on their own: {_shown(servable)}",
+                )
+            )
+    limit = doc.scenario.mission.max_uavs
+    spare = limit is None or len(flying) < limit
+    if info.status is SolutionStatus.OPTIMAL and spare and doc.scenario.uav.hover_radius_m == 0:
+        left = sorted(c for c in ch_ids - visited if _servable_alone(doc, c))
+        if left:
+            out.append(
+                Violation(
+                    "stage",
+                    stage,
+                    "claims an optimum, but a spare UAV could serve these unvisited CHs on "
+                    f"their own (P4 serves the most CHs first): {_shown(left)}",
                 )
             )
     return out
 
 
-def _check_totals(doc: SolutionDocument) -> list[Violation]:
+def _servable_alone(doc: SolutionDocument, ch_id: int) -> bool:
+    """Whether a UAV can fly dock -> above the CH -> dock within every limit, with margin."""
+    sc = doc.scenario
+    ch = _ch_positions(doc)[ch_id]
+    leg = phys.flight_time_s(_distance(doc.dock, ch), sc.uav.speed_mps)
+    collect = phys.collection_time_s(0.0, sc)
+    energy = phys.energy_j(phys.propulsion_power_w(sc.uav.speed_mps, sc.rotor), 2 * leg)
+    energy += phys.energy_j(phys.hover_power_w(sc.rotor), collect)
+    margin = 1 - 10 * REL_TOL  # a clear margin: near a limit the router may rightly decline
+    return (
+        leg + collect <= sc.mission.deadline_s * margin
+        and 2 * leg + collect <= sc.mission.mission_time_s * margin
+        and energy <= phys.usable_energy_j(sc.uav) * margin
+    )
+
+
+# -- the totals -----------------------------------------------------------------------
+
+
+def _check_totals(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> list[Violation]:
     out = []
-    valid = [i for i, r in enumerate(doc.routes) if r.chs]
-    energy = sum(route_timing(doc, i).energy_j for i in valid)
-    visited = sum(len(doc.routes[i].chs) for i in valid)
+    flying = [r for r in doc.routes if r.chs]
+    energy = math.fsum(t.energy_j for t in timings.values())
+    visited = sum(len(r.chs) for r in flying)
     t = doc.totals
-    if not _close(t.energy_j, energy):
+    if len(timings) == len(flying) and not _close(t.energy_j, energy):
+        out.append(_misreport("totals", "total energy", t.energy_j, energy, "J"))
+    if t.uavs_used != len(flying):
         out.append(
             Violation(
                 "report",
                 "totals",
-                f"reported total energy {t.energy_j!r} J, recomputed {energy!r} J",
-                t.energy_j,
-                energy,
-            )
-        )
-    if t.uavs_used != len(valid):
-        out.append(
-            Violation(
-                "report",
-                "totals",
-                f"reported {t.uavs_used} UAVs used, the routes fly {len(valid)}",
+                f"reported {t.uavs_used} UAVs used, the routes fly {len(flying)}",
                 t.uavs_used,
-                len(valid),
+                len(flying),
             )
         )
     if t.chs_visited != visited:
@@ -420,18 +565,13 @@ def _check_totals(doc: SolutionDocument) -> list[Violation]:
                 visited,
             )
         )
-    bits = visited * doc.scenario.data.ch_bits
+    bits = visited * phys.ch_bits(doc.scenario.data)
     if not _close(t.data_collected_bits, bits):
-        out.append(
-            Violation(
-                "report",
-                "totals",
-                f"reported {t.data_collected_bits!r} bits collected, recomputed {bits!r}",
-                t.data_collected_bits,
-                bits,
-            )
-        )
+        out.append(_misreport("totals", "data collected", t.data_collected_bits, bits, "bits"))
     return out
+
+
+# -- the time-slotted trajectories (P1.d, P1.e) ---------------------------------------
 
 
 @dataclass(frozen=True)
@@ -459,83 +599,155 @@ class TrajectoryReport:
         )
 
 
-def slot_positions(doc: SolutionDocument, route_index: int, times: np.ndarray) -> np.ndarray:
+def slot_positions(
+    doc: SolutionDocument,
+    route_index: int,
+    times: np.ndarray,
+    timing: RouteTiming | None = None,
+) -> np.ndarray:
     """Where a UAV is at the given times: straight legs at v_u, hovering while collecting,
     at the dock before take-off and after landing."""
-    timing = route_timing(doc, route_index)
+    timing = route_timing(doc, route_index) if timing is None else timing
     route = doc.routes[route_index]
-    dock = np.asarray(doc.dock, dtype=float)
     knots_t = [0.0]
-    knots_p = [dock]
+    knots_p = [doc.dock]
     for stop, point in zip(timing.stops, route.hover_points, strict=True):
         knots_t += [stop.arrival_s, stop.completion_s]
-        knots_p += [np.asarray(point, dtype=float)] * 2
+        knots_p += [point, point]
     knots_t.append(timing.return_time_s)
-    knots_p.append(dock)
+    knots_p.append(doc.dock)
     kt = np.array(knots_t)
-    kp = np.array(knots_p)
-    x = np.interp(times, kt, kp[:, 0])
-    y = np.interp(times, kt, kp[:, 1])
-    return np.column_stack([x, y])
+    kp = np.array(knots_p, dtype=float)
+    return np.column_stack([np.interp(times, kt, kp[:, 0]), np.interp(times, kt, kp[:, 1])])
 
 
-def check_trajectories(doc: SolutionDocument) -> TrajectoryReport:
+def check_trajectories(
+    doc: SolutionDocument, timings: dict[int, RouteTiming] | None = None
+) -> TrajectoryReport:
     """Sample every UAV each slot delta over the mission and check P1.d and P1.e.
 
     Separation is checked only between UAVs that are both farther than d_safe from the
     dock: all UAVs take off from and land at the one dock, which the model treats as a
-    point (take-off and landing are not modelled).
+    point (take-off and landing are not modelled). Routes visiting unknown CHs are left
+    out (they are reported by :func:`check_solution`).
     """
     sc = doc.scenario
+    if timings is None:
+        positions = _ch_positions(doc)
+        timings = {
+            i: route_timing(doc, i, positions)
+            for i, r in enumerate(doc.routes)
+            if r.chs and all(c in positions for c in r.chs)
+        }
     delta = sc.data.slot_s
-    routes = [i for i, r in enumerate(doc.routes) if r.chs]
-    end = max([route_timing(doc, i).return_time_s for i in routes], default=0.0)
-    slots = math.ceil(end / delta - 1e-9) + 1
-    times = np.arange(slots) * delta
     limit = sc.uav.max_speed_mps * delta
-    violations: list[Violation] = []
-    if not routes:
-        return TrajectoryReport(slots, 0.0, limit, None, sc.uav.safety_distance_m, ())
-    paths = np.stack([slot_positions(doc, i, times) for i in routes])  # (U, T, 2)
-    steps = (
-        np.linalg.norm(np.diff(paths, axis=1), axis=2) if slots > 1 else np.zeros((len(routes), 0))
-    )
-    max_step = float(steps.max(initial=0.0))
-    for k, i in enumerate(routes):
-        bad = np.flatnonzero(steps[k] > limit * (1 + REL_TOL) + ABS_TOL)
-        if bad.size:
-            t = int(bad[0])
-            violations.append(
-                Violation(
-                    "speed",
-                    f"route {i} (UAV {doc.routes[i].uav}), slot {t}",
-                    f"moves {steps[k, t]:.3f} m in one slot, v_max delta = {limit:.3f} m (P1.e)",
-                    float(steps[k, t]),
-                    limit,
-                )
-            )
     d_safe = sc.uav.safety_distance_m
-    dock = np.asarray(doc.dock, dtype=float)
-    away = np.linalg.norm(paths - dock, axis=2) > max(d_safe, POSITION_TOL_M)  # (U, T)
-    least: float | None = None
-    for a in range(len(routes)):
-        for b in range(a + 1, len(routes)):
-            both = away[a] & away[b]
-            if not both.any():
-                continue
-            gaps = np.linalg.norm(paths[a, both] - paths[b, both], axis=1)
-            g = float(gaps.min())
-            least = g if least is None else min(least, g)
-            if g < d_safe - ABS_TOL:
-                t = int(np.flatnonzero(both)[int(np.argmin(gaps))])
+    routes = sorted(timings)
+    end = max((timings[i].return_time_s for i in routes), default=0.0)
+    slots_f = end / delta + 1 if math.isfinite(end) else math.inf
+    if not routes:
+        return TrajectoryReport(1, 0.0, limit, None, d_safe, ())
+    if slots_f > MAX_TRAJECTORY_SLOTS or slots_f * len(routes) ** 2 > MAX_TRAJECTORY_PAIR_SLOTS:
+        shown = f"{slots_f:.3g}" if math.isfinite(slots_f) else "infinitely many"
+        refused = Violation(
+            "trajectory",
+            "routes",
+            f"not checked: {len(routes)} UAVs over {shown} slots exceed what the checker "
+            f"samples ({MAX_TRAJECTORY_SLOTS} slots, {MAX_TRAJECTORY_PAIR_SLOTS} UAV-pair slots)",
+        )
+        return TrajectoryReport(0, math.nan, limit, None, d_safe, (refused,))
+    slots = math.ceil(end / delta - 1e-9) + 1
+    sampler = _TrajectorySampler(doc, routes, timings, limit, d_safe)
+    chunk = max(1, _CHUNK_SAMPLES // len(routes))
+    for first in range(0, slots, chunk):
+        times = np.arange(first, min(first + chunk, slots)) * delta
+        sampler.add(first, times)
+    return sampler.report(slots)
+
+
+class _TrajectorySampler:
+    """Running maxima (step per slot) and minima (separation) over chunks of slots."""
+
+    def __init__(
+        self,
+        doc: SolutionDocument,
+        routes: list[int],
+        timings: dict[int, RouteTiming],
+        step_limit: float,
+        d_safe: float,
+    ) -> None:
+        self.doc = doc
+        self.routes = routes
+        self.timings = timings
+        self.step_limit = step_limit
+        self.d_safe = d_safe
+        u = len(routes)
+        self.last: np.ndarray | None = None  # positions at the previous slot, (U, 2)
+        self.max_step = np.zeros(u)
+        self.max_step_slot = np.zeros(u, dtype=int)
+        self.min_gap = np.full((u, u), np.inf)
+        self.min_gap_slot = np.zeros((u, u), dtype=int)
+
+    def add(self, first: int, times: np.ndarray) -> None:
+        paths = np.stack(
+            [slot_positions(self.doc, i, times, self.timings[i]) for i in self.routes]
+        )  # (U, T, 2)
+        if self.last is not None:
+            paths_with_last = np.concatenate([self.last[:, None, :], paths], axis=1)
+            offset = first - 1
+        else:
+            paths_with_last, offset = paths, first
+        steps = np.linalg.norm(np.diff(paths_with_last, axis=1), axis=2)  # (U, T')
+        if steps.shape[1]:
+            k = np.argmax(steps, axis=1)
+            best = steps[np.arange(len(self.routes)), k]
+            better = best > self.max_step
+            self.max_step[better] = best[better]
+            self.max_step_slot[better] = k[better] + offset
+        self.last = paths[:, -1, :]
+        dock = np.asarray(self.doc.dock, dtype=float)
+        away = np.linalg.norm(paths - dock, axis=2) > max(self.d_safe, POSITION_TOL_M)  # (U, T)
+        for a in range(len(self.routes) - 1):
+            both = away[a] & away[a + 1 :]  # (U - a - 1, T)
+            gaps = np.linalg.norm(paths[a + 1 :] - paths[a], axis=2)
+            gaps = np.where(both, gaps, np.inf)
+            k = np.argmin(gaps, axis=1)
+            least = gaps[np.arange(gaps.shape[0]), k]
+            row = self.min_gap[a, a + 1 :]
+            better = least < row
+            row[better] = least[better]
+            self.min_gap_slot[a, a + 1 :][better] = k[better] + first
+
+    def report(self, slots: int) -> TrajectoryReport:
+        doc = self.doc
+        violations = []
+        for k, i in enumerate(self.routes):
+            if self.max_step[k] > self.step_limit * (1 + REL_TOL) + ABS_TOL:
                 violations.append(
                     Violation(
-                        "separation",
-                        f"UAVs {doc.routes[routes[a]].uav} and {doc.routes[routes[b]].uav}, "
-                        f"slot {t}",
-                        f"{g:.3f} m apart, d_safe = {d_safe:g} m (P1.d)",
-                        g,
-                        d_safe,
+                        "speed",
+                        f"route {i} (UAV {doc.routes[i].uav}), slot {self.max_step_slot[k]}",
+                        f"moves {self.max_step[k]:.3f} m in one slot, "
+                        f"v_max delta = {self.step_limit:.3f} m (P1.e)",
+                        float(self.max_step[k]),
+                        self.step_limit,
                     )
                 )
-    return TrajectoryReport(slots, max_step, limit, least, d_safe, tuple(violations))
+        finite = self.min_gap[np.isfinite(self.min_gap)]
+        least = float(finite.min()) if finite.size else None
+        for a, b in zip(*np.nonzero(self.min_gap < self.d_safe - ABS_TOL), strict=True):
+            gap = float(self.min_gap[a, b])
+            ua, ub = doc.routes[self.routes[a]].uav, doc.routes[self.routes[b]].uav
+            violations.append(
+                Violation(
+                    "separation",
+                    f"UAVs {ua} and {ub}, slot {self.min_gap_slot[a, b]}",
+                    f"{gap:.3f} m apart, d_safe = {self.d_safe:g} m (P1.d)",
+                    gap,
+                    self.d_safe,
+                )
+            )
+        max_step = float(self.max_step.max(initial=0.0))
+        return TrajectoryReport(
+            slots, max_step, self.step_limit, least, self.d_safe, tuple(violations)
+        )

@@ -149,6 +149,7 @@ def run_pipeline(
         unvisited=unvisited_records(instance, solution, router),
         solver=solver,
         notes=notes,
+        field_source="generated",
     )
     return PipelineResult(scenario, sensor_field, clustering, doc, timings, instance, solution)
 

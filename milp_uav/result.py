@@ -137,5 +137,7 @@ def _optional_float(value: Any, where: str) -> float | None:
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise DocumentError(f"{where}: expected a number or null, got {value!r}")
+        raise DocumentError(f"{where}: expected a number or null, got {value!r:.60}")
+    if not math.isfinite(value):  # written as null when not finite (JSON has no infinity)
+        raise DocumentError(f"{where}: must be a finite number or null, got {value!r}")
     return float(value)

@@ -1,6 +1,7 @@
 """The solution document: one JSON format for everything milp-uav produces.
 
-A document holds the scenario, the sensors, the dock, the cluster heads with their
+A document holds the scenario, the sensors, the dock, where the field came from
+(generated from the scenario's seed, or given, with a hash), the cluster heads with their
 members, the UAV routes (ordered CHs, hover points, completion time at each stop,
 return time, energy), the CHs left unvisited and why, the totals, and a solve
 record per stage (``clustering``, ``routing``). Writing and reading it back gives
@@ -11,6 +12,7 @@ against its scenario, trusting none of the reported numbers.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -23,11 +25,36 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import DocumentError, ScenarioError
+from milp_uav.field import generate_field
 from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
 FORMAT_NAME = "milp-uav-solution"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+# Version 1 had no "field" record; every version-1 document's field was generated from
+# the scenario's seed, so it is read as such (and checked against the regeneration).
+SUPPORTED_VERSIONS = (1, 2)
+FIELD_SOURCES = ("generated", "given")
+
+
+def field_sha256(sensors: NDArray[np.float64], dock: tuple[float, float]) -> str:
+    """SHA-256 of a field: the sensors' (x, y), then the dock's, as little-endian float64."""
+    data = np.ascontiguousarray(np.asarray(sensors, dtype="<f8").reshape(-1, 2)).tobytes()
+    return hashlib.sha256(data + np.asarray(dock, dtype="<f8").tobytes()).hexdigest()
+
+
+@dataclass(frozen=True)
+class FieldOrigin:
+    """Where a document's sensor field came from.
+
+    ``"generated"``: drawn from the scenario and its seed (:func:`milp_uav.field.generate_field`);
+    the checker regenerates it and requires the same positions bit for bit. ``"given"``:
+    supplied from elsewhere, not regenerable; the checker verifies ``sha256``
+    (:func:`field_sha256`) instead. Both carry the hash of the sensors and the dock.
+    """
+
+    source: str
+    sha256: str
 
 
 @dataclass(frozen=True)
@@ -87,6 +114,18 @@ class SolutionDocument:
     totals: Totals = field(default_factory=lambda: Totals(0.0, 0, 0, 0.0))
     solver: dict[str, SolveInfo] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    field_origin: FieldOrigin | None = None  # None: a given field, hashed now
+
+    def __post_init__(self) -> None:
+        if self.field_origin is None:
+            origin = FieldOrigin("given", field_sha256(self.sensors, self.dock))
+            object.__setattr__(self, "field_origin", origin)
+
+    @property
+    def origin(self) -> FieldOrigin:
+        """The field's origin (always set after construction)."""
+        assert self.field_origin is not None
+        return self.field_origin
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, SolutionDocument) and self.to_dict() == other.to_dict()
@@ -105,9 +144,21 @@ class SolutionDocument:
         unvisited: tuple[Unvisited, ...] | list[Unvisited] = (),
         solver: dict[str, SolveInfo] | None = None,
         notes: tuple[str, ...] | list[str] = (),
+        field_source: str | None = None,
     ) -> SolutionDocument:
-        """A document whose totals are summed from the routes given."""
+        """A document whose totals are summed from the routes given.
+
+        ``field_source`` says where the sensors came from ("generated" from the scenario's
+        seed, or "given"); None: "generated" if they equal the scenario's generated field
+        bit for bit, else "given".
+        """
         routes = tuple(routes)
+        sensors = np.asarray(sensors, dtype=float)
+        dock = scenario.field.dock
+        if field_source is None:
+            field_source = "generated" if _is_generated_field(scenario, sensors) else "given"
+        if field_source not in FIELD_SOURCES:
+            raise ValueError(f"field_source {field_source!r} not understood; use {FIELD_SOURCES}")
         visited = sum(len(r.chs) for r in routes)
         totals = Totals(
             energy_j=float(sum(r.energy_j for r in routes)),
@@ -117,14 +168,15 @@ class SolutionDocument:
         )
         return cls(
             scenario=scenario,
-            sensors=np.asarray(sensors, dtype=float),
-            dock=scenario.field.dock,
+            sensors=sensors,
+            dock=dock,
             cluster_heads=tuple(cluster_heads),
             routes=routes,
             unvisited=tuple(unvisited),
             totals=totals,
             solver=dict(solver or {}),
             notes=tuple(notes),
+            field_origin=FieldOrigin(field_source, field_sha256(sensors, dock)),
         )
 
     # -- JSON ------------------------------------------------------------------------------
@@ -135,6 +187,7 @@ class SolutionDocument:
             "version": FORMAT_VERSION,
             "scenario": self.scenario.to_dict(),
             "dock": list(self.dock),
+            "field": {"source": self.origin.source, "sha256": self.origin.sha256},
             "sensors": [[float(x), float(y)] for x, y in np.asarray(self.sensors)],
             "cluster_heads": [
                 {"id": c.id, "x": c.x, "y": c.y, "members": list(c.members)}
@@ -171,16 +224,16 @@ class SolutionDocument:
 
     @classmethod
     def from_dict(cls, data: Any) -> SolutionDocument:
-        """Read a document from parsed JSON; structural errors name the offending key."""
+        """Read a document from parsed JSON; structural errors name the offending key.
+
+        Unknown keys are refused (a misspelt key would otherwise be silently ignored).
+        """
         d = _Reader(data, "document")
-        fmt = d.get("format", str, required=False)
-        if fmt is not None and fmt != FORMAT_NAME:
-            raise DocumentError(f"format: expected '{FORMAT_NAME}', got {fmt!r}")
-        version = d.get("version", int, required=False)
-        if version is not None and version > FORMAT_VERSION:
-            raise DocumentError(
-                f"version: {version} is newer than this milp-uav ({FORMAT_VERSION})"
-            )
+        version = _read_format(d)
+        d.only(
+            "format", "version", "scenario", "dock", "field", "sensors", "cluster_heads",
+            "routes", "unvisited", "totals", "solver", "notes",
+        )  # fmt: skip
         try:
             scenario = Scenario.from_dict(d.get("scenario", dict))
         except ScenarioError as err:
@@ -189,40 +242,24 @@ class SolutionDocument:
             [d.point(p, f"sensors[{i}]") for i, p in enumerate(d.get("sensors", list))]
         )
         sensors = sensors.reshape(-1, 2).astype(float)
+        dock = d.point(d.get("dock", list), "dock")
         heads = []
         for i, raw in enumerate(d.get("cluster_heads", list)):
             c = _Reader(raw, f"cluster_heads[{i}]")
+            c.only("id", "x", "y", "members")
             members = tuple(c.int_list("members"))
             heads.append(ClusterHead(c.get("id", int), c.number("x"), c.number("y"), members))
-        routes = []
-        for i, raw in enumerate(d.get("routes", list, required=False) or []):
-            r = _Reader(raw, f"routes[{i}]")
-            chs = tuple(r.int_list("chs"))
-            points = tuple(
-                r.point(p, f"routes[{i}].hover_points[{k}]")
-                for k, p in enumerate(r.get("hover_points", list))
-            )
-            times = tuple(r.number_list("completion_times_s"))
-            if not (len(points) == len(chs) == len(times)):
-                raise DocumentError(
-                    f"routes[{i}]: chs, hover_points and completion_times_s must have one "
-                    f"entry per stop (got {len(chs)}, {len(points)}, {len(times)})"
-                )
-            routes.append(
-                RouteRecord(
-                    r.get("uav", int),
-                    chs,
-                    points,
-                    times,
-                    r.number("return_time_s"),
-                    r.number("energy_j"),
-                )
-            )
+        routes = [
+            _read_route(raw, f"routes[{i}]")
+            for i, raw in enumerate(d.get("routes", list, required=False) or [])
+        ]
         unvisited = []
         for i, raw in enumerate(d.get("unvisited", list, required=False) or []):
             u = _Reader(raw, f"unvisited[{i}]")
+            u.only("ch", "reason")
             unvisited.append(Unvisited(u.get("ch", int), u.get("reason", str)))
         t = _Reader(d.get("totals", dict), "totals")
+        t.only("energy_j", "uavs_used", "chs_visited", "data_collected_bits")
         totals = Totals(
             t.number("energy_j"),
             t.get("uavs_used", int),
@@ -234,7 +271,10 @@ class SolutionDocument:
             for stage, info in (d.get("solver", dict, required=False) or {}).items()
         }
         notes = tuple(str(n) for n in d.get("notes", list, required=False) or [])
-        dock = d.point(d.get("dock", list), "dock")
+        if version == 1 and "field" not in d.data:
+            origin = FieldOrigin("generated", field_sha256(sensors, dock))
+        else:
+            origin = _read_field_origin(d.get("field", dict))
         return cls(
             scenario,
             sensors,
@@ -245,17 +285,24 @@ class SolutionDocument:
             totals,
             solver,
             notes,
+            origin,
         )
 
     @classmethod
     def from_json(cls, text: str, *, source: str = "<json>") -> SolutionDocument:
         try:
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
         except json.JSONDecodeError as err:
             raise DocumentError(
                 f"{source}:{err.lineno}: malformed JSON: {err.msg} (line {err.lineno}, "
                 f"column {err.colno})"
             ) from None
+        except RecursionError:
+            raise DocumentError(f"{source}: malformed JSON: nested too deeply") from None
+        except DocumentError as err:
+            raise DocumentError(f"{source}: {err}") from None
+        except ValueError as err:  # e.g. an integer of more digits than Python converts
+            raise DocumentError(f"{source}: malformed JSON: {err}") from None
         try:
             return cls.from_dict(data)
         except DocumentError as err:
@@ -294,6 +341,72 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     return path
 
 
+def _is_generated_field(scenario: Scenario, sensors: NDArray[np.float64]) -> bool:
+    """True when the sensors are, bit for bit, the field generated from the scenario's seed."""
+    if sensors.shape != (scenario.field.n_sensors, 2):
+        return False
+    return bool(np.array_equal(generate_field(scenario).sensors, sensors))
+
+
+def _read_format(d: _Reader) -> int:
+    """Check ``format`` and ``version``; return the version."""
+    fmt = d.get("format", str, required=False)
+    if fmt is None:
+        raise DocumentError(f"format: missing (a solution document has format '{FORMAT_NAME}')")
+    if fmt != FORMAT_NAME:
+        raise DocumentError(f"format: expected '{FORMAT_NAME}', got {fmt!r:.60}")
+    version = d.get("version", int, required=False)
+    supported = ", ".join(str(v) for v in SUPPORTED_VERSIONS)
+    if version is None:
+        raise DocumentError(f"version: missing (this milp-uav reads versions {supported})")
+    if version > FORMAT_VERSION:
+        raise DocumentError(
+            f"version: {version} is newer than this milp-uav reads (versions {supported})"
+        )
+    if version not in SUPPORTED_VERSIONS:
+        raise DocumentError(f"version: {version} is not a version of the format ({supported})")
+    return int(version)
+
+
+def _read_field_origin(raw: Any) -> FieldOrigin:
+    f = _Reader(raw, "field")
+    f.only("source", "sha256")
+    source = f.get("source", str)
+    if source not in FIELD_SOURCES:
+        raise DocumentError(f"field.source: expected 'generated' or 'given', got {source!r:.60}")
+    sha = f.get("sha256", str)
+    if len(sha) != 64 or any(ch not in "0123456789abcdef" for ch in sha):
+        raise DocumentError(f"field.sha256: expected 64 lower-case hex digits, got {sha!r:.70}")
+    return FieldOrigin(source, sha)
+
+
+def _read_route(raw: Any, where: str) -> RouteRecord:
+    r = _Reader(raw, where)
+    r.only("uav", "chs", "hover_points", "completion_times_s", "return_time_s", "energy_j")
+    chs = tuple(r.int_list("chs"))
+    points = tuple(
+        r.point(p, f"{where}.hover_points[{k}]") for k, p in enumerate(r.get("hover_points", list))
+    )
+    times = tuple(r.number_list("completion_times_s"))
+    if not (len(points) == len(chs) == len(times)):
+        raise DocumentError(
+            f"{where}: chs, hover_points and completion_times_s must have one "
+            f"entry per stop (got {len(chs)}, {len(points)}, {len(times)})"
+        )
+    return RouteRecord(
+        r.get("uav", int), chs, points, times, r.number("return_time_s"), r.number("energy_j")
+    )
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise DocumentError(f"duplicate key '{key:.60}' in one JSON object")
+        out[key] = value
+    return out
+
+
 class _Reader:
     """Typed access to a JSON object, with errors that name the key."""
 
@@ -313,6 +426,12 @@ class _Reader:
         if not ok:
             raise DocumentError(f"{self._at(key)}: expected {kind.__name__}, got {value!r:.60}")
         return value
+
+    def only(self, *keys: str) -> None:
+        """Refuse keys other than these."""
+        unknown = [k for k in self.data if k not in keys]
+        if unknown:
+            raise DocumentError(f"unknown key '{self._at(str(unknown[0])):.80}'")
 
     def number(self, key: str) -> float:
         return _number(self.data.get(key, _MISSING), self._at(key))

@@ -2,14 +2,28 @@
 
 from __future__ import annotations
 
+import copy
+import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import COLLECT_S, FLY_W, HOVER_W
 
-from milp_uav.check import check_solution, route_timing
-from milp_uav.solution import ClusterHead, RouteRecord, SolutionDocument, Unvisited
+from milp_uav import check
+from milp_uav.check import check_solution, check_trajectories, route_timing
+from milp_uav.field import generate_field
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.scenario import Scenario
+from milp_uav.solution import (
+    ClusterHead,
+    FieldOrigin,
+    RouteRecord,
+    SolutionDocument,
+    Unvisited,
+    field_sha256,
+)
 
 
 def kinds(doc: SolutionDocument) -> set[str]:
@@ -173,3 +187,238 @@ def test_sensors_and_chs_outside_the_area(tiny_document: SolutionDocument) -> No
     heads[2] = ClusterHead(2, 200.0, 1200.0, (4, 5))
     doc = rebuilt(tiny_document, cluster_heads=tuple(heads))
     assert any("CH 2: at (200, 1200) lies outside" in str(v) for v in check_solution(doc))
+
+
+# -- P1.d and P1.e on the time-slotted trajectories -------------------------------------
+
+
+def twin_document(tiny_scenario: Scenario, half_gap_m: float = 40.0) -> SolutionDocument:
+    """Two UAVs fly from the dock (500, 500) to two CHs 300 m east, 2 x half_gap_m apart
+    (at (800, 500 -/+ half_gap_m)), collect above them and fly back; every number by hand."""
+    sensors = np.array(
+        [[800, 500 - half_gap_m], [800, 500 + half_gap_m], [200, 500], [200, 510], [500, 200],
+         [500, 210]], dtype=float,
+    )  # fmt: skip
+    heads = (
+        ClusterHead(0, 800.0, 500.0 - half_gap_m, (0,)),
+        ClusterHead(1, 800.0, 500.0 + half_gap_m, (1,)),
+        ClusterHead(2, 200.0, 505.0, (2, 3)),
+        ClusterHead(3, 500.0, 205.0, (4, 5)),
+    )
+    leg = math.hypot(300.0, half_gap_m) / 30
+    routes = [
+        RouteRecord(
+            uav,
+            (uav,),
+            ((800.0, 500.0 + sign * half_gap_m),),
+            (leg + COLLECT_S,),
+            2 * leg + COLLECT_S,
+            FLY_W * 2 * leg + HOVER_W * COLLECT_S,
+        )
+        for uav, sign in ((0, -1), (1, 1))
+    ]
+    unvisited = (Unvisited(2, "not served"), Unvisited(3, "not served"))
+    return SolutionDocument.build(tiny_scenario, sensors, heads, routes, unvisited)
+
+
+def test_twin_document_is_valid_without_a_safety_distance(tiny_scenario: Scenario) -> None:
+    assert check_solution(twin_document(tiny_scenario)) == []
+
+
+def test_separation_is_part_of_the_check(tiny_scenario: Scenario) -> None:
+    """d_safe = 100 m: the UAVs fly out and back along rays 2 x 40 m apart at 300 m, so at r m
+    from the dock they are 2 r 40 / sqrt(300^2 + 40^2) m apart. Beyond 100 m, r is least at
+    slot 34 going out (102 m) and at slot 210 coming back (30 m/s x (24.376 - 21.0) s)."""
+    doc = with_scenario(twin_document(tiny_scenario), safety_distance_m=100.0)
+    found = check_solution(doc)
+    assert [v.kind for v in found] == ["separation"]
+    assert found[0].where == "UAVs 0 and 1, slot 210"
+    back = 2 * math.hypot(300, 40) / 30 + COLLECT_S
+    r = 30 * (back - 21.0)
+    assert 100 < r < 102
+    assert found[0].quantity == pytest.approx(2 * r * 40 / math.hypot(300, 40))
+    assert found[0].limit == 100.0
+    # CHs 2 x 400 m apart: at 300 m out they are more than 100 m apart once 100 m out
+    far = with_scenario(twin_document(tiny_scenario, half_gap_m=200.0), safety_distance_m=100.0)
+    assert check_solution(far) == []
+
+
+def test_speed_per_slot_is_part_of_the_check(tiny_document: SolutionDocument) -> None:
+    """A scenario whose v_max is below the cruise speed (refused by the scenario's own
+    validation, forced here) breaks P1.e at every flying slot."""
+    uav = copy.copy(tiny_document.scenario.uav)
+    object.__setattr__(uav, "max_speed_mps", 20.0)
+    scenario = copy.copy(tiny_document.scenario)
+    object.__setattr__(scenario, "uav", uav)
+    found = [v for v in check_solution(replace(tiny_document, scenario=scenario))]
+    assert {v.kind for v in found} == {"speed"}
+    assert {v.where.split(",")[0] for v in found} == {"route 0 (UAV 0)", "route 1 (UAV 1)"}
+    assert all(v.quantity == pytest.approx(3.0) and v.limit == pytest.approx(2.0) for v in found)
+
+
+def test_trajectories_in_chunks_equal_all_at_once(
+    tiny_scenario: Scenario, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    doc = with_scenario(twin_document(tiny_scenario), safety_distance_m=100.0)
+    whole = check_trajectories(doc)
+    monkeypatch.setattr(check, "_CHUNK_SAMPLES", 7)
+    assert check_trajectories(doc) == whole
+
+
+def test_an_endless_mission_is_refused_not_sampled(tiny_document: SolutionDocument) -> None:
+    """At 1e-6 m/s the tiny routes last 1e9 s: 1e10 slots are not sampled, and the
+    document is not declared valid."""
+    doc = with_scenario(tiny_document, speed_mps=1e-6, max_speed_mps=1e-6)
+    report = check_trajectories(doc)
+    assert [v.kind for v in report.violations] == ["trajectory"]
+    assert "not checked" in report.violations[0].message
+    assert "trajectory" in kinds(doc)
+
+
+def test_run_exits_1_on_a_separation_violation(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`run` and `check` exit 1 when UAVs come closer than d_safe (issue 13's reproducer)."""
+    from milp_uav.cli import EXIT_VIOLATIONS, main
+
+    out = tmp_path / "out.json"
+    sets = ["--set", "uav.safety_distance_m=1000", "--set", "field.n_sensors=300"]
+    assert main(["run", *sets, "--json", str(out)]) == EXIT_VIOLATIONS
+    assert "[separation]" in capsys.readouterr().out
+    assert main(["check", str(out)]) == EXIT_VIOLATIONS
+    assert "(P1.d)" in capsys.readouterr().out
+
+
+# -- the routing stage ----------------------------------------------------------------
+
+
+def routed(doc: SolutionDocument, status: SolutionStatus, **parts: object) -> SolutionDocument:
+    termination = Termination.OPTIMAL if status is SolutionStatus.OPTIMAL else Termination.COMPLETED
+    info = SolveInfo("test", termination, status)
+    return replace(rebuilt(doc, **parts), solver={"routing": info})
+
+
+def test_a_routing_stage_without_routes_is_rejected(tiny_document: SolutionDocument) -> None:
+    """Routes and unvisited list deleted, the routing stage kept: rejected."""
+    gone = routed(tiny_document, SolutionStatus.FEASIBLE, routes=(), unvisited=())
+    messages = [str(v) for v in check_solution(gone)]
+    assert any("3 CHs neither visited nor listed as unvisited: 0, 1, 2" in m for m in messages)
+    assert any("claims a solution but holds no routes" in m for m in messages)
+    listed = tuple(Unvisited(c, "deadline: cannot be reached in time") for c in (0, 1, 2))
+    excuses = routed(tiny_document, SolutionStatus.FEASIBLE, routes=(), unvisited=listed)
+    assert [v.kind for v in check_solution(excuses)] == ["stage"]
+
+
+def test_no_routes_is_right_when_no_ch_can_be_served(tiny_document: SolutionDocument) -> None:
+    """With a 5 s deadline no CH 300 m away (10 s of flight) can be served: no routes is valid."""
+    listed = tuple(Unvisited(c, "deadline: cannot be reached in time") for c in (0, 1, 2))
+    doc = routed(
+        with_scenario(tiny_document, deadline_s=5.0),
+        SolutionStatus.FEASIBLE,
+        routes=(),
+        unvisited=listed,
+    )
+    assert check_solution(doc) == []
+
+
+def test_a_stage_without_a_solution_holds_no_routes(tiny_document: SolutionDocument) -> None:
+    doc = routed(tiny_document, SolutionStatus.NONE)
+    assert [str(v) for v in check_solution(doc)] == [
+        "[stage] solver.routing (test: completed, none): holds no solution, "
+        "yet the document has 2 routes"
+    ]
+
+
+def test_a_claimed_optimum_serves_every_ch_a_spare_uav_could(
+    tiny_document: SolutionDocument,
+) -> None:
+    """CH 2 is left out while a second UAV could serve it alone: not an optimum of P4
+    (most CHs first); a heuristic's feasible result may leave it, and so may an optimum
+    under a fleet limit of 1."""
+    left = (Unvisited(2, "not served"),)
+    one_route = (tiny_document.routes[0],)
+    optimum = routed(tiny_document, SolutionStatus.OPTIMAL, routes=one_route, unvisited=left)
+    assert [v.kind for v in check_solution(optimum)] == ["stage"]
+    heuristic = routed(tiny_document, SolutionStatus.FEASIBLE, routes=one_route, unvisited=left)
+    assert check_solution(heuristic) == []
+    assert check_solution(with_scenario(optimum, max_uavs=1)) == []
+
+
+# -- the field ------------------------------------------------------------------------
+
+
+@pytest.fixture()
+def generated_document(tiny_scenario: Scenario) -> SolutionDocument:
+    """The tiny scenario's generated field, each sensor its own CH (no routing)."""
+    sensors = generate_field(tiny_scenario).sensors
+    heads = [ClusterHead(i, float(x), float(y), (i,)) for i, (x, y) in enumerate(sensors)]
+    return SolutionDocument.build(tiny_scenario, sensors, heads)
+
+
+def test_a_generated_field_says_so_and_is_regenerated(
+    generated_document: SolutionDocument,
+) -> None:
+    assert generated_document.origin.source == "generated"
+    assert check_solution(generated_document) == []
+    moved = generated_document.sensors.copy()
+    moved[3, 0] = np.nextafter(moved[3, 0], 0.0)  # one ulp
+    messages = [str(v) for v in check_solution(replace(generated_document, sensors=moved))]
+    assert any("do not have the recorded hash" in m for m in messages)
+    assert any("1 sensors differ from the field generated from seed 1" in m for m in messages)
+
+
+def test_a_substituted_field_is_caught_even_with_its_hash(
+    generated_document: SolutionDocument,
+) -> None:
+    """Another seed's field, hash updated to match: the regeneration still tells."""
+    other = generate_field(generated_document.scenario.replace(seed=2)).sensors
+    heads = [ClusterHead(i, float(x), float(y), (i,)) for i, (x, y) in enumerate(other)]
+    forged = replace(
+        generated_document,
+        sensors=other,
+        cluster_heads=tuple(heads),
+        field_origin=FieldOrigin("generated", field_sha256(other, generated_document.dock)),
+    )
+    messages = [str(v) for v in check_solution(forged)]
+    assert any("6 sensors differ from the field generated from seed 1" in m for m in messages)
+
+
+def test_a_given_field_carries_a_hash_that_is_verified(tiny_document: SolutionDocument) -> None:
+    assert tiny_document.origin.source == "given"
+    assert tiny_document.origin.sha256 == field_sha256(tiny_document.sensors, tiny_document.dock)
+    moved = tiny_document.sensors.copy()
+    moved[4] = [210.0, 450.0]  # still within range of its CH
+    assert [v.where for v in check_solution(replace(tiny_document, sensors=moved))] == [
+        "field.sha256"
+    ]
+
+
+def test_the_dock_must_be_the_scenarios_exactly(tiny_document: SolutionDocument) -> None:
+    doc = replace(tiny_document, dock=(500.0, 500.0 + 1e-7))
+    assert {v.where for v in check_solution(doc) if v.kind == "field"} == {"dock", "field.sha256"}
+
+
+# -- hand edits -----------------------------------------------------------------------
+
+
+def test_a_phantom_ch_without_members_is_rejected(tiny_document: SolutionDocument) -> None:
+    """A CH with no sensors, visited to inflate the CHs visited and the data collected."""
+    phantom = ClusterHead(3, 500.0, 200.0, ())
+    trip = RouteRecord(
+        2, (3,), ((500.0, 200.0),), (10 + COLLECT_S,), 20 + COLLECT_S,
+        FLY_W * 20 + HOVER_W * COLLECT_S,
+    )  # fmt: skip
+    doc = rebuilt(
+        tiny_document,
+        cluster_heads=(*tiny_document.cluster_heads, phantom),
+        routes=(*tiny_document.routes, trip),
+    )
+    assert [str(v) for v in check_solution(doc)] == ["[cluster] CH 3: has no member sensors"]
+
+
+def test_hostile_numbers_do_not_crash_the_checker(tiny_document: SolutionDocument) -> None:
+    """A hover point 1e300 m away: infinite upload time, reported as violations."""
+    r1 = tiny_document.routes[1]
+    far = replace(r1, hover_points=((1e300, 1e300),))
+    doc = replace(tiny_document, routes=(tiny_document.routes[0], far))
+    assert {"hover", "deadline", "trajectory"} <= kinds(doc)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from milp_uav.errors import DocumentError
@@ -90,3 +92,102 @@ def test_structural_errors_name_the_key(tiny_document: SolutionDocument, edit, m
 def test_unvisited_records_survive(tiny_document: SolutionDocument) -> None:
     doc = replace(tiny_document, unvisited=(Unvisited(7, "deadline"),))
     assert SolutionDocument.from_json(doc.to_json()).unvisited == (Unvisited(7, "deadline"),)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d.pop("format"), "format: missing"),
+        (lambda d: d.update(format=None), "format: expected str"),
+        (lambda d: d.pop("version"), "version: missing"),
+        (lambda d: d.update(version=0), "version: 0 is not a version of the format"),
+        (lambda d: d.update(version=-1), "version: -1 is not a version of the format"),
+        (lambda d: d.update(version=3), "version: 3 is newer than this milp-uav reads"),
+        (lambda d: d.update(version="2"), "version: expected int"),
+        (lambda d: d.update(version=True), "version: expected int"),
+        (lambda d: d.pop("field"), "missing key 'field'"),
+        (lambda d: d["field"].update(source="drawn"), "field.source: expected 'generated'"),
+        (lambda d: d["field"].update(sha256="abc"), "field.sha256: expected 64 lower-case hex"),
+        (lambda d: d.update(rotues=[]), "unknown key 'rotues'"),
+        (lambda d: d["routes"][0].update(energy=1.0), "unknown key 'routes\\[0\\].energy'"),
+        (lambda d: d["totals"].update(uavs=1), "unknown key 'totals.uavs'"),
+        (lambda d: d["totals"].update(energy_j=math.nan), "totals.energy_j: must be finite"),
+        (
+            lambda d: d["solver"]["routing"].update(gap=math.nan),
+            "solver.routing.gap: must be a finite number or null",
+        ),
+    ],
+)
+def test_format_version_and_keys_are_checked(
+    tiny_document: SolutionDocument, edit, message
+) -> None:  # type: ignore[no-untyped-def]
+    """Each error is one line naming the key."""
+    info = SolveInfo("test", Termination.COMPLETED, SolutionStatus.FEASIBLE)
+    data = replace(tiny_document, solver={"routing": info}).to_dict()
+    edit(data)
+    with pytest.raises(DocumentError, match=message) as caught:
+        SolutionDocument.from_json(json.dumps(data), source="doc.json")
+    assert str(caught.value).startswith("doc.json: ") and "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('{"format": "milp-uav-solution", "format": "x"}', "duplicate key 'format'"),
+        ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
+        ('{"version": ' + "9" * 5000 + "}", "malformed JSON"),
+    ],
+)
+def test_hostile_json_is_a_one_line_error(text: str, message: str) -> None:
+    with pytest.raises(DocumentError, match=message):
+        SolutionDocument.from_json(text, source="doc.json")
+
+
+def test_a_version_1_document_is_read_as_a_generated_field(
+    tiny_document: SolutionDocument,
+) -> None:
+    """Version 1 had no field record; its fields were all generated, and are checked so."""
+    from milp_uav.check import check_solution
+
+    data = tiny_document.to_dict()
+    data["version"] = 1
+    del data["field"]
+    old = SolutionDocument.from_json(json.dumps(data))
+    assert old.origin.source == "generated"
+    # the tiny field is hand-made, so as a version-1 document it fails the regeneration
+    assert any("differ from the field generated" in str(v) for v in check_solution(old))
+
+
+def test_the_field_record_round_trips(tiny_document: SolutionDocument) -> None:
+    back = SolutionDocument.from_json(tiny_document.to_json())
+    assert back.origin == tiny_document.origin
+    assert tiny_document.to_dict()["field"] == {
+        "source": "given",
+        "sha256": tiny_document.origin.sha256,
+    }
+
+
+def test_the_field_hash_covers_every_coordinate_and_the_dock(
+    tiny_document: SolutionDocument,
+) -> None:
+    from milp_uav.solution import field_sha256
+
+    base = field_sha256(tiny_document.sensors, tiny_document.dock)
+    for i in range(tiny_document.sensors.size):
+        moved = tiny_document.sensors.copy().reshape(-1)
+        moved[i] = np.nextafter(moved[i], np.inf)
+        assert field_sha256(moved.reshape(-1, 2), tiny_document.dock) != base
+    assert field_sha256(tiny_document.sensors, (500.0, 500.0000001)) != base
+    assert field_sha256(tiny_document.sensors[::-1], tiny_document.dock) != base
+
+
+@pytest.mark.solver
+def test_the_pipeline_records_a_generated_field() -> None:
+    from milp_uav.check import check_solution
+    from milp_uav.pipeline import run_pipeline
+    from milp_uav.scenario import Scenario
+
+    sc = Scenario().replace(n_sensors=60, width_m=1500.0, height_m=1500.0, capacity=20, seed=3)
+    doc = run_pipeline(sc, "algo1", "greedy").document
+    assert doc.origin.source == "generated"
+    assert check_solution(SolutionDocument.from_json(doc.to_json())) == []
