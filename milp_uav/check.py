@@ -40,7 +40,7 @@ import numpy as np
 
 from milp_uav import check_physics as phys
 from milp_uav.field import generate_field
-from milp_uav.result import SolutionStatus, Termination
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.solution import RouteRecord, SolutionDocument, field_sha256
 
 # Relative and absolute tolerances when comparing a reported number with the recomputed one.
@@ -164,7 +164,7 @@ def check_solution(doc: SolutionDocument) -> list[Violation]:
     out += _check_field(doc)
     out += _check_clustering(doc)
     out += _check_routes(doc, timings)
-    out += _check_routing_stage(doc)
+    out += _check_routing_stage(doc, timings)
     out += _check_totals(doc, timings)
     out += check_trajectories(doc, timings).violations
     return out
@@ -448,12 +448,19 @@ def _misreport(where: str, what: str, reported: float, recomputed: float, unit: 
 # -- the routing stage and the unvisited CHs ------------------------------------------
 
 
-def _check_routing_stage(doc: SolutionDocument) -> list[Violation]:
+def _check_routing_stage(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> list[Violation]:
     """Every CH visited or listed as unvisited; the routing stage's claims against its routes."""
     info = doc.solver.get("routing")
     ran = info is not None and info.termination is not Termination.NOT_RUN
     if not (ran or doc.routes or doc.unvisited):
         return []  # a clustering-only document
+    out = _check_unvisited(doc)
+    if info is not None and ran:
+        out += _check_stage_claims(doc, info, timings)
+    return out
+
+
+def _check_unvisited(doc: SolutionDocument) -> list[Violation]:
     out = []
     ch_ids = {c.id for c in doc.cluster_heads}
     visited = {c for r in doc.routes for c in r.chs}
@@ -481,8 +488,17 @@ def _check_routing_stage(doc: SolutionDocument) -> list[Violation]:
                 0.0,
             )
         )
-    if info is None or not ran:
-        return out
+    return out
+
+
+def _check_stage_claims(
+    doc: SolutionDocument, info: SolveInfo, timings: dict[int, RouteTiming]
+) -> list[Violation]:
+    """What the routing stage claims (a solution, none, an optimum, its objective and bound)
+    against the routes the document holds."""
+    out = []
+    ch_ids = {c.id for c in doc.cluster_heads}
+    visited = {c for r in doc.routes for c in r.chs}
     stage = f"solver.routing ({info.method}: {info.termination.value}, {info.status.value})"
     flying = [r for r in doc.routes if r.chs]
     if not info.has_solution and flying:
@@ -513,6 +529,32 @@ def _check_routing_stage(doc: SolutionDocument) -> list[Violation]:
                     stage,
                     "claims an optimum, but a spare UAV could serve these unvisited CHs on "
                     f"their own (P4 serves the most CHs first): {_shown(left)}",
+                )
+            )
+    # With hover points above the CHs the router's routes are the document's, and its
+    # objective (the energy level of P4) is their energy; a lower bound cannot exceed it.
+    if doc.scenario.uav.hover_radius_m == 0 and info.has_solution and len(timings) == len(flying):
+        energy = math.fsum(t.energy_j for t in timings.values())
+        if info.objective is not None and not _close(info.objective, energy):
+            out.append(
+                Violation(
+                    "stage",
+                    stage,
+                    f"objective {info.objective!r} J, the routes' recomputed energy is "
+                    f"{energy!r} J",
+                    info.objective,
+                    energy,
+                )
+            )
+        if info.best_bound is not None and _above(info.best_bound, energy):
+            out.append(
+                Violation(
+                    "stage",
+                    stage,
+                    f"lower bound {info.best_bound!r} J exceeds the energy of its own routes, "
+                    f"{energy!r} J",
+                    info.best_bound,
+                    energy,
                 )
             )
     return out

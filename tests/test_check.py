@@ -422,3 +422,22 @@ def test_hostile_numbers_do_not_crash_the_checker(tiny_document: SolutionDocumen
     far = replace(r1, hover_points=((1e300, 1e300),))
     doc = replace(tiny_document, routes=(tiny_document.routes[0], far))
     assert {"hover", "deadline", "trajectory"} <= kinds(doc)
+
+
+def test_the_stage_objective_and_bound_against_the_routes(tiny_document: SolutionDocument) -> None:
+    """Hover points above the CHs: the routing objective is the routes' energy, and a lower
+    bound cannot exceed it."""
+    energy = FLY_W * (40 + 10 * math.sqrt(2)) + HOVER_W * 3 * COLLECT_S
+
+    def claiming(objective: float, bound: float | None) -> SolutionDocument:
+        info = SolveInfo("test", Termination.TIME_LIMIT, SolutionStatus.FEASIBLE, objective, bound)
+        return replace(tiny_document, solver={"routing": info})
+
+    assert check_solution(claiming(energy, energy * 0.9)) == []
+    assert [v.quantity for v in check_solution(claiming(energy * 0.8, None))] == [
+        pytest.approx(energy * 0.8)
+    ]
+    found = check_solution(claiming(energy, energy * 1.01))
+    assert [v.kind for v in found] == ["stage"] and "lower bound" in found[0].message
+    ranged = with_scenario(claiming(energy * 0.8, energy * 1.01), hover_radius_m=50.0)
+    assert check_solution(ranged) == []  # the router's record is for its own hover points
