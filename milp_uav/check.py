@@ -51,7 +51,7 @@ POSITION_TOL_M = 1e-6
 # The trajectory check samples every slot; beyond these sizes it refuses (and says so)
 # rather than run for hours: slots of the longest mission, and UAV pairs x slots.
 MAX_TRAJECTORY_SLOTS = 10_000_000
-MAX_TRAJECTORY_PAIR_SLOTS = 2_000_000_000
+MAX_TRAJECTORY_PAIR_SLOTS = 1_000_000_000
 _CHUNK_SAMPLES = 2_000_000  # UAVs x slots held in memory at once
 # How many offenders a violation lists, at most.
 _SHOWN = 20
@@ -497,7 +497,8 @@ def _check_stage_claims(
     """What the routing stage claims (a solution, none, an optimum, its objective and bound)
     against the routes the document holds."""
     out = []
-    ch_ids = {c.id for c in doc.cluster_heads}
+    positions = _ch_positions(doc)
+    ch_ids = set(positions)
     visited = {c for r in doc.routes for c in r.chs}
     stage = f"solver.routing ({info.method}: {info.termination.value}, {info.status.value})"
     flying = [r for r in doc.routes if r.chs]
@@ -508,7 +509,7 @@ def _check_stage_claims(
             )
         )
     if info.has_solution and not flying and ch_ids:
-        servable = [c for c in sorted(ch_ids) if _servable_alone(doc, c)]
+        servable = [c for c in sorted(ch_ids) if _servable_alone(doc, positions[c])]
         if servable:
             out.append(
                 Violation(
@@ -521,7 +522,7 @@ def _check_stage_claims(
     limit = doc.scenario.mission.max_uavs
     spare = limit is None or len(flying) < limit
     if info.status is SolutionStatus.OPTIMAL and spare and doc.scenario.uav.hover_radius_m == 0:
-        left = sorted(c for c in ch_ids - visited if _servable_alone(doc, c))
+        left = sorted(c for c in ch_ids - visited if _servable_alone(doc, positions[c]))
         if left:
             out.append(
                 Violation(
@@ -560,10 +561,9 @@ def _check_stage_claims(
     return out
 
 
-def _servable_alone(doc: SolutionDocument, ch_id: int) -> bool:
-    """Whether a UAV can fly dock -> above the CH -> dock within every limit, with margin."""
+def _servable_alone(doc: SolutionDocument, ch: tuple[float, float]) -> bool:
+    """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin."""
     sc = doc.scenario
-    ch = _ch_positions(doc)[ch_id]
     leg = phys.flight_time_s(_distance(doc.dock, ch), sc.uav.speed_mps)
     collect = phys.collection_time_s(0.0, sc)
     energy = phys.energy_j(phys.propulsion_power_w(sc.uav.speed_mps, sc.rotor), 2 * leg)
@@ -739,7 +739,8 @@ class _TrajectorySampler:
             offset = first - 1
         else:
             paths_with_last, offset = paths, first
-        steps = np.linalg.norm(np.diff(paths_with_last, axis=1), axis=2)  # (U, T')
+        moves = np.diff(paths_with_last, axis=1)
+        steps = np.hypot(moves[..., 0], moves[..., 1])  # (U, T')
         if steps.shape[1]:
             k = np.argmax(steps, axis=1)
             best = steps[np.arange(len(self.routes)), k]
@@ -748,13 +749,14 @@ class _TrajectorySampler:
             self.max_step_slot[better] = k[better] + offset
         self.last = paths[:, -1, :]
         dock = np.asarray(self.doc.dock, dtype=float)
-        away = np.linalg.norm(paths - dock, axis=2) > max(self.d_safe, POSITION_TOL_M)  # (U, T)
+        x, y = paths[..., 0], paths[..., 1]
+        away = np.hypot(x - dock[0], y - dock[1]) > max(self.d_safe, POSITION_TOL_M)  # (U, T)
         for a in range(len(self.routes) - 1):
-            both = away[a] & away[a + 1 :]  # (U - a - 1, T)
-            gaps = np.linalg.norm(paths[a + 1 :] - paths[a], axis=2)
-            gaps = np.where(both, gaps, np.inf)
+            dx, dy = x[a + 1 :] - x[a], y[a + 1 :] - y[a]
+            gaps = dx * dx + dy * dy  # squared, (U - a - 1, T); the root of the least only
+            gaps[~(away[a] & away[a + 1 :])] = np.inf
             k = np.argmin(gaps, axis=1)
-            least = gaps[np.arange(gaps.shape[0]), k]
+            least = np.sqrt(gaps[np.arange(gaps.shape[0]), k])
             row = self.min_gap[a, a + 1 :]
             better = least < row
             row[better] = least[better]
