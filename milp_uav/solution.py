@@ -35,6 +35,7 @@ FORMAT_VERSION = 2
 # the scenario's seed, so it is read as such (and checked against the regeneration).
 SUPPORTED_VERSIONS = (1, 2)
 FIELD_SOURCES = ("generated", "given")
+STAGES = ("field", "clustering", "routing")
 
 
 def field_sha256(sensors: NDArray[np.float64], dock: tuple[float, float]) -> str:
@@ -266,10 +267,13 @@ class SolutionDocument:
             t.get("chs_visited", int),
             t.number("data_collected_bits"),
         )
-        solver = {
-            str(stage): SolveInfo.from_dict(info, f"solver.{stage}")
-            for stage, info in (d.get("solver", dict, required=False) or {}).items()
-        }
+        solver = {}
+        for stage, info in (d.get("solver", dict, required=False) or {}).items():
+            if stage not in STAGES:  # a misspelt stage would escape the checks on its claims
+                raise DocumentError(
+                    f"solver.{stage:.60}: unknown stage (the stages are {', '.join(STAGES)})"
+                )
+            solver[stage] = SolveInfo.from_dict(info, f"solver.{stage}")
         notes = tuple(str(n) for n in d.get("notes", list, required=False) or [])
         if version == 1 and "field" not in d.data:
             origin = FieldOrigin("generated", field_sha256(sensors, dock))

@@ -111,6 +111,10 @@ def test_unvisited_records_survive(tiny_document: SolutionDocument) -> None:
         (lambda d: d.update(rotues=[]), "unknown key 'rotues'"),
         (lambda d: d["routes"][0].update(energy=1.0), "unknown key 'routes\\[0\\].energy'"),
         (lambda d: d["totals"].update(uavs=1), "unknown key 'totals.uavs'"),
+        (
+            lambda d: d["solver"].update(routnig=d["solver"].pop("routing")),
+            "solver.routnig: unknown stage",
+        ),
         (lambda d: d["totals"].update(energy_j=math.nan), "totals.energy_j: must be finite"),
         (
             lambda d: d["solver"]["routing"].update(gap=math.nan),
