@@ -535,7 +535,7 @@ def _check_stage_claims(
     # With hover points above the CHs the router's routes are the document's, and its
     # objective (the energy level of P4) is their energy; a lower bound cannot exceed it.
     if doc.scenario.uav.hover_radius_m == 0 and info.has_solution and len(timings) == len(flying):
-        energy = math.fsum(t.energy_j for t in timings.values())
+        energy = sum(t.energy_j for t in timings.values())
         if info.objective is not None and not _close(info.objective, energy):
             out.append(
                 Violation(
@@ -582,7 +582,7 @@ def _servable_alone(doc: SolutionDocument, ch: tuple[float, float]) -> bool:
 def _check_totals(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> list[Violation]:
     out = []
     flying = [r for r in doc.routes if r.chs]
-    energy = math.fsum(t.energy_j for t in timings.values())
+    energy = sum(t.energy_j for t in timings.values())
     visited = sum(len(r.chs) for r in flying)
     t = doc.totals
     if len(timings) == len(flying) and not _close(t.energy_j, energy):
@@ -685,8 +685,9 @@ def check_trajectories(
     limit = sc.uav.max_speed_mps * delta
     d_safe = sc.uav.safety_distance_m
     routes = sorted(timings)
-    end = max((timings[i].return_time_s for i in routes), default=0.0)
-    slots_f = end / delta + 1 if math.isfinite(end) else math.inf
+    ends = [timings[i].return_time_s for i in routes]
+    end = max(ends, default=0.0)
+    slots_f = end / delta + 1 if all(math.isfinite(e) for e in ends) else math.inf
     if not routes:
         return TrajectoryReport(1, 0.0, limit, None, d_safe, ())
     if slots_f > MAX_TRAJECTORY_SLOTS or slots_f * len(routes) ** 2 > MAX_TRAJECTORY_PAIR_SLOTS:

@@ -47,8 +47,11 @@ def los_probability(theta_deg: float, a: float, b: float) -> float:
 
 def free_space_loss_db(slant_m: float, radio: RadioParams) -> float:
     """20 log(4 pi f_c / V) + 20 log(d), the part of eq. 5 before beta_m, dB."""
+    # a sum of logarithms of positive numbers: no product to overflow or underflow
     return 20.0 * (
-        math.log10(4.0 * math.pi * radio.carrier_frequency_hz * slant_m)
+        math.log10(4.0 * math.pi)
+        + math.log10(radio.carrier_frequency_hz)
+        + math.log10(slant_m)
         - math.log10(radio.speed_of_light_mps)
     )
 
@@ -71,7 +74,15 @@ def rate_bps(horizontal_offset_m: float, altitude_m: float, radio: RadioParams) 
 
 def ch_bits(data: DataParams) -> float:
     """Data volume of one CH, Q_c S_p, in bits (S_p in KByte times bits per KByte)."""
-    return float(data.packets_per_ch) * data.packet_size_kbyte * data.bits_per_kbyte
+    return _real(data.packets_per_ch) * data.packet_size_kbyte * _real(data.bits_per_kbyte)
+
+
+def _real(n: int) -> float:
+    """An integer as a float; infinity beyond the float range (instead of an exception)."""
+    try:
+        return float(n)
+    except OverflowError:
+        return math.inf
 
 
 def _whole_slots(amount: float) -> float:
@@ -80,12 +91,12 @@ def _whole_slots(amount: float) -> float:
 
 def collection_slots(rate: float, data: DataParams) -> float:
     """Slots to upload one CH's Q_c packets at rate R (eqs. 9-10), in the scenario's reading."""
-    if not rate > 0.0:
+    per_slot = rate * data.slot_s  # bits uploaded per slot
+    if not per_slot > 0.0:
         return math.inf
-    packet_bits = data.packet_size_kbyte * data.bits_per_kbyte
-    per_slot = rate * data.slot_s
+    packet_bits = data.packet_size_kbyte * _real(data.bits_per_kbyte)
     if data.collection_time_model == "per-packet":
-        return data.packets_per_ch * _whole_slots(packet_bits / per_slot)
+        return _real(data.packets_per_ch) * _whole_slots(packet_bits / per_slot)
     return _whole_slots(ch_bits(data) / per_slot)
 
 
@@ -106,12 +117,15 @@ def propulsion_power_w(speed_mps: float, rotor: RotorParams) -> float:
     zeta_I (sqrt(1 + v^4 / (4 v0^4)) - v^2 / (2 v0^2))^(1/2) + zeta_B (1 + 3 v^2 / U_tip^2)
     + d0 psi r A v^3 / 2.
     """
+    # ratios first, then products (which may reach infinity, but never raise)
     v = speed_mps
-    w = v * v / (2.0 * rotor.mean_induced_velocity_mps**2)  # v^2 / (2 v0^2)
+    r0 = v / rotor.mean_induced_velocity_mps
+    w = r0 * r0 / 2.0  # v^2 / (2 v0^2)
     # sqrt(sqrt(1 + w^2) - w) loses its digits to cancellation at high speed; with
     # w = sinh(u), sqrt(1 + w^2) - w = cosh(u) - sinh(u) = exp(-u), exactly and stably
     induced = rotor.induced_power_w * math.exp(-0.5 * math.asinh(w))
-    blade = rotor.blade_profile_power_w * (1.0 + 3.0 * v * v / rotor.tip_speed_mps**2)
+    r_tip = v / rotor.tip_speed_mps
+    blade = rotor.blade_profile_power_w * (1.0 + 3.0 * r_tip * r_tip)
     parasite = (
         rotor.fuselage_drag_ratio
         * rotor.air_density_kgpm3

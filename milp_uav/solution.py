@@ -239,6 +239,8 @@ class SolutionDocument:
             scenario = Scenario.from_dict(d.get("scenario", dict))
         except ScenarioError as err:
             raise DocumentError(f"scenario: {err}") from None
+        except (OverflowError, ValueError) as err:  # e.g. an integer beyond the float range
+            raise DocumentError(f"scenario: a value out of range: {err}") from None
         sensors = np.array(
             [d.point(p, f"sensors[{i}]") for i, p in enumerate(d.get("sensors", list))]
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -10,9 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import COLLECT_S, FLY_W, HOVER_W
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from milp_uav import check
 from milp_uav.check import check_solution, check_trajectories, route_timing
+from milp_uav.errors import DocumentError
 from milp_uav.field import generate_field
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
@@ -441,3 +445,39 @@ def test_the_stage_objective_and_bound_against_the_routes(tiny_document: Solutio
     assert [v.kind for v in found] == ["stage"] and "lower bound" in found[0].message
     ranged = with_scenario(claiming(energy * 0.8, energy * 1.01), hover_radius_m=50.0)
     assert check_solution(ranged) == []  # the router's record is for its own hover points
+
+
+EXTREMES = [5e-324, 1e-300, 1e-9, 0.0, 1.0, 1e9, 1e300, 1.7e308, 10**400]
+NUMERIC_KEYS = [
+    (group, key)
+    for group, values in Scenario().to_dict().items()
+    if isinstance(values, dict)
+    for key, value in values.items()
+    if isinstance(value, int | float) and not isinstance(value, bool)
+]
+
+
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    edits=st.lists(
+        st.tuples(st.sampled_from(NUMERIC_KEYS), st.sampled_from(EXTREMES)), min_size=1, max_size=3
+    ),
+    hover=st.sampled_from([None, (1e300, 1e300), (-1e300, 5.0), (500.0, 500.0)]),
+)
+def test_the_checker_never_raises_on_a_readable_document(
+    tiny_document: SolutionDocument, edits: list[tuple[tuple[str, str], float]], hover: object
+) -> None:
+    """Extreme scenario values and hover points: a one-line reading error, or a list of
+    violations; never an exception from the checker."""
+    data = tiny_document.to_dict()
+    for (group, key), value in edits:
+        data["scenario"][group][key] = value
+    if hover is not None:
+        data["routes"][1]["hover_points"][0] = list(hover)  # type: ignore[call-overload]
+    try:
+        doc = SolutionDocument.from_json(json.dumps(data))
+    except DocumentError:
+        return
+    assert isinstance(check_solution(doc), list)
