@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from lp_files import read_model_file
 
 from milp_uav.cli import main
 from milp_uav.models.p2_assignment import build_p2_model
@@ -24,20 +25,37 @@ def tiny_instance() -> ClusteringInstance:
     return ClusteringInstance(points, np.ones(3), sites, 2.0, pairs, cost, name="tiny")
 
 
-def normalised(text: str) -> list[str]:
-    return [
-        " ".join(line.split())
-        for line in text.splitlines()
-        if line.strip() and not line.startswith("\\")
-    ]
-
-
+@pytest.mark.solver
 def test_lp_baseline_of_a_tiny_p2_model(tmp_path: Path) -> None:
-    """The exact rows of the strong model with cover rows; regenerate only on purpose."""
+    """The exact rows of the strong model with cover rows; regenerate only on purpose.
+
+    Models are compared, not text: the file and the baseline are read back by HiGHS, so a
+    new layout of HiGHS's LP writer passes and a changed name, bound or coefficient fails.
+    """
     model = build_p2_model(tiny_instance(), linking="strong", cover_rows=True, objective="count")
     path = export_model(model, tmp_path / "p2_tiny.lp")
-    baseline = BASELINES / "p2_tiny.lp"
-    assert normalised(path.read_text()) == normalised(baseline.read_text())
+    baseline = read_model_file(BASELINES / "p2_tiny.lp")
+    assert baseline.differences(read_model_file(path)) == []
+    assert len(baseline.rows) == 13 and len(baseline.columns) == 6  # the baseline was read
+
+
+@pytest.mark.solver
+def test_the_lp_comparison_ignores_layout_and_sees_the_model(tmp_path: Path) -> None:
+    """Another writer's layout of the same model is the same; one changed number is not."""
+    text = (BASELINES / "p2_tiny.lp").read_text()
+    # the same model as another writer may lay it out: one term per line, terms reordered,
+    # no empty sections, other spacing
+    relaid = text.replace(
+        " +1 assign(1_0) +1 assign(1_1) = +1", "\n  +1 assign(1_1)\n  + assign(1_0) = 1"
+    )
+    relaid = relaid.replace("gen\nsemi\n", "").replace(" <= +0", " <= 0")
+    assert relaid != text
+    (tmp_path / "relaid.lp").write_text(relaid)
+    (tmp_path / "changed.lp").write_text(text.replace("-2 open_site(1)", "-3 open_site(1)"))
+    baseline = read_model_file(BASELINES / "p2_tiny.lp")
+    assert baseline.differences(read_model_file(tmp_path / "relaid.lp")) == []
+    [difference] = baseline.differences(read_model_file(tmp_path / "changed.lp"))
+    assert difference.startswith("row capacity(1):")
 
 
 @pytest.mark.solver
