@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.problems.clustering import Clustering
+from milp_uav.quiet_imports import import_cvxpy
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 
@@ -39,7 +40,7 @@ def relocate_socp(
     area: tuple[float, float],
 ) -> NDArray[np.float64]:
     """Exact relocation: per CH, the point nearest the dock within all members' discs."""
-    import cvxpy as cp
+    cp = import_cvxpy()
 
     k = clustering.n_chs
     q = cp.Variable((k, 2))
@@ -82,7 +83,7 @@ def project_onto_discs(
     inside = 0 <= target[0] <= area[0] and 0 <= target[1] <= area[1]
     if inside and np.all(np.linalg.norm(members - target, axis=1) <= range_m):
         return target
-    import cvxpy as cp
+    cp = import_cvxpy()
 
     q = cp.Variable(2)
     cons = [

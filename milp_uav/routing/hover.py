@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 
 from milp_uav.physics.collection import collection_time_s
 from milp_uav.physics.energy import hover_power_w, propulsion_power_w
+from milp_uav.quiet_imports import import_cvxpy
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.scenario import Scenario
 
@@ -96,7 +97,7 @@ class _RouteSocp:
     """
 
     def __init__(self, scenario: Scenario, chs: NDArray[np.float64]) -> None:
-        import cvxpy as cp
+        cp = import_cvxpy()
 
         k = len(chs)
         dock = np.asarray(scenario.field.dock, dtype=float)
@@ -125,7 +126,7 @@ class _RouteSocp:
     def solve(
         self, radii: NDArray[np.float64], collect: NDArray[np.float64]
     ) -> NDArray[np.float64] | None:
-        import cvxpy as cp
+        cp = import_cvxpy()
 
         self.radii.value = radii
         self.collect.value = collect

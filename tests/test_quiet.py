@@ -1,0 +1,192 @@
+"""Every sub-command prints only what milp-uav says: no dependency's log, banner or warning.
+
+Each command runs as a user runs it, in a fresh process with Python's default warning
+filters, plus one: deprecation warnings raised at milp-uav's own calls are shown (they
+are hidden by default, and become errors or changed behaviour in a later release of the
+dependency). Then stderr must be empty and stdout free of what Pyomo, HiGHS, OR-Tools,
+PyVRP, cvxpy/Clarabel, Dask or matplotlib print when they are let through.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.solver
+
+# milp-uav's main() in a fresh interpreter, showing deprecations raised at its own calls
+DRIVER = """
+import sys, warnings
+for kind in (DeprecationWarning, PendingDeprecationWarning):
+    warnings.filterwarnings("always", category=kind, module=r"milp_uav(\\.|$)")
+from milp_uav.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+# what the dependencies print when they speak: Pyomo's logger ("WARNING: DEPRECATED: ..."),
+# HiGHS's banner and log, OR-Tools' (absl/glog) log lines, cvxpy's logger, PyVRP's display,
+# Python warnings and tracebacks
+NOISE = re.compile(
+    r"warning|deprecat|traceback|running highs|copyright|coefficient ranges|presolv"
+    r"|solving (mip|lp)|objective function|^[IWEF]\d{4} |absl::|search progress"
+    r"|\(cvxpy\)|pyvrp v?\d|solving an instance",
+    re.IGNORECASE | re.MULTILINE,
+)
+
+TINY = [
+    *("--set", "n_sensors=60", "--set", "width_m=1000", "--set", "height_m=1000"),
+    *("--set", "capacity=15", "--set", "range_m=300"),
+]
+SMALL = [*("--set", "n_sensors=150", "--set", "width_m=2000", "--set", "height_m=2000")]
+SMALL += ["--set", "capacity=25"]
+
+
+def run_quietly(args: list[str], cwd: Path, preamble: str = "") -> subprocess.CompletedProcess[str]:
+    """Run ``milp-uav ARGS`` (after ``preamble``); fail unless it succeeds, quietly."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONWARNINGS", "PYTHONDEVMODE")}
+    proc = subprocess.run(
+        [sys.executable, "-c", preamble + DRIVER, *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+        env=env,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == "", proc.stderr
+    noise = [line for line in proc.stdout.splitlines() if NOISE.search(line)]
+    assert noise == [], noise
+    assert proc.stdout.strip(), "the command printed nothing at all"
+    return proc
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A folder with the tiny scenario's routing instance, written by ``instance``."""
+    path = tmp_path_factory.mktemp("quiet")
+    run_quietly(["instance", *TINY, "--out", "tiny.json"], path)
+    return path
+
+
+def test_run_on_the_default_scenario_then_check(tmp_path: Path) -> None:
+    run_quietly(["run", "--json", "solution.json", "--plot", "map.png"], tmp_path)
+    proc = run_quietly(["check", "solution.json"], tmp_path)
+    assert "valid" in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run", *SMALL, "--router", "cg", "--time-limit", "10"],
+        ["run", *TINY, "--router", "milp", "--time-limit", "10"],
+        ["run", *TINY, "--router", "pyvrp", "--time-limit", "1"],
+        ["run", *TINY, "--router", "gls", "--clustering", "kmeans", "--time-limit", "1"],
+    ],
+    ids=["cg-small", "milp-tiny", "pyvrp-tiny", "kmeans-gls-tiny"],
+)
+def test_run(args: list[str], tmp_path: Path) -> None:
+    if "pyvrp" in args:
+        pytest.importorskip("pyvrp")
+    run_quietly(args, tmp_path)
+
+
+@pytest.mark.parametrize("router", ["milp", "sp", "cg", "sa", "pyvrp"])
+def test_route(router: str, workdir: Path) -> None:
+    if router == "pyvrp":
+        pytest.importorskip("pyvrp")
+    args = ["route", "--instance", "tiny.json", "--router", router, "--time-limit", "5"]
+    run_quietly(args, workdir)
+
+
+@pytest.mark.data
+def test_route_a_solomon_instance(data_dir: Path, tmp_path: Path) -> None:
+    path = data_dir / "solomon" / "C101.txt"
+    if not path.exists():
+        pytest.skip(f"{path} not found")
+    args = ["route", "--instance", str(path), "--customers", "10", "--router", "sp"]
+    run_quietly([*args, "--json", "c101.json"], tmp_path)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--method", "milp", "--time-limit", "10"],
+        ["--method", "algo1", "--relocation", "stepwise", "--plot", "clusters.png"],
+        ["--method", "hca"],
+    ],
+    ids=["milp", "algo1-stepwise", "hca"],
+)
+def test_cluster(args: list[str], tmp_path: Path) -> None:
+    run_quietly(["cluster", *TINY, *args], tmp_path)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["export", "--problem", "p2", "--out", "p2.lp"],
+        ["export", "--problem", "p4", "--out", "p4.mps"],
+        ["explain", "--problem", "p2", "--grid-step", "250"],
+        ["explain", "--problem", "p4", "--chs", "4"],
+        ["scenario"],
+    ],
+    ids=["export-p2", "export-p4", "explain-p2", "explain-p4", "scenario"],
+)
+def test_models_and_scenario(args: list[str], tmp_path: Path) -> None:
+    run_quietly([*args[:1], *TINY, *args[1:]], tmp_path)
+
+
+def test_scenario_keys(tmp_path: Path) -> None:
+    run_quietly(["scenario", "--keys"], tmp_path)
+
+
+GAP = ["gap", *TINY, "--chs", "3", "--seeds", "1", "--time-limits", "0.2"]
+GAP += ["--exact-time-limit", "10"]
+
+
+def test_gap(tmp_path: Path) -> None:
+    methods = "tabu,pyvrp" if _has("pyvrp") else "tabu"
+    run_quietly([*GAP, "--methods", methods, "--out", "gap"], tmp_path)
+
+
+def test_figures(tmp_path: Path) -> None:
+    args = ["figures", *TINY, "--fig", "2", "--scenarios", "1", "--heuristic-time", "0.2"]
+    run_quietly([*args, "--exact-time", "5", "--milp-time", "2", "--out", "fig"], tmp_path)
+
+
+@pytest.fixture
+def dask_scheduler() -> Iterator[str]:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        yield cluster.scheduler_address
+
+
+def test_gap_on_a_dask_cluster(dask_scheduler: str, tmp_path: Path) -> None:
+    args = [*GAP, "--methods", "tabu", "--out", "gap", "--scheduler", dask_scheduler]
+    run_quietly(args, tmp_path)
+
+
+def test_cvxpy_keeps_quiet_about_an_ortools_it_does_not_know(tmp_path: Path) -> None:
+    """cvxpy logs each solver package it cannot load, as an OR-Tools newer than it knows.
+
+    Every cvxpy release names the newest OR-Tools it accepts, and OR-Tools often releases
+    first; milp-uav uses only Clarabel: algo1's cone program must still print nothing.
+    """
+    pytest.importorskip("ortools")
+    preamble = "import ortools\nortools.__version__ = '99.0.0'\n"
+    run_quietly(["cluster", *TINY, "--method", "algo1", "--relocation", "socp"], tmp_path, preamble)
+
+
+def _has(module: str) -> bool:
+    try:
+        __import__(module)
+    except ImportError:
+        return False
+    return True
