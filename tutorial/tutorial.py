@@ -5,7 +5,10 @@ Run it from anywhere after installing the package:
     python tutorial/tutorial.py [OUTPUT_DIR]
 
 It prints what each step does; the text it prints is stored beside it
-(``tutorial.out``) and a test checks that a fresh run prints the same.
+(``tutorial.out``). A test checks that a fresh run prints what the project decides
+(the model, the proven optimum, the checker's verdicts) as stored there; the lines a
+dependency decides (the LP writer's layout, the Tabu search's trajectory, the
+orientation HiGHS picks among tied optimal routes) are checked by their properties.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from milp_uav.problems.uav import route_records, uav_routing_instance
 from milp_uav.routing import route
 from milp_uav.routing.exact import solve_arc_milp
 from milp_uav.scenario import Scenario
-from milp_uav.solution import ClusterHead, SolutionDocument
+from milp_uav.solution import ClusterHead, SolutionDocument, Unvisited
 from milp_uav.solve import export_model
 
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="milp-uav-tour-"))
@@ -89,12 +92,23 @@ print(
     f"   Tabu: {tabu.value.served} served, {tabu.value.vehicles} UAVs, "
     f"{tabu.value.cost / 1e3:.3f} kJ; gap level '{gap.level}'"
 )
+print("   (a heuristic: its routes may differ between OR-Tools releases, never its validity)")
 
-print("7. The solution document, checked independently and drawn:")
+print("7. The solution documents, checked independently, and the optimum drawn:")
 sensors = chs + np.array([0.0, 50.0])  # one sensor 50 m north of each CH (n_sensors = 4)
 heads = [ClusterHead(c, float(x), float(y), (c,)) for c, (x, y) in enumerate(chs)]
-doc = SolutionDocument.build(scenario, sensors, heads, routes=route_records(instance, exact.routes))
-violations = check_solution(doc)
-print(f"   the independent checker finds {len(violations)} violations")
+
+
+def document(routes: tuple[tuple[int, ...], ...], method: str) -> SolutionDocument:
+    """The document of these routes; a CH they leave out is listed as unvisited."""
+    routed = {int(instance.labels[j]) for r in routes for j in r}
+    left = [Unvisited(c, f"not routed by {method}") for c in range(len(chs)) if c not in routed]
+    records = route_records(instance, routes)
+    return SolutionDocument.build(scenario, sensors, heads, routes=records, unvisited=left)
+
+
+doc = document(exact.routes, "HiGHS")
+for label, checked in (("the optimum", doc), ("Tabu's routes", document(tabu.routes, "Tabu"))):
+    print(f"   the independent checker finds {len(check_solution(checked))} violations in {label}")
 plot = plot_solution(doc, out / "tutorial.png")
 print(f"   map written ({plot.name})")
