@@ -15,7 +15,13 @@ INSTANCES = Path(__file__).resolve().parent.parent / "instances"
 
 
 def _differences(a: Any, b: Any, where: str = "") -> list[str]:
-    """Where two JSON values differ; numbers agree to 1e-9 (other libraries round otherwise)."""
+    """Where two JSON values differ; numbers agree to 1e-6, relative or absolute.
+
+    The CH positions come from a cone solver (Algorithm 1's move towards the dock, solved
+    by Clarabel to about 1e-8), so their last digits change with its release (5e-11
+    relative between Clarabel 0.7 and 0.11, close to the 1e-9 once asked here); 1e-6 (a
+    few millimetres on the field) is far beyond that noise and below any change of model.
+    """
     if isinstance(a, dict) and isinstance(b, dict):
         if a.keys() != b.keys():
             return [f"{where}: keys {sorted(a)} != {sorted(b)}"]
@@ -29,7 +35,7 @@ def _differences(a: Any, b: Any, where: str = "") -> list[str]:
             for d in _differences(x, y, f"{where}[{i}]")
         ]
     if isinstance(a, int | float) and isinstance(b, int | float) and not isinstance(a, bool):
-        return [] if math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9) else [f"{where}: {a} != {b}"]
+        return [] if math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-6) else [f"{where}: {a} != {b}"]
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 
@@ -51,5 +57,6 @@ def test_committed_routing_instances_regenerate(name: str, args: list[str], tmp_
 
 
 def test_the_comparison_sees_a_changed_number() -> None:
-    assert _differences({"a": [1.0, 2.0]}, {"a": [1.0, 2.0 + 1e-12]}) == []
-    assert _differences({"a": [1.0, 2.0]}, {"a": [1.0, 2.1]}) == [".a[1]: 2.0 != 2.1"]
+    assert _differences({"a": [1.0, 2500.0]}, {"a": [1.0, 2500.0 + 1e-5]}) == []
+    assert _differences({"a": [1.0, 2500.0]}, {"a": [1.0, 2500.01]}) == [".a[1]: 2500.0 != 2500.01"]
+    assert _differences({"a": [0.0]}, {"a": [1e-5]}) == [".a[0]: 0.0 != 1e-05"]
