@@ -66,6 +66,57 @@ def run_quietly(args: list[str], cwd: Path, preamble: str = "") -> subprocess.Co
     return proc
 
 
+@pytest.mark.parametrize(
+    "line",
+    [
+        "WARNING: DEPRECATED: The `slack_form` and `mixed_form` parameters are",  # Pyomo 6.11
+        "Running HiGHS 1.16.0 (git hash: f3f113d): Copyright (c) 2026 under MIT licence terms",
+        "Coefficient ranges:",
+        "(CVXPY) Dec 15 09:02:25 PM: Encountered unexpected exception importing solver GLOP:",
+        "I0000 00:00:1734301345.123 12345 search.cc:285] Start search (memory used = 12 MB)",
+        "PyVRP v0.14.1",
+        "/x/site-packages/matplotlib/_mathtext.py:45: PyparsingDeprecationWarning: 'enablePackrat'",
+    ],
+)
+def test_noise_is_recognised(line: str) -> None:
+    assert NOISE.search(line)
+
+
+@pytest.mark.parametrize(
+    "line",
+    [
+        "routing: highs-arc: time_limit, objective 61368.7, gap 50%, 20.55 s",
+        "  gap open at the 'vehicles' level",
+        "milp: 7 CHs, largest cluster 25 sensors (F = 25), largest sensor-CH distance 600.0 m",
+        "independent check: valid",
+    ],
+)
+def test_what_milp_uav_says_is_not_noise(line: str) -> None:
+    assert not NOISE.search(line)
+
+
+def test_a_deprecation_at_milp_uavs_own_call_is_seen(tmp_path: Path) -> None:
+    """Hidden by Python's default filters, shown (and failing) here."""
+    preamble = """
+import warnings
+import milp_uav.scenario as scenario
+source = "def to_toml(self):\\n    warnings.warn('old API', DeprecationWarning)\\n"
+source += "    return old(self)"
+space = {"__name__": "milp_uav.scenario", "warnings": warnings, "old": scenario.Scenario.to_toml}
+exec(source, space)
+scenario.Scenario.to_toml = space["to_toml"]
+"""
+    plain = subprocess.run(
+        [sys.executable, "-c", preamble + "from milp_uav.cli import main\nmain(['scenario'])"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert plain.returncode == 0 and plain.stderr == ""  # what a user would see: nothing
+    with pytest.raises(AssertionError, match="old API"):
+        run_quietly(["scenario"], tmp_path, preamble)
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A folder with the tiny scenario's routing instance, written by ``instance``."""
