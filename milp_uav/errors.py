@@ -29,3 +29,8 @@ class DocumentError(InputError):
 
 class InstanceError(InputError):
     """A routing or clustering instance file (Solomon, pmedcap, ...) is malformed."""
+
+
+class OutputError(InputError):
+    """An output file or folder cannot be written: a directory or device in its place, a
+    read-only folder, a full disk. The message names the path; the previous file is kept."""

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from milp_uav.errors import InputError
+from milp_uav.io import write_bytes_atomic
 from milp_uav.solution import SolutionDocument
 
 
@@ -23,7 +25,10 @@ def _pyplot() -> Any:
 def plot_solution(
     doc: SolutionDocument, path: str | Path, *, title: str | None = None, discs: bool = True
 ) -> Path:
-    """Draw the document's field, clusters and routes into a PNG file (written atomically)."""
+    """Draw the document's field, clusters and routes into an image file (PNG by default).
+
+    The format follows the file's suffix (.png, .pdf, .svg, ...); written atomically.
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 7.5))
     draw_solution(ax, doc, title=title, discs=discs)
@@ -110,13 +115,29 @@ def draw_solution(
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
 
 
-def save_figure(fig: Any, path: str | Path) -> Path:
-    """Save a figure as PNG atomically and close it."""
-    plt = _pyplot()
+def image_format(path: str | Path) -> str:
+    """The image format a file name asks for, by its suffix (png, pdf, svg, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=130)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    suffix = path.suffix.lower().lstrip(".")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if suffix not in formats:
+        raise InputError(
+            f"{path}: unknown image format {path.suffix or '(no suffix)'!r}; end the name with "
+            f"one of {', '.join('.' + f for f in sorted(formats))}"
+        )
+    return suffix
+
+
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """Save a figure atomically, in the format of the file's suffix, and close it."""
+    import io
+
+    plt = _pyplot()
+    buffer = io.BytesIO()
+    try:
+        fig.savefig(buffer, format=image_format(path), dpi=130)
+    finally:
+        plt.close(fig)
+    return write_bytes_atomic(path, buffer.getvalue())

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import DocumentError, ScenarioError
+from milp_uav.io import parse_json, read_text_file, write_text_atomic
 from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
@@ -249,13 +248,7 @@ class SolutionDocument:
 
     @classmethod
     def from_json(cls, text: str, *, source: str = "<json>") -> SolutionDocument:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise DocumentError(
-                f"{source}:{err.lineno}: malformed JSON: {err.msg} (line {err.lineno}, "
-                f"column {err.colno})"
-            ) from None
+        data = parse_json(text, source, error=DocumentError)
         try:
             return cls.from_dict(data)
         except DocumentError as err:
@@ -264,34 +257,8 @@ class SolutionDocument:
     @classmethod
     def read(cls, path: str | Path) -> SolutionDocument:
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise DocumentError(f"{path}: no such file") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise DocumentError(f"{path}: cannot read: {err}") from None
+        text = read_text_file(path, error=DocumentError)
         return cls.from_json(text, source=str(path))
-
-
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write a text file atomically: a temporary file in the same folder, then a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp makes the file private (0600); give it the mode an ordinary write would
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        Path(tmp).replace(path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 class _Reader:
@@ -345,6 +312,10 @@ def _number(value: Any, where: str) -> float:
         raise DocumentError(f"{where}: missing")
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise DocumentError(f"{where}: expected a number, got {value!r:.60}")
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the range of a float
+        value = math.inf
     if not math.isfinite(value):
         raise DocumentError(f"{where}: must be finite, got {value!r}")
-    return float(value)
+    return value

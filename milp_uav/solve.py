@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from milp_uav.errors import InputError
+from milp_uav.errors import InputError, OutputError
+from milp_uav.io import atomic_output
 from milp_uav.objective import relative_gap
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 
@@ -527,12 +528,10 @@ def export_model(model: Any, path: str | Path) -> Path:
         raise InputError(f"{path}: the export format is chosen by the suffix, .lp or .mps")
     compiled = compile_model(model)
     h = _to_highs(compiled, names=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp" + suffix)
-    status = h.writeModel(str(tmp))
-    if status == _highspy().HighsStatus.kError or not tmp.is_file():
-        raise InputError(f"{path}: HiGHS could not write the model")
-    tmp.replace(path)
+    with atomic_output(path, suffix=suffix) as tmp:  # HiGHS picks the format by suffix
+        status = h.writeModel(str(tmp))
+        if status == _highspy().HighsStatus.kError or tmp.stat().st_size == 0:
+            raise OutputError(f"{path}: HiGHS could not write the model")
     return path
 
 

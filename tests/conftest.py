@@ -61,3 +61,23 @@ def data_dir() -> Path:
     if found is None:
         pytest.skip("benchmark data not found: set MILP_UAV_DATA or place it at ../shared/data")
     return found
+
+
+@pytest.fixture()
+def read_only_dir(tmp_path: Path) -> Path:
+    """A folder no file can be created in: mode 555, or /sys when running as root."""
+    import os
+
+    from milp_uav.errors import OutputError
+    from milp_uav.io import check_output_file
+
+    folder = tmp_path / "read-only"
+    folder.mkdir()
+    folder.chmod(0o555)
+    if not os.access(folder, os.W_OK):
+        return folder
+    try:
+        check_output_file(Path("/sys") / "milp-uav.json")
+    except OutputError:
+        return Path("/sys")  # sysfs refuses new files even to root
+    pytest.skip("no folder here refuses new files (root, and no sysfs)")

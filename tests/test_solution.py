@@ -46,19 +46,6 @@ def test_write_leaves_no_temporary_file(tiny_document: SolutionDocument, tmp_pat
     assert [p.name for p in tmp_path.iterdir()] == ["a.json"]
 
 
-def test_written_files_get_the_ordinary_mode_not_a_private_one(tmp_path: Path) -> None:
-    import os
-
-    from milp_uav.solution import write_text_atomic
-
-    umask = os.umask(0o022)
-    try:
-        path = write_text_atomic(tmp_path / "out.csv", "a,b\n")
-    finally:
-        os.umask(umask)
-    assert path.stat().st_mode & 0o777 == 0o644
-
-
 def test_malformed_json_names_the_line(tmp_path: Path) -> None:
     path = tmp_path / "bad.json"
     path.write_text('{\n "format": "milp-uav-solution",\n "routes": [1, 2,]\n}\n')

@@ -303,7 +303,7 @@ def _write_rows(path: Path, rows: list[dict[str, Any]]) -> Path:
     import csv
     import io
 
-    from milp_uav.solution import write_text_atomic
+    from milp_uav.io import write_text_atomic
 
     buffer = io.StringIO()
     fields = list(rows[0]) if rows else []

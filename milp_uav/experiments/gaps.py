@@ -558,7 +558,7 @@ def _write_csv(path: Path, rows: list[dict[str, Any]], fields: list[str]) -> Non
     import csv
     import io
 
-    from milp_uav.solution import write_text_atomic
+    from milp_uav.io import write_text_atomic
 
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fields, extrasaction="ignore")

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from milp_uav.errors import InputError
-from milp_uav.solution import write_text_atomic
+from milp_uav.io import write_text_atomic
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.=@+-]+")
 
@@ -72,9 +72,9 @@ def load_cached(cache: Path, task: Task) -> dict[str, Any] | None:
     if not path.is_file():
         return None
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return None  # a broken cache entry is recomputed
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return None  # a broken cache entry (truncated, binary, hostile) is recomputed
     return data if isinstance(data, dict) and data.get("task_key") == task.key else None
 
 
