@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -32,8 +33,19 @@ from pathlib import Path
 from typing import Any, ClassVar, get_type_hints
 
 from milp_uav.errors import ScenarioError
+from milp_uav.io import parse_toml, read_text_file
 
 DEFAULT_SCENARIO_NAME = "paper-default.toml"
+
+# Upper limits on sizes, so that a typo (10**18 sensors) is refused before it allocates
+# memory: each is far above the paper's scale (2,000 sensors, 5 km, 240 s in 0.1 s slots).
+MAX_SENSORS = 100_000  # Algorithm 1 takes about 100 s at 20,000 sensors
+MAX_SIDE_M = 1.0e6  # a 1,000 km square
+MAX_UAVS = 10_000  # the OR-Tools routers allocate one vehicle per UAV allowed
+MAX_TIME_SLOTS = 10_000_000  # the trajectory check samples every slot of the mission
+MAX_SEED = 2**63 - 1  # a signed 64-bit integer, which every JSON reader can hold
+MAX_HOVER_RADIUS_M = 1.0e5  # the hover offsets are tabulated every 5 cm up to the radius
+MAX_ROTOR_SPEED_MPS = 1.0e4  # far above any rotor; beyond, eq. 13 overflows
 
 
 def param(
@@ -77,6 +89,24 @@ def _type_name(value: Any) -> str:
     return type(value).__name__
 
 
+def _shown(value: Any) -> str:
+    """A value for a one-line message: huge integers and long strings are abridged."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 100:
+        try:
+            return f"an integer of {len(str(abs(value)))} digits"
+        except ValueError:  # beyond Python's limit on converting integers to text
+            return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _as_float(value: int | float) -> float:
+    try:
+        return float(value)
+    except OverflowError:  # an integer beyond the range of a float
+        return math.inf
+
+
 def _check_value(key: str, value: Any, hint: Any, meta: Any) -> None:
     optional = type(None) in getattr(hint, "__args__", ())
     if value is None:
@@ -87,32 +117,55 @@ def _check_value(key: str, value: Any, hint: Any, meta: Any) -> None:
     if base is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(
-                f"{key}: expected a number, got {value!r} ({_type_name(value)})", key=key
+                f"{key}: expected a number, got {_shown(value)} ({_type_name(value)})", key=key
             )
-        if not math.isfinite(value):
-            raise ScenarioError(f"{key}: must be finite, got {value!r}", key=key)
+        if not math.isfinite(_as_float(value)):
+            raise ScenarioError(f"{key}: must be finite, got {_shown(value)}", key=key)
     elif base is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(
-                f"{key}: expected an integer, got {value!r} ({_type_name(value)})", key=key
+                f"{key}: expected an integer, got {_shown(value)} ({_type_name(value)})", key=key
             )
     elif base is str:
         if not isinstance(value, str):
             raise ScenarioError(
-                f"{key}: expected a string, got {value!r} ({_type_name(value)})", key=key
+                f"{key}: expected a string, got {_shown(value)} ({_type_name(value)})", key=key
             )
         choices = meta.get("choices")
         if choices and value not in choices:
             raise ScenarioError(
-                f"{key}: must be one of {', '.join(choices)}; got {value!r}", key=key
+                f"{key}: must be one of {', '.join(choices)}; got {_shown(value)}", key=key
             )
         return
-    if meta.get("gt") is not None and not value > meta["gt"]:
-        raise ScenarioError(f"{key}: must be > {meta['gt']:g}, got {value!r}", key=key)
-    if meta.get("ge") is not None and not value >= meta["ge"]:
-        raise ScenarioError(f"{key}: must be >= {meta['ge']:g}, got {value!r}", key=key)
-    if meta.get("le") is not None and not value <= meta["le"]:
-        raise ScenarioError(f"{key}: must be <= {meta['le']:g}, got {value!r}", key=key)
+    for bound, holds in (
+        ("gt", lambda b: value > b),
+        ("ge", lambda b: value >= b),
+        ("le", lambda b: value <= b),
+    ):
+        if meta.get(bound) is not None and not holds(meta[bound]):
+            sign = {"gt": ">", "ge": ">=", "le": "<="}[bound]
+            raise ScenarioError(
+                f"{key}: must be {sign} {_bound_text(meta[bound])}, got {_shown(value)}", key=key
+            )
+
+
+def _bound_text(bound: float) -> str:
+    return f"{int(bound):,}" if float(bound).is_integer() and abs(bound) >= 10_000 else f"{bound:g}"
+
+
+def admissible_range(meta: Any) -> str:
+    """The range a parameter's metadata admits, as text ('> 0', '1 to 100,000'), or ''."""
+    low = (
+        f"> {_bound_text(meta['gt'])}"
+        if meta.get("gt") is not None
+        else f">= {_bound_text(meta['ge'])}"
+        if meta.get("ge") is not None
+        else ""
+    )
+    if meta.get("le") is None:
+        return low
+    high = f"<= {_bound_text(meta['le'])}"
+    return f"{low}, {high}" if low else high
 
 
 @dataclass(frozen=True)
@@ -121,9 +174,9 @@ class FieldParams(_Group):
 
     group_name: ClassVar[str] = "field"
 
-    n_sensors: int = param(2000, "number of sensors M", ge=1)
-    width_m: float = param(5000.0, "width of the area (x), m", gt=0)
-    height_m: float = param(5000.0, "height of the area (y), m", gt=0)
+    n_sensors: int = param(2000, "number of sensors M", ge=1, le=MAX_SENSORS)
+    width_m: float = param(5000.0, "width of the area (x), m", gt=0, le=MAX_SIDE_M)
+    height_m: float = param(5000.0, "height of the area (y), m", gt=0, le=MAX_SIDE_M)
     dock_x_m: float | None = param(
         None,
         "dock x position, m; omitted: the centre of the area (the paper does not give it; "
@@ -155,7 +208,7 @@ class ClusterParams(_Group):
     group_name: ClassVar[str] = "cluster"
 
     range_m: float = param(600.0, "sensor-to-CH range d_th (eq. 2, P2.a), m", gt=0)
-    capacity: int = param(120, "most sensors per CH, F (P2.b)", ge=1)
+    capacity: int = param(120, "most sensors per CH, F (P2.b)", ge=1, le=MAX_SENSORS)
 
 
 @dataclass(frozen=True)
@@ -182,9 +235,11 @@ class DataParams(_Group):
 
     group_name: ClassVar[str] = "data"
 
-    packets_per_ch: int = param(50_000, "packets per CH, Q_c", ge=1)
+    packets_per_ch: int = param(50_000, "packets per CH, Q_c", ge=1, le=10**12)
     packet_size_kbyte: float = param(1.0, "packet size S_p, KByte", gt=0)
-    bits_per_kbyte: int = param(8192, "bits in one KByte (8 x 1024; the paper does not say)", ge=1)
+    bits_per_kbyte: int = param(
+        8192, "bits in one KByte (8 x 1024; the paper does not say)", ge=1, le=10**6
+    )
     slot_s: float = param(0.1, "time slot delta, s", gt=0)
     collection_time_model: str = param(
         "volume",
@@ -220,7 +275,10 @@ class UavParams(_Group):
     )
     reserve_mah: float = param(0.0, "safety reserve S_min kept in the battery, mAh", ge=0)
     hover_radius_m: float = param(
-        0.0, "how far from the point above its CH a UAV may hover ('Range' variant), m", ge=0
+        0.0,
+        "how far from the point above its CH a UAV may hover ('Range' variant), m",
+        ge=0,
+        le=MAX_HOVER_RADIUS_M,
     )
     safety_distance_m: float = param(0.0, "least separation between UAVs d_safe (P1.d), m", ge=0)
 
@@ -262,8 +320,12 @@ class RotorParams(_Group):
 
     blade_profile_power_w: float = param(79.86, "blade profile power P0 (zeta_B), W", ge=0)
     induced_power_w: float = param(88.63, "induced power in hover Pi (zeta_I), W", ge=0)
-    tip_speed_mps: float = param(120.0, "rotor blade tip speed U_tip, m/s", gt=0)
-    mean_induced_velocity_mps: float = param(4.03, "mean rotor induced velocity v0, m/s", gt=0)
+    tip_speed_mps: float = param(
+        120.0, "rotor blade tip speed U_tip, m/s", gt=0, le=MAX_ROTOR_SPEED_MPS
+    )
+    mean_induced_velocity_mps: float = param(
+        4.03, "mean rotor induced velocity v0, m/s", gt=0, le=MAX_ROTOR_SPEED_MPS
+    )
     fuselage_drag_ratio: float = param(0.6, "fuselage drag ratio d0", ge=0)
     air_density_kgpm3: float = param(1.225, "air density rho (psi), kg/m^3", gt=0)
     rotor_solidity: float = param(0.05, "rotor solidity s (r)", gt=0)
@@ -280,7 +342,9 @@ class MissionParams(_Group):
         140.0, "deadline T_d,c of every CH, counted from the mission start (eq. 11), s", gt=0
     )
     mission_time_s: float = param(240.0, "mission time T_F: every UAV back at the dock, s", gt=0)
-    max_uavs: int | None = param(None, "fleet limit; omitted: as many UAVs as needed", ge=1)
+    max_uavs: int | None = param(
+        None, "fleet limit; omitted: as many UAVs as needed", ge=1, le=MAX_UAVS
+    )
 
 
 def mah_to_joules(mah: float, voltage_v: float) -> float:
@@ -317,13 +381,26 @@ class Scenario:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise ScenarioError(f"name: expected a string, got {self.name!r}", key="name")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not 0 <= self.seed <= MAX_SEED
+        ):
             raise ScenarioError(
-                f"seed: expected a non-negative integer, got {self.seed!r}", key="seed"
+                f"seed: expected a non-negative integer up to 2**63 - 1, got {_shown(self.seed)}",
+                key="seed",
             )
         for group_name, cls in _GROUPS.items():
             if not isinstance(getattr(self, group_name), cls):
                 raise ScenarioError(f"{group_name}: expected a {cls.__name__}")
+        slots = self.mission.mission_time_s / self.data.slot_s
+        if slots > MAX_TIME_SLOTS:
+            raise ScenarioError(
+                f"mission.mission_time_s: {self.mission.mission_time_s:g} s in slots of "
+                f"data.slot_s = {self.data.slot_s:g} s makes {slots:.3g} time slots; at most "
+                f"{MAX_TIME_SLOTS:,}",
+                key="mission.mission_time_s",
+            )
 
     # -- reading and writing ---------------------------------------------------------------
 
@@ -359,21 +436,13 @@ class Scenario:
     def from_toml(cls, path: str | Path) -> Scenario:
         """Read a scenario from a TOML file; errors name the file and, where found, the line."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ScenarioError(f"{path}: no such scenario file") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise ScenarioError(f"{path}: cannot read: {err}") from None
+        text = read_text_file(path, error=ScenarioError, kind="scenario file")
         return cls.from_toml_text(text, source=str(path))
 
     @classmethod
     def from_toml_text(cls, text: str, *, source: str = "<scenario>") -> Scenario:
         """Parse a scenario from TOML text; ``source`` names it in error messages."""
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise ScenarioError(f"{source}: malformed TOML: {err}") from None
+        data = parse_toml(text, source, error=ScenarioError)
         try:
             return cls._from_dict(data)
         except ScenarioError as err:
@@ -432,7 +501,7 @@ class Scenario:
             key, raw = key.strip(), raw.strip()
             if not sep or not key:
                 raise ScenarioError(f"--set {text!r}: expected key=value", key=key or None)
-            changes[key] = _parse_override_value(raw)
+            changes[key] = _parse_override_value(key, raw)
         try:
             return self.replace(**changes)
         except ScenarioError as err:
@@ -464,11 +533,15 @@ def parameter_docs() -> list[tuple[str, Any, str]]:
     """Every parameter as (dotted key, default, doc), for help texts and the README."""
     rows: list[tuple[str, Any, str]] = [
         ("name", "paper-default", "scenario name, informative"),
-        ("seed", 1, "seed of the sensor field and of every randomised method"),
+        ("seed", 1, "seed of the sensor field and of every randomised method [>= 0, <= 2**63 - 1]"),
     ]
     for group_name, cls in _GROUPS.items():
         for f in dataclasses.fields(cls):
-            rows.append((f"{group_name}.{f.name}", f.default, f.metadata["doc"]))
+            bounds = admissible_range(f.metadata)
+            doc = f.metadata["doc"] + (f" [{bounds}]" if bounds else "")
+            if group_name == "mission" and f.name == "mission_time_s":
+                doc += f"; at most {MAX_TIME_SLOTS:,} slots of data.slot_s"
+            rows.append((f"{group_name}.{f.name}", f.default, doc))
     return rows
 
 
@@ -514,13 +587,20 @@ def _suggest(key: str, group_name: str | None = None) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def _parse_override_value(raw: str) -> Any:
+def _parse_override_value(key: str, raw: str) -> Any:
     if raw.lower() in ("none", "null", ""):
         return None
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         return raw  # a bare word, e.g. collection_time_model=volume
+    except RecursionError:
+        raise ScenarioError(f"--set {key}: the value is nested too deeply", key=key) from None
+    except ValueError:  # Python's limit on the digits of an integer
+        raise ScenarioError(
+            f"--set {key}: an integer of more than {sys.get_int_max_str_digits()} digits",
+            key=key,
+        ) from None
 
 
 def _toml_value(value: Any) -> str:

@@ -64,7 +64,7 @@ def test_scenario_is_immutable() -> None:
         ('[uav]\nspeed_mps = "fast"\n', "uav.speed_mps: expected a number, got 'fast' (str)"),
         ("[cluster]\ncapacity = 1.5\n", "cluster.capacity: expected an integer"),
         ("[uav]\nspeed_mps = true\n", "uav.speed_mps: expected a number"),
-        ("seed = 1\n[uav\n", "x.toml: malformed TOML"),
+        ("seed = 1\n[uav\n", "x.toml:2: malformed TOML"),
         ('[data]\ncollection_time_model = "x"\n', "must be one of volume, per-packet"),
         ("[uav]\nreserve_mah = 4000\n", "uav.reserve_mah: the reserve"),
         ("[field]\ndock_x_m = 6000\n", "lies outside"),

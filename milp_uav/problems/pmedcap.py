@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from milp_uav.errors import InstanceError
+from milp_uav.io import read_text_file
 from milp_uav.problems.clustering import ClusteringInstance
 
 
@@ -27,16 +28,15 @@ class PmedcapFile:
 def read_pmedcap(path: str | Path) -> PmedcapFile:
     """Read a pmedcap file into a p-median :class:`ClusteringInstance`."""
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as err:
-        raise InstanceError(f"{path}: cannot read: {err}") from None
+    lines = read_text_file(path, error=InstanceError).splitlines()
     rows = [(number, line.split()) for number, line in enumerate(lines, start=1) if line.strip()]
     if len(rows) < 3:
         raise InstanceError(f"{path}: too short for a pmedcap file (needs a header and nodes)")
     (ln1, head), (ln2, sizes) = rows[0], rows[1]
     problem, optimum = _ints(path, ln1, head, 2)
     n, p, capacity = _ints(path, ln2, sizes, 3)
+    if capacity <= 0:
+        raise InstanceError(f"{path}:{ln2}: the capacity Q must be > 0, got {capacity}")
     nodes = rows[2:]
     if len(nodes) != n:
         raise InstanceError(f"{path}:{ln2}: header announces {n} nodes, the file has {len(nodes)}")
@@ -44,14 +44,16 @@ def read_pmedcap(path: str | Path) -> PmedcapFile:
     demands = np.zeros(n)
     for k, (number, fields) in enumerate(nodes):
         if len(fields) != 4:
-            raise InstanceError(
-                f"{path}:{number}: expected 'id x y demand', got {' '.join(fields)!r}"
-            )
+            raise InstanceError(f"{path}:{number}: expected 'id x y demand', got {_shown(fields)}")
         try:
             coords[k] = [float(fields[1]), float(fields[2])]
             demands[k] = float(fields[3])
         except ValueError:
-            raise InstanceError(f"{path}:{number}: not a number in {' '.join(fields)!r}") from None
+            raise InstanceError(f"{path}:{number}: not a number in {_shown(fields)}") from None
+        if not (np.all(np.isfinite(coords[k])) and np.isfinite(demands[k])):
+            raise InstanceError(f"{path}:{number}: must be finite numbers, got {_shown(fields)}")
+        if demands[k] < 0:
+            raise InstanceError(f"{path}:{number}: the demand must be non-negative")
     if not 1 <= p <= n:
         raise InstanceError(f"{path}:{ln2}: p = {p} must be between 1 and n = {n}")
     i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
@@ -72,10 +74,14 @@ def read_pmedcap(path: str | Path) -> PmedcapFile:
 
 def _ints(path: Path, number: int, fields: list[str], count: int) -> tuple[int, ...]:
     if len(fields) != count:
-        raise InstanceError(f"{path}:{number}: expected {count} integers, got {' '.join(fields)!r}")
+        raise InstanceError(f"{path}:{number}: expected {count} integers, got {_shown(fields)}")
     try:
         return tuple(int(f) for f in fields)
-    except ValueError:
-        raise InstanceError(
-            f"{path}:{number}: expected integers, got {' '.join(fields)!r}"
-        ) from None
+    except ValueError:  # not an integer, or one of more digits than Python converts
+        raise InstanceError(f"{path}:{number}: expected integers, got {_shown(fields)}") from None
+
+
+def _shown(fields: list[str]) -> str:
+    """A line's fields for a one-line message, abridged when long."""
+    text = repr(" ".join(fields))
+    return text if len(text) <= 60 else text[:57] + "..."

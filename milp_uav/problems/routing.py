@@ -22,11 +22,14 @@ Conventions (node 0 is the depot, nodes 1..n the customers):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from milp_uav.errors import InstanceError
 
 OBJECTIVES = ("lexicographic", "cost")
 # Absolute slack when comparing times and resources, against floating-point noise.
@@ -55,27 +58,7 @@ class RoutingInstance:
     details: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        n = np.asarray(self.travel_time).shape[0]
-        for name in ("travel_time", "cost", "resource"):
-            a = np.asarray(getattr(self, name), dtype=float)
-            if a.shape != (n, n):
-                raise ValueError(f"{name} must be {n} x {n}, is {a.shape}")
-            if not np.all(np.isfinite(a)) or np.any(a < 0):
-                raise ValueError(f"{name} must be finite and non-negative")
-            object.__setattr__(self, name, a)
-        for name in ("ready", "due", "service"):
-            a = np.asarray(getattr(self, name), dtype=float).ravel()
-            if a.shape != (n,):
-                raise ValueError(f"{name} needs one entry per node ({n}), has {a.shape}")
-            object.__setattr__(self, name, a)
-        if self.objective not in OBJECTIVES:
-            raise ValueError(
-                f"objective {self.objective!r} not understood; use one of {OBJECTIVES}"
-            )
-        if not self.labels:
-            object.__setattr__(self, "labels", (-1, *range(1, n)))
-        if len(self.labels) != n:
-            raise ValueError("labels needs one entry per node")
+        _validate(self)
 
     @property
     def n_nodes(self) -> int:
@@ -92,6 +75,95 @@ class RoutingInstance:
         out = np.minimum(self.due, back)
         out[0] = self.due[0]
         return out
+
+
+def _validate(inst: RoutingInstance) -> None:
+    """Check shapes and values, convert the arrays to float; errors name the field and entry."""
+    try:
+        n = len(inst.travel_time)  # rows; the shape of every array is checked below
+    except TypeError:
+        n = 0
+    if n < 1:
+        raise InstanceError("travel_time: expected a square matrix with a row per node")
+    for name in ("travel_time", "cost", "resource"):
+        a = _float_array(name, getattr(inst, name), (n, n))
+        _at_least(name, a, 0.0)
+        object.__setattr__(inst, name, a)
+    for name in ("ready", "due", "service"):
+        object.__setattr__(inst, name, _float_array(name, getattr(inst, name), (n,)))
+    _at_least("service", inst.service, 0.0)
+    late = np.flatnonzero(inst.due < inst.ready)
+    if late.size:
+        j = int(late[0])
+        raise InstanceError(f"due[{j}]: {inst.due[j]:g} is before ready[{j}] = {inst.ready[j]:g}")
+    _finite_number("capacity", inst.capacity, positive=True)
+    _finite_number("horizon", inst.horizon, positive=True)
+    _finite_number("fixed_vehicle_cost", inst.fixed_vehicle_cost, positive=False)
+    if inst.objective not in OBJECTIVES:
+        raise InstanceError(
+            f"objective {inst.objective!r} not understood; use one of {', '.join(OBJECTIVES)}"
+        )
+    v = inst.max_vehicles
+    if v is not None and (isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 0):
+        raise InstanceError(f"max_vehicles: expected a non-negative integer or None, got {v!r}")
+    if inst.penalty is not None:
+        penalty = _float_array("penalty", inst.penalty, (n,))
+        _at_least("penalty", penalty, 0.0)
+        object.__setattr__(inst, "penalty", penalty)
+    if inst.coordinates is not None:
+        object.__setattr__(
+            inst, "coordinates", _float_array("coordinates", inst.coordinates, (n, 2))
+        )
+    if not inst.labels:
+        object.__setattr__(inst, "labels", (-1, *range(1, n)))
+    if len(inst.labels) != n:
+        raise InstanceError(f"labels: needs one entry per node ({n}), has {len(inst.labels)}")
+
+
+def _float_array(name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    wanted = (
+        f"one number per node ({shape[0]})"
+        if len(shape) == 1
+        else f"a {' x '.join(str(k) for k in shape)} matrix of numbers"
+    )
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InstanceError(f"{name}: expected {wanted}") from None
+    if len(shape) == 1 and a.ndim == 2 and 1 in a.shape:
+        a = a.ravel()  # a column or row vector is one entry per node
+    if a.shape != shape:
+        raise InstanceError(f"{name}: expected {wanted}, got shape {a.shape}")
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size:
+        where = ", ".join(str(int(i)) for i in bad[0])
+        raise InstanceError(f"{name}[{where}]: must be finite, got {float(a[tuple(bad[0])])}")
+    return a
+
+
+def _at_least(name: str, a: NDArray[np.float64], low: float) -> None:
+    bad = np.argwhere(a < low)
+    if bad.size:
+        where = ", ".join(str(int(i)) for i in bad[0])
+        raise InstanceError(
+            f"{name}[{where}]: must be non-negative, got {float(a[tuple(bad[0])]):g}"
+        )
+
+
+def _finite_number(name: str, value: Any, *, positive: bool) -> None:
+    """A finite number, > 0 (``positive``) or >= 0."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+        raise InstanceError(f"{name}: expected a finite number, got {value!r:.60}")
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the range of a float
+        x = math.inf
+    if not math.isfinite(x):
+        raise InstanceError(f"{name}: must be finite, got {value!r:.60}")
+    if positive and not x > 0:
+        raise InstanceError(f"{name}: must be > 0, got {x:g}")
+    if not positive and x < 0:
+        raise InstanceError(f"{name}: must be non-negative, got {x:g}")
 
 
 @dataclass(frozen=True)

@@ -11,15 +11,14 @@ A routing instance file holds exactly the fields of
 
 from __future__ import annotations
 
+import difflib
 import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from milp_uav.errors import InstanceError
+from milp_uav.io import parse_json, read_text_file, write_text_atomic
 from milp_uav.problems.routing import OBJECTIVES, RoutingInstance
-from milp_uav.solution import write_text_atomic
 
 FORMAT_NAME = "milp-uav-routing-instance"
 FORMAT_VERSION = 1
@@ -51,74 +50,104 @@ def write_routing_instance(inst: RoutingInstance, path: str | Path) -> Path:
     return write_text_atomic(path, json.dumps(instance_to_dict(inst), allow_nan=False) + "\n")
 
 
+KEYS = (
+    "format",
+    "version",
+    "name",
+    "objective",
+    "capacity",
+    "horizon",
+    "max_vehicles",
+    "fixed_vehicle_cost",
+    "labels",
+    "coordinates",
+    "ready",
+    "due",
+    "service",
+    "travel_time",
+    "cost",
+    "resource",
+)
+REQUIRED = (
+    "format",
+    "version",
+    "capacity",
+    "horizon",
+    "ready",
+    "due",
+    "service",
+    "travel_time",
+    "cost",
+    "resource",
+)
+MAX_VEHICLES = 10_000  # as the scenario's fleet limit: the OR-Tools routers allocate each
+
+
 def instance_from_dict(data: Any, source: str = "<instance>") -> RoutingInstance:
-    """Validate parsed JSON and build the instance; errors name the key."""
+    """Validate parsed JSON and build the instance; errors name the file and the key."""
+    try:
+        return _instance_from_dict(data, source)
+    except InstanceError as err:
+        raise InstanceError(f"{source}: {err}") from None
+
+
+def _instance_from_dict(data: Any, source: str) -> RoutingInstance:
     if not isinstance(data, dict):
-        raise InstanceError(f"{source}: expected a JSON object")
-    if data.get("format") != FORMAT_NAME:
-        raise InstanceError(
-            f"{source}: format: expected '{FORMAT_NAME}', got {data.get('format')!r}"
-        )
-    missing = [
-        k
-        for k in (
-            "capacity",
-            "horizon",
-            "ready",
-            "due",
-            "service",
-            "travel_time",
-            "cost",
-            "resource",
-        )
-        if k not in data
-    ]
+        raise InstanceError(f"expected a JSON object, got {type(data).__name__}")
+    unknown = [k for k in data if k not in KEYS]
+    if unknown:
+        close = difflib.get_close_matches(str(unknown[0]), KEYS, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise InstanceError(f"unknown key '{unknown[0]!s:.40}'{hint}")
+    missing = [k for k in REQUIRED if k not in data]
     if missing:
-        raise InstanceError(f"{source}: missing keys {', '.join(missing)}")
+        raise InstanceError(f"missing keys {', '.join(missing)}")
+    if data["format"] != FORMAT_NAME:
+        raise InstanceError(f"format: expected '{FORMAT_NAME}', got {data['format']!r:.60}")
+    version = data["version"]
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise InstanceError(f"version: expected a positive integer, got {version!r:.60}")
+    if version > FORMAT_VERSION:
+        raise InstanceError(
+            f"version: {version} is newer than this milp-uav reads ({FORMAT_VERSION})"
+        )
+    name = data.get("name", Path(source).stem)
+    if not isinstance(name, str):
+        raise InstanceError(f"name: expected a string, got {name!r:.60}")
     objective = data.get("objective", "lexicographic")
     if objective not in OBJECTIVES:
-        raise InstanceError(f"{source}: objective: must be one of {', '.join(OBJECTIVES)}")
-
-    def array(key: str, ndim: int) -> np.ndarray:
-        try:
-            a = np.asarray(data[key], dtype=float)
-        except (TypeError, ValueError):
-            raise InstanceError(f"{source}: {key}: expected numbers") from None
-        if a.ndim != ndim or not np.all(np.isfinite(a)):
-            raise InstanceError(f"{source}: {key}: expected a finite {ndim}-d array")
-        return a
-
-    def number(key: str, default: float | None = None) -> float:
-        value = data.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-            raise InstanceError(f"{source}: {key}: expected a finite number, got {value!r}")
-        return float(value)
-
+        raise InstanceError(f"objective: must be one of {', '.join(OBJECTIVES)}")
     max_vehicles = data.get("max_vehicles")
     if max_vehicles is not None and (
-        isinstance(max_vehicles, bool) or not isinstance(max_vehicles, int) or max_vehicles < 0
+        isinstance(max_vehicles, bool)
+        or not isinstance(max_vehicles, int)
+        or not 0 <= max_vehicles <= MAX_VEHICLES
     ):
-        raise InstanceError(f"{source}: max_vehicles: expected a non-negative integer or null")
-    coords = data.get("coordinates")
-    try:
-        return RoutingInstance(
-            name=str(data.get("name", Path(source).stem)),
-            travel_time=array("travel_time", 2),
-            cost=array("cost", 2),
-            resource=array("resource", 2),
-            capacity=number("capacity"),
-            ready=array("ready", 1),
-            due=array("due", 1),
-            service=array("service", 1),
-            horizon=number("horizon"),
-            objective=objective,
-            max_vehicles=max_vehicles,
-            fixed_vehicle_cost=number("fixed_vehicle_cost", 0.0),
-            coordinates=None if coords is None else np.asarray(coords, dtype=float),
-            labels=tuple(int(x) for x in data.get("labels", ())),
+        raise InstanceError(
+            f"max_vehicles: expected null or an integer from 0 to {MAX_VEHICLES:,}, "
+            f"got {max_vehicles!r:.60}"
         )
-    except ValueError as err:
-        raise InstanceError(f"{source}: {err}") from None
+    labels = data.get("labels", [])
+    if not isinstance(labels, list) or any(
+        isinstance(x, bool) or not isinstance(x, int) for x in labels
+    ):
+        raise InstanceError("labels: expected a list of integers, one per node")
+    return RoutingInstance(
+        name=name,
+        travel_time=data["travel_time"],
+        cost=data["cost"],
+        resource=data["resource"],
+        capacity=data["capacity"],
+        ready=data["ready"],
+        due=data["due"],
+        service=data["service"],
+        horizon=data["horizon"],
+        objective=objective,
+        max_vehicles=max_vehicles,
+        fixed_vehicle_cost=data.get("fixed_vehicle_cost", 0.0),
+        coordinates=data.get("coordinates"),
+        labels=tuple(labels),
+    )
 
 
 def read_routing_instance(path: str | Path, customers: int | None = None) -> RoutingInstance:
@@ -127,17 +156,8 @@ def read_routing_instance(path: str | Path, customers: int | None = None) -> Rou
 
     path = Path(path)
     if path.suffix.lower() == ".json":
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise InstanceError(f"{path}: cannot read: {err}") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as err:
-            raise InstanceError(f"{path}:{err.lineno}: malformed JSON: {err.msg}") from None
         if customers is not None:
             raise InstanceError(f"{path}: --customers applies to Solomon files only")
-        return instance_from_dict(data, str(path))
-    if not path.exists():
-        raise InstanceError(f"{path}: no such file")
+        text = read_text_file(path, error=InstanceError)
+        return instance_from_dict(parse_json(text, str(path), error=InstanceError), str(path))
     return read_solomon(path, customers)
