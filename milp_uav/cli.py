@@ -1,10 +1,23 @@
-"""The ``milp-uav`` command line: parses, calls the library, prints. No logic of its own."""
+"""The ``milp-uav`` command line: parses, calls the library, prints. No logic of its own.
+
+Exit status: 0 success, 1 the checker found violations, 2 bad input (or a file that
+cannot be read or written, or memory exhausted), 3 an internal error (a bug: one line
+says how to report it; ``--debug`` or ``MILP_UAV_DEBUG=1`` shows the traceback), 130
+interrupted. Every failure is one line on stderr, never a traceback; every output path
+is checked before any work, so that a bad path is refused before a long solve.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
+import math
+import os
 import sys
-from collections.abc import Sequence
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NoReturn
 
 from milp_uav import __version__
 from milp_uav.errors import InputError
@@ -13,7 +26,107 @@ from milp_uav.scenario import Scenario, parameter_docs
 EXIT_OK = 0
 EXIT_VIOLATIONS = 1
 EXIT_INPUT = 2
+EXIT_INTERNAL = 3
 EXIT_INTERRUPTED = 130
+DEBUG_ENV = "MILP_UAV_DEBUG"
+# Upper limits of options, so that a typo is refused before it allocates or runs for ages.
+MAX_TIME_LIMIT_S = 1.0e7  # 115 days; OR-Tools refuses limits near 1e300
+MAX_COUNT = 10_000  # --seeds, --scenarios, --chs, ...: instances or fields to generate
+MAX_JOBS = 128  # one process each
+MAX_THREADS = 1024
+
+Outputs = list[tuple[str, str, str]]  # (path, option, kind: file | image | dir)
+
+
+class UsageError(InputError):
+    """A command-line option that argparse refused (unknown, missing, out of range)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage block) and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+# -- option types ----------------------------------------------------------------------------
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _time_limit(text: str) -> float:
+    value = _positive_float(text)
+    if value > MAX_TIME_LIMIT_S:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {MAX_TIME_LIMIT_S:g} s (115 days), got {text!r}"
+        )
+    return value
+
+
+def _bounded_int(text: str, low: int, high: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text[:40]!r}") from None
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"must be between {low} and {high:,}, got {text!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    return _bounded_int(text, 1, MAX_COUNT)
+
+
+def _jobs(text: str) -> int:
+    return _bounded_int(text, 1, MAX_JOBS)
+
+
+def _threads(text: str) -> int:
+    return _bounded_int(text, 1, MAX_THREADS)
+
+
+def _int_list(text: str) -> list[int]:
+    items = [x for x in text.split(",") if x.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError("expected at least one integer")
+    try:
+        return [_count(x) for x in items]
+    except argparse.ArgumentTypeError as err:
+        raise argparse.ArgumentTypeError(f"in {text[:40]!r}: {err}") from None
+
+
+def _time_limit_list(text: str) -> list[float]:
+    items = [x for x in text.split(",") if x.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    try:
+        return [_time_limit(x) for x in items]
+    except argparse.ArgumentTypeError as err:
+        raise argparse.ArgumentTypeError(f"in {text[:40]!r}: {err}") from None
+
+
+def _figure_list(text: str) -> str | list[int]:
+    if text == "all":
+        return "all"
+    figures = [x for x in text.split(",") if x.strip()]
+    try:
+        chosen = [int(x) for x in figures]
+    except ValueError:
+        chosen = []
+    if not chosen or any(not 1 <= f <= 6 for f in chosen):
+        raise argparse.ArgumentTypeError(f"expected all or figure numbers 1-6, got {text[:40]!r}")
+    return chosen
+
+
+# -- shared options --------------------------------------------------------------------------
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
@@ -34,16 +147,6 @@ def _add_scenario_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
 def _add_p2_model_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("P2 model")
     g.add_argument(
@@ -61,9 +164,25 @@ def _add_p2_model_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_verbose(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("-v", "--verbose", action="store_true", help=f"show the {what} log")
+
+
+def _router_log_options(router: str, verbose: bool) -> dict[str, Any]:
+    """Each router's own switch that lets its solver's log through (HiGHS, OR-Tools, PyVRP)."""
+    if not verbose:
+        return {}
+    from milp_uav.routing import ORTOOLS_ROUTERS
+
+    return {"log_search": True} if router in ORTOOLS_ROUTERS else {"log": True}
+
+
 def _load_scenario(args: argparse.Namespace) -> Scenario:
     scenario = Scenario.from_toml(args.scenario) if args.scenario else Scenario.default()
     return scenario.with_overrides(args.overrides) if args.overrides else scenario
+
+
+# -- sub-commands ----------------------------------------------------------------------------
 
 
 def _cmd_scenario(args: argparse.Namespace) -> int:
@@ -90,7 +209,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = _load_scenario(args)
     result = run_pipeline(
-        scenario, args.clustering, args.router, routing_time_limit_s=args.time_limit
+        scenario,
+        args.clustering,
+        args.router,
+        routing_time_limit_s=args.time_limit,
+        clustering_options={"log": True} if args.verbose and args.clustering == "milp" else None,
+        routing_options=_router_log_options(args.router, args.verbose),
     )
     print_run_summary(result)
     print(check_trajectories(result.document).summary())
@@ -133,11 +257,14 @@ def _cmd_cluster(args: argparse.Namespace) -> int:
     import numpy as np
 
     from milp_uav.clustering import cluster
+    from milp_uav.export import check_p2_grid
     from milp_uav.field import generate_field
     from milp_uav.pipeline import clustering_document
     from milp_uav.progress import spinner
 
     scenario = _load_scenario(args)
+    if args.method == "milp":
+        check_p2_grid(scenario, args.grid_step)
     field = generate_field(scenario)
     with spinner(f"clustering {field.n_sensors} sensors with {args.method}"):
         clustering = cluster(scenario, field, args.method, **_cluster_options(args))
@@ -152,21 +279,7 @@ def _cmd_cluster(args: argparse.Namespace) -> int:
     if info is not None:
         print(f"  {info.summary()}")
         if args.method == "milp":
-            bound = "none" if info.best_bound is None else f"{info.best_bound:g}"
-            gap = "none" if info.gap is None else f"{100 * info.gap:.2f}%"
-            print(
-                f"  CHs: {info.objective:g}, proven lower bound {bound}, gap {gap}; "
-                f"{info.details.get('candidate_sites')} candidate sites, "
-                f"{info.details.get('pairs')} sensor-site pairs"
-            )
-            levels = [(name, info.details.get(name)) for name in ("level1", "level2")]
-            for name, level in levels:
-                if isinstance(level, dict):
-                    what = "number of CHs" if name == "level1" else "sum of squared distances"
-                    print(
-                        f"  {name} ({what}): {level.get('termination')}, objective "
-                        f"{level.get('objective')}, bound {level.get('best_bound')}"
-                    )
+            _print_milp_levels(info)
     doc = clustering_document(scenario, field, clustering)
     if args.json:
         print(f"solution written to {doc.write(args.json)}")
@@ -177,11 +290,29 @@ def _cmd_cluster(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _print_milp_levels(info: Any) -> None:
+    bound = "none" if info.best_bound is None else f"{info.best_bound:g}"
+    gap = "none" if info.gap is None else f"{100 * info.gap:.2f}%"
+    print(
+        f"  CHs: {info.objective:g}, proven lower bound {bound}, gap {gap}; "
+        f"{info.details.get('candidate_sites')} candidate sites, "
+        f"{info.details.get('pairs')} sensor-site pairs"
+    )
+    for name in ("level1", "level2"):
+        level = info.details.get(name)
+        if isinstance(level, dict):
+            what = "number of CHs" if name == "level1" else "sum of squared distances"
+            print(
+                f"  {name} ({what}): {level.get('termination')}, objective "
+                f"{level.get('objective')}, bound {level.get('best_bound')}"
+            )
+
+
 def _cmd_export(args: argparse.Namespace) -> int:
-    from milp_uav.export import export_problem
+    from milp_uav.export import default_objective, export_problem
 
     scenario = _load_scenario(args)
-    objective = args.objective or ("count" if args.problem == "p2" else "weighted")
+    objective = args.objective or default_objective(args.problem)
     path, summary = export_problem(
         scenario,
         args.problem,
@@ -200,14 +331,15 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _cmd_route(args: argparse.Namespace) -> int:
     import json
 
+    from milp_uav.io import write_text_atomic
     from milp_uav.problems.routing_io import read_routing_instance
     from milp_uav.progress import spinner
     from milp_uav.routing import route
-    from milp_uav.solution import write_text_atomic
 
     instance = read_routing_instance(args.instance, args.customers)
+    options = _router_log_options(args.router, args.verbose)
     with spinner(f"routing {instance.name} ({args.router})"):
-        solution = route(instance, args.router, time_limit_s=args.time_limit)
+        solution = route(instance, args.router, time_limit_s=args.time_limit, **options)
     v = solution.value
     info = solution.info
     print(f"{instance.name}: {instance.n_nodes - 1} customers, router {args.router}")
@@ -265,33 +397,7 @@ def _cmd_instance(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _int_list(text: str) -> list[int]:
-    try:
-        values = [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected integers separated by commas, got {text!r}"
-        ) from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one integer")
-    return values
-
-
-def _float_list(text: str) -> list[float]:
-    try:
-        values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected numbers separated by commas, got {text!r}"
-        ) from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one number")
-    return values
-
-
 def _cmd_gap(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from milp_uav.experiments.gaps import (
         GapConfig,
         file_instances,
@@ -340,13 +446,7 @@ def _cmd_gap(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _figure_list(text: str) -> str | list[int]:
-    return "all" if text == "all" else _int_list(text)
-
-
 def _cmd_figures(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from milp_uav.experiments.figures import FIGURES, FigureConfig, run_figures
 
     figures = list(FIGURES) if args.fig == "all" else args.fig
@@ -386,11 +486,14 @@ def _cmd_explain(args: argparse.Namespace) -> int:
     model, title = problem_model(
         scenario, args.problem, chs=args.chs, grid_step_m=args.grid_step, linking=args.linking
     )
-    print(
-        explain_model(
-            model, title=title, lp_and_mip=not args.no_solve, time_limit_s=args.time_limit
-        )
+    text = explain_model(
+        model,
+        title=title,
+        lp_and_mip=not args.no_solve,
+        time_limit_s=args.time_limit,
+        log=args.verbose,
     )
+    print(text)
     return EXIT_OK
 
 
@@ -412,14 +515,62 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_VIOLATIONS
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="milp-uav",
-        description="Energy-efficient multi-UAV data collection from clustered IoT sensors "
-        "with deadlines: exact MILP models on HiGHS and the paper's metaheuristics.",
-    )
-    parser.add_argument("--version", action="version", version=f"milp-uav {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+# -- output paths, checked before any work ---------------------------------------------------
+
+
+def _file_outputs(*names: str) -> Callable[[argparse.Namespace], Outputs]:
+    """The outputs of a command whose options ``names`` (json, plot, out) each name a file."""
+
+    def outputs(args: argparse.Namespace) -> Outputs:
+        found = []
+        for name in names:
+            value = getattr(args, name, None)
+            if value:
+                kind = "image" if name == "plot" else "file"
+                found.append((value, "--" + name, kind))
+        return found
+
+    return outputs
+
+
+def _sweep_outputs(args: argparse.Namespace) -> Outputs:
+    return [(args.out, "--out", "dir"), (str(Path(args.out) / "cache"), "--out", "dir")]
+
+
+def _export_outputs(args: argparse.Namespace) -> Outputs:
+    from milp_uav.export import export_path
+
+    return [(str(export_path(args.out, args.format)[0]), "--out", "file")]
+
+
+def _check_paths(args: argparse.Namespace) -> None:
+    """Refuse every output that could not be written, and any output that is also an input."""
+    from milp_uav.io import check_output_dir, check_output_file, output_target
+
+    outputs: Outputs = args.outputs(args) if getattr(args, "outputs", None) else []
+    inputs = [getattr(args, "scenario", None), getattr(args, "instance", None)]
+    inputs += getattr(args, "instances", None) or []
+    inputs.append(getattr(args, "solution", None))
+    read = {output_target(p).resolve() for p in inputs if p}
+    for path, option, kind in outputs:
+        if kind == "dir":
+            check_output_dir(path, option)
+            continue
+        check_output_file(path, option)
+        if output_target(path).resolve() in read:
+            raise InputError(f"{option} {path}: is also an input file; give another name")
+        if kind == "image":
+            from milp_uav.plots import image_format
+
+            image_format(path)
+
+
+# -- the parser ------------------------------------------------------------------------------
+
+
+def _add_run_parser(sub: Any) -> None:
+    from milp_uav.clustering import CLUSTERING_METHODS
+    from milp_uav.routing import ROUTERS
 
     p = sub.add_parser(
         "run",
@@ -428,9 +579,6 @@ def build_parser() -> argparse.ArgumentParser:
         "a summary and optionally write the solution document.",
     )
     _add_scenario_options(p)
-    from milp_uav.clustering import CLUSTERING_METHODS
-    from milp_uav.routing import ROUTERS
-
     p.add_argument(
         "--clustering",
         choices=CLUSTERING_METHODS,
@@ -445,20 +593,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=_time_limit,
         default=None,
         metavar="S",
         help="time limit of the router in seconds (default: the router's own)",
     )
     p.add_argument("--json", metavar="OUT", help="write the solution document (JSON) here")
-    p.add_argument("--plot", metavar="OUT.png", help="draw the map of clusters and trajectories")
+    p.add_argument(
+        "--plot", metavar="OUT.png", help="draw the map of clusters and trajectories (.png, .pdf)"
+    )
     p.add_argument(
         "--no-check",
         dest="check",
         action="store_false",
         help="skip the independent check of the result",
     )
-    p.set_defaults(handler=_cmd_run)
+    _add_verbose(p, "HiGHS, OR-Tools or PyVRP")
+    p.set_defaults(handler=_cmd_run, outputs=_file_outputs("json", "plot"))
+
+
+def _add_cluster_parser(sub: Any) -> None:
+    from milp_uav.clustering import CLUSTERING_METHODS
+    from milp_uav.clustering.baselines import HCA_LINKAGES
 
     p = sub.add_parser(
         "cluster",
@@ -468,8 +624,6 @@ def build_parser() -> argparse.ArgumentParser:
         "MILP, its bound and gap.",
     )
     _add_scenario_options(p)
-    from milp_uav.clustering import CLUSTERING_METHODS
-
     p.add_argument(
         "--method",
         choices=CLUSTERING_METHODS,
@@ -479,13 +633,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_p2_model_options(p)
     p.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=_time_limit,
         default=120.0,
         metavar="S",
         help="time limit of the MILP in seconds, both levels together (default 120)",
     )
-    p.add_argument("--threads", type=int, default=None, help="HiGHS threads (default: HiGHS's)")
-    p.add_argument("--linkage", default="complete", help="HCA linkage (default complete)")
+    p.add_argument(
+        "--threads", type=_threads, default=None, help="HiGHS threads (default: HiGHS's)"
+    )
+    p.add_argument(
+        "--linkage", choices=HCA_LINKAGES, default="complete", help="HCA linkage (default complete)"
+    )
     p.add_argument(
         "--relocation",
         choices=("socp", "stepwise"),
@@ -494,8 +652,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", metavar="OUT", help="write the solution document (JSON) here")
     p.add_argument("--plot", metavar="OUT.png", help="draw sensors, CHs, range discs and dock")
-    p.add_argument("--verbose", action="store_true", help="show the HiGHS log")
-    p.set_defaults(handler=_cmd_cluster)
+    _add_verbose(p, "HiGHS")
+    p.set_defaults(handler=_cmd_cluster, outputs=_file_outputs("json", "plot"))
+
+
+def _add_export_parser(sub: Any) -> None:
+    from milp_uav.clustering import CLUSTERING_METHODS
 
     p = sub.add_parser(
         "export",
@@ -525,9 +687,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="P4: a routing instance file instead of the scenario (Solomon .txt or milp-uav .json)",
     )
-    p.add_argument("--clustering", default="algo1", help="P4: clustering method of the scenario")
+    p.add_argument(
+        "--clustering",
+        choices=CLUSTERING_METHODS,
+        default="algo1",
+        help="P4: clustering method of the scenario",
+    )
     _add_p2_model_options(p)
-    p.set_defaults(handler=_cmd_export)
+    p.set_defaults(handler=_cmd_export, outputs=_export_outputs)
+
+
+def _add_route_parser(sub: Any) -> None:
+    from milp_uav.routing import ROUTERS
 
     p = sub.add_parser(
         "route",
@@ -535,12 +706,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Route vehicles on a routing instance file (Solomon VRPTW .txt, or the "
         "project's own .json from 'milp-uav instance') and print the routes.",
     )
-    from milp_uav.routing import ROUTERS
-
     p.add_argument("--instance", required=True, metavar="FILE", help="Solomon .txt or .json")
     p.add_argument(
         "--customers",
-        type=int,
+        type=_count,
         default=None,
         metavar="N",
         help="Solomon: keep the depot and the first N customers (25, 50, 100)",
@@ -548,13 +717,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--router", choices=ROUTERS, default="tabu", help="routing method")
     p.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=_time_limit,
         default=None,
         metavar="S",
         help="time limit in seconds (default: the router's own)",
     )
     p.add_argument("--json", metavar="OUT", help="write the routing solution (JSON) here")
-    p.set_defaults(handler=_cmd_route)
+    _add_verbose(p, "HiGHS, OR-Tools or PyVRP")
+    p.set_defaults(handler=_cmd_route, outputs=_file_outputs("json"))
+
+
+def _add_instance_parser(sub: Any) -> None:
+    from milp_uav.clustering import CLUSTERING_METHODS
 
     p = sub.add_parser(
         "instance",
@@ -564,15 +738,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_scenario_options(p)
     p.add_argument("--out", required=True, metavar="FILE.json")
-    p.add_argument("--clustering", default="algo1", help="clustering method (default algo1)")
+    p.add_argument(
+        "--clustering",
+        choices=CLUSTERING_METHODS,
+        default="algo1",
+        help="clustering method (default algo1)",
+    )
     p.add_argument(
         "--chs",
-        type=int,
+        type=_count,
         default=None,
         metavar="N",
         help="keep N CHs chosen at random (seeded by the scenario's seed)",
     )
-    p.set_defaults(handler=_cmd_instance)
+    p.set_defaults(handler=_cmd_instance, outputs=_file_outputs("out"))
+
+
+def _add_gap_parser(sub: Any) -> None:
+    from milp_uav.clustering import CLUSTERING_METHODS
 
     p = sub.add_parser(
         "gap",
@@ -592,7 +775,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="instance sizes: CHs drawn at random from each field (default 5,10,15,20,25)",
     )
     g.add_argument(
-        "--seeds", type=int, default=10, help="fields (seeds 0..N-1) per size (default 10)"
+        "--seeds", type=_count, default=10, help="fields (seeds 0..N-1) per size (default 10)"
     )
     g.add_argument(
         "--vary",
@@ -601,14 +784,19 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=LO:HI",
         help="draw a parameter per instance uniformly, e.g. --vary battery_mah=1000:2000",
     )
-    g.add_argument("--clustering", default="algo1", help="clustering of each field (default algo1)")
+    g.add_argument(
+        "--clustering",
+        choices=CLUSTERING_METHODS,
+        default="algo1",
+        help="clustering of each field (default algo1)",
+    )
     g.add_argument(
         "--instances",
         nargs="+",
         metavar="FILE",
         help="instance files instead (Solomon .txt or milp-uav .json)",
     )
-    g.add_argument("--customers", type=int, default=None, help="Solomon: first N customers")
+    g.add_argument("--customers", type=_count, default=None, help="Solomon: first N customers")
     g = p.add_argument_group("methods and limits")
     g.add_argument(
         "--methods",
@@ -617,23 +805,29 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--time-limits",
-        type=_float_list,
+        type=_time_limit_list,
         default=[5.0],
         metavar="S,S,...",
         help="time budget(s) per heuristic run in seconds (default 5)",
     )
     g.add_argument(
         "--exact-time-limit",
-        type=_positive_float,
+        type=_time_limit,
         default=120.0,
         metavar="S",
         help="time for the exact reference per instance (default 120)",
     )
-    g.add_argument("--jobs", type=int, default=1, help="instances solved in parallel (default 1)")
-    g.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster")
-    p.add_argument("--out", default="out/gap", help="output folder (default out/gap)")
-    p.set_defaults(handler=_cmd_gap)
+    _add_sweep_options(p, "instances solved in parallel (default 1)", "out/gap")
+    p.set_defaults(handler=_cmd_gap, outputs=_sweep_outputs)
 
+
+def _add_sweep_options(p: argparse.ArgumentParser, jobs_help: str, out: str) -> None:
+    p.add_argument("--jobs", type=_jobs, default=1, help=jobs_help)
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster")
+    p.add_argument("--out", default=out, help=f"output folder (default {out})")
+
+
+def _add_figures_parser(sub: Any) -> None:
     p = sub.add_parser(
         "figures",
         help="reproduce the paper's Figs. 1-6 (PNG and CSV)",
@@ -650,42 +844,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--scenarios",
-        type=int,
+        type=_count,
         default=10,
         help="sensor fields averaged in Fig. 1 (default 10; the paper: 100)",
     )
     p.add_argument(
         "--routing-fields",
-        type=int,
+        type=_count,
         default=1,
         help="fields of Figs. 3-6 (default 1: the field of Fig. 2, as in the paper)",
     )
-    p.add_argument(
-        "--heuristic-time",
-        type=_positive_float,
-        default=3.0,
-        metavar="S",
-        help="time of each Tabu/SA/GLS run in seconds (default 3)",
-    )
-    p.add_argument(
-        "--exact-time",
-        type=_positive_float,
-        default=60.0,
-        metavar="S",
-        help="time limit of each exact routing (default 60)",
-    )
-    p.add_argument(
-        "--milp-time",
-        type=_positive_float,
-        default=15.0,
-        metavar="S",
-        help="time limit of each P2 MILP in Fig. 1 (default 15)",
-    )
-    p.add_argument("--jobs", type=int, default=1, help="data points computed in parallel")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster")
-    p.add_argument("--out", default="out/figures", help="output folder (default out/figures)")
-    p.set_defaults(handler=_cmd_figures)
+    for option, default, text in (
+        ("--heuristic-time", 3.0, "time of each Tabu/SA/GLS run in seconds (default 3)"),
+        ("--exact-time", 60.0, "time limit of each exact routing (default 60)"),
+        ("--milp-time", 15.0, "time limit of each P2 MILP in Fig. 1 (default 15)"),
+    ):
+        p.add_argument(option, type=_time_limit, default=default, metavar="S", help=text)
+    _add_sweep_options(p, "data points computed in parallel (default 1)", "out/figures")
+    p.set_defaults(handler=_cmd_figures, outputs=_sweep_outputs)
 
+
+def _add_explain_parser(sub: Any) -> None:
     p = sub.add_parser(
         "explain",
         help="print a model: sets, variables, constraint families, tags, LP bound",
@@ -696,18 +875,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_scenario_options(p)
     p.add_argument("--problem", choices=("p2", "p4"), required=True)
-    p.add_argument("--chs", type=int, default=None, help="P4: keep the first N CHs only")
+    p.add_argument("--chs", type=_count, default=None, help="P4: keep the first N CHs only")
     _add_p2_model_options(p)
     p.add_argument(
         "--time-limit",
-        type=_positive_float,
+        type=_time_limit,
         default=60.0,
         metavar="S",
         help="time limit of the LP and the MILP (default 60)",
     )
     p.add_argument("--no-solve", action="store_true", help="describe only, solve nothing")
+    _add_verbose(p, "HiGHS")
     p.set_defaults(handler=_cmd_explain)
 
+
+def _add_check_and_scenario_parsers(sub: Any) -> None:
     p = sub.add_parser(
         "check",
         help="verify a solution document independently",
@@ -729,25 +911,101 @@ def build_parser() -> argparse.ArgumentParser:
         "--keys", action="store_true", help="list every parameter, its default, its meaning"
     )
     p.set_defaults(handler=_cmd_scenario)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="milp-uav",
+        description="Energy-efficient multi-UAV data collection from clustered IoT sensors "
+        "with deadlines: exact MILP models on HiGHS and the paper's metaheuristics.",
+        epilog="Exit status: 0 success, 1 the checker found violations, 2 bad input (or a file "
+        "that cannot be read or written), 3 internal error, 130 interrupted.",
+    )
+    parser.add_argument("--version", action="version", version=f"milp-uav {__version__}")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help=f"show the traceback of an internal error (or set {DEBUG_ENV}=1)",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for add in (
+        _add_run_parser,
+        _add_cluster_parser,
+        _add_export_parser,
+        _add_route_parser,
+        _add_instance_parser,
+        _add_gap_parser,
+        _add_figures_parser,
+        _add_explain_parser,
+        _add_check_and_scenario_parsers,
+    ):
+        add(sub)
     return parser
 
 
+# -- the guard -------------------------------------------------------------------------------
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "handler", None) is None:
-        parser.print_help()
-        return EXIT_INPUT
+    """Run one command; every failure is one line on stderr and an exit status (see above)."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args_list or os.environ.get(DEBUG_ENV, "") not in ("", "0")
+    # a solver's log handler that meets a closed pipe (milp-uav ... | head) stays quiet
+    # instead of printing logging's own traceback
+    logging.raiseExceptions = debug
     try:
+        parser = build_parser()
+        args = parser.parse_args(args_list)
+        if getattr(args, "handler", None) is None:
+            parser.print_help()
+            return EXIT_INPUT
+        _check_paths(args)
         return int(args.handler(args))
-    except InputError as err:
-        print(f"milp-uav: error: {err}", file=sys.stderr)
-        return EXIT_INPUT
     except KeyboardInterrupt:
-        print("milp-uav: interrupted", file=sys.stderr)
+        _say("interrupted")
         return EXIT_INTERRUPTED
-    except BrokenPipeError:  # e.g. piped into head
+    except BrokenPipeError:  # e.g. piped into head: stop quietly
+        _silence_stdout()
         return EXIT_OK
+    except InputError as err:
+        _say(f"error: {err}")
+        return EXIT_INPUT
+    except OSError as err:
+        if err.filename is None:
+            return _internal_error(err, debug)
+        _say(f"error: {err.filename}: {err.strerror or err}")
+        return EXIT_INPUT
+    except MemoryError:
+        _say("error: out of memory: the problem is too large for this machine")
+        return EXIT_INPUT
+    except Exception as err:
+        return _internal_error(err, debug)
+
+
+def _internal_error(err: BaseException, debug: bool) -> int:
+    if debug:
+        traceback.print_exception(err, file=sys.stderr)
+    text = " ".join(str(err).split())
+    text = text if len(text) <= 300 else text[:297] + "..."
+    hint = "" if debug else f"; rerun with --debug (or {DEBUG_ENV}=1) to see the traceback"
+    _say(
+        f"internal error: {type(err).__name__}: {text} (a bug in milp-uav; please report it "
+        f"with the command and the output of 'milp-uav --version'{hint})"
+    )
+    return EXIT_INTERNAL
+
+
+def _say(text: str) -> None:
+    """One line on stderr, whatever the message holds."""
+    print("milp-uav: " + " ".join(text.split()), file=sys.stderr)
+
+
+def _silence_stdout() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

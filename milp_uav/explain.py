@@ -77,9 +77,14 @@ def model_families(model: Any) -> tuple[list[tuple[str, int]], dict[str, int], l
 
 
 def explain_model(
-    model: Any, *, title: str, lp_and_mip: bool = True, time_limit_s: float = 60.0
+    model: Any,
+    *,
+    title: str,
+    lp_and_mip: bool = True,
+    time_limit_s: float = 60.0,
+    log: bool = False,
 ) -> str:
-    """A plain-text description of the model (see the module docstring)."""
+    """A plain-text description of the model (see the module docstring); ``log``: HiGHS's."""
     from milp_uav.solve import SolverOptions, solve, solve_lp_relaxation
 
     sets, kinds, families = model_families(model)
@@ -101,8 +106,9 @@ def explain_model(
         lines += ["", "tagged sets (a constraint built into the index set):"]
         lines += [f"  {f.name:24s} {f.tag:18s} {f.size:>9d}  {f.where}" for f in tagged_sets]
     if lp_and_mip:
-        lp = solve_lp_relaxation(model, SolverOptions(time_limit_s=time_limit_s))
-        mip = solve(model, SolverOptions(time_limit_s=time_limit_s))
+        options = SolverOptions(time_limit_s=time_limit_s, log=log)
+        lp = solve_lp_relaxation(model, options)
+        mip = solve(model, options)
         lines += ["", "bounds of the active objective:"]
         lines.append(f"  LP relaxation         {_fmt(lp.objective)}")
         if mip.proven_optimal:
@@ -132,26 +138,19 @@ def problem_model(
 ) -> tuple[Any, str]:
     """The model ``milp-uav explain`` describes, and its title."""
     from milp_uav.clustering import cluster
-    from milp_uav.clustering.exact import (
-        ExactClusteringOptions,
-        assignment_instance,
-        candidate_sites,
-    )
     from milp_uav.errors import InputError
+    from milp_uav.export import p2_model
     from milp_uav.field import generate_field
-    from milp_uav.models.p2_assignment import build_p2_model
     from milp_uav.models.p4_arc import arc_model_data, build_p4_arc_model
     from milp_uav.problems.uav import uav_routing_instance
 
-    field = generate_field(scenario)
     if problem == "p2":
-        sites = candidate_sites(scenario, field, ExactClusteringOptions(grid_step_m=grid_step_m))
-        inst = assignment_instance(scenario, field, sites, name=scenario.name)
-        model = build_p2_model(inst, linking=linking, cover_rows=True, objective="count")
+        model, inst = p2_model(scenario, grid_step_m, linking, objective="count")
         return model, (
             f"P2 assignment model ({linking} linking) of '{scenario.name}': "
             f"{inst.n_points} sensors, {inst.n_sites} candidate sites ({grid_step_m:g} m grid)"
         )
+    field = generate_field(scenario)
     if problem == "p4":
         clustering = cluster(scenario, field, "algo1")
         positions = clustering.ch_positions if chs is None else clustering.ch_positions[:chs]

@@ -107,3 +107,40 @@ def test_console_script_is_installed() -> None:
     )
     assert proc.returncode == EXIT_INPUT
     assert proc.stderr.strip() == "milp-uav: error: --set: uav.speed_mps: must be > 0, got -3"
+
+
+def _console_script() -> str:
+    exe = shutil.which("milp-uav") or str(Path(sys.executable).with_name("milp-uav"))
+    if not Path(exe).exists():
+        pytest.skip("milp-uav console script not on PATH (package not installed)")
+    return exe
+
+
+@pytest.mark.solver
+def test_a_closed_pipe_ends_quietly() -> None:
+    """``milp-uav ... --verbose | head -1``: no traceback, not even from a solver's logger."""
+    instance = Path(__file__).resolve().parents[1] / "instances" / "paper-default-12chs.json"
+    args = ["route", "--instance", str(instance), "--router", "pyvrp", "--time-limit", "0.5"]
+    proc = subprocess.Popen(
+        [_console_script(), *args, "--verbose"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.readline()
+    proc.stdout.close()  # as head does after its first line
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == EXIT_OK
+    assert "Traceback" not in err and "Logging error" not in err
+
+
+def test_usage_errors_are_one_line_without_the_usage_block(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, out, err = run_cli(["route", "--router", "tabu"], capsys)
+    assert code == EXIT_INPUT and out == ""
+    assert err == (
+        "milp-uav: error: the following arguments are required: --instance "
+        "(see 'milp-uav route --help')\n"
+    )

@@ -55,6 +55,4 @@ def test_bad_figure_numbers_and_options() -> None:
         run_figures(TINY, [7], CONFIG, Path("unused"))
     with pytest.raises(InputError, match="--scenarios"):
         FigureConfig(scenarios=0)
-    with pytest.raises(SystemExit) as stop:
-        main(["figures", "--fig", "x"])
-    assert stop.value.code == 2
+    assert main(["figures", "--fig", "x"]) == 2  # one line, no usage block

@@ -162,6 +162,7 @@ class PyvrpOptions:
     time_scale: float = 1000.0
     resource_scale: float | None = None
     cost_scale: float = 1000.0
+    log: bool = False  # PyVRP's progress display
 
     def __post_init__(self) -> None:
         _number("time_limit_s", self.time_limit_s)
@@ -442,7 +443,7 @@ def solve_pyvrp(instance: RoutingInstance, options: PyvrpOptions | None = None) 
             stop.MultipleCriteria(criteria),
             seed=opts.seed,
             collect_stats=False,
-            display=False,
+            display=bool(opts.log),
             initial_solution=initial,
         )
     search_s = time.perf_counter() - search_began
