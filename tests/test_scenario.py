@@ -105,3 +105,60 @@ def test_derived_energies() -> None:
     s = Scenario().replace(reserve_mah=500)
     assert s.uav.usable_energy_j == pytest.approx(3000 * 3.6 * 11.1)
     assert math.isclose(s.data.ch_bits, 50_000 * 8192)
+
+
+def test_every_integer_and_size_has_an_upper_limit_listed_by_keys() -> None:
+    """An integer beyond a float, or a size that would exhaust memory, is refused up front."""
+    import dataclasses
+
+    from milp_uav.scenario import _GROUPS
+
+    for group in _GROUPS.values():
+        for f in dataclasses.fields(group):
+            if "int" in str(f.type):
+                assert f.metadata["le"] is not None, f.name
+    docs = {key: doc for key, _, doc in parameter_docs()}
+    assert docs["field.n_sensors"].endswith("[>= 1, <= 100,000]")
+    assert docs["mission.max_uavs"].endswith("[>= 1, <= 10,000]")
+    assert "at most 10,000,000 slots" in docs["mission.mission_time_s"]
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"n_sensors": 10**18}, "field.n_sensors: must be <= 100,000, got 1000000000000000000"),
+        ({"width_m": 10**400}, "field.width_m: must be finite, got an integer of 401 digits"),
+        ({"packets_per_ch": 10**5000}, "got an integer of about 5001 digits"),
+        ({"seed": 2**64}, "seed: expected a non-negative integer up to 2**63 - 1"),
+        ({"slot_s": 1e-6}, "makes 2.4e+08 time slots; at most 10,000,000"),
+        ({"hover_radius_m": 1e300}, "uav.hover_radius_m: must be <= 100,000"),
+        ({"tip_speed_mps": 1e300}, "rotor.tip_speed_mps: must be <= 10,000"),
+    ],
+)
+def test_absurd_sizes_are_refused_before_anything_is_allocated(
+    changes: dict[str, object], message: str
+) -> None:
+    with pytest.raises(ScenarioError) as err:
+        Scenario().replace(**changes)
+    assert message in str(err.value) and len(str(err.value)) < 200
+
+
+def test_hostile_scenario_files(tmp_path: Path) -> None:
+    cases = {
+        "nested.toml": "a = " + "[" * 5000 + "]" * 5000,
+        "digits.toml": "seed = 1\n[field]\nn_sensors = " + "9" * 5000,
+        "binary.toml": "\udcff",
+        "empty.toml": "",
+    }
+    expected = {
+        "nested.toml": "nested.toml: malformed TOML: nested too deeply",
+        "digits.toml": "digits.toml:3: malformed TOML: an integer of more than 4300 digits",
+        "binary.toml": "binary.toml:1: not a UTF-8 text file",
+        "empty.toml": "empty.toml: empty file",
+    }
+    for name, text in cases.items():
+        path = tmp_path / name
+        path.write_bytes(text.encode("utf-8", "surrogateescape"))
+        with pytest.raises(ScenarioError) as err:
+            Scenario.from_toml(path)
+        assert expected[name] in str(err.value)
