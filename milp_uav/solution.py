@@ -15,8 +15,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +24,7 @@ from numpy.typing import NDArray
 
 from milp_uav.errors import DocumentError, ScenarioError
 from milp_uav.field import generate_field
+from milp_uav.io import parse_json, read_text_file, write_text_atomic
 from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
@@ -296,19 +295,7 @@ class SolutionDocument:
 
     @classmethod
     def from_json(cls, text: str, *, source: str = "<json>") -> SolutionDocument:
-        try:
-            data = json.loads(text, object_pairs_hook=_no_duplicate_keys)
-        except json.JSONDecodeError as err:
-            raise DocumentError(
-                f"{source}:{err.lineno}: malformed JSON: {err.msg} (line {err.lineno}, "
-                f"column {err.colno})"
-            ) from None
-        except RecursionError:
-            raise DocumentError(f"{source}: malformed JSON: nested too deeply") from None
-        except DocumentError as err:
-            raise DocumentError(f"{source}: {err}") from None
-        except ValueError as err:  # e.g. an integer of more digits than Python converts
-            raise DocumentError(f"{source}: malformed JSON: {err}") from None
+        data = parse_json(text, source, error=DocumentError)
         try:
             return cls.from_dict(data)
         except DocumentError as err:
@@ -317,34 +304,8 @@ class SolutionDocument:
     @classmethod
     def read(cls, path: str | Path) -> SolutionDocument:
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise DocumentError(f"{path}: no such file") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise DocumentError(f"{path}: cannot read: {err}") from None
+        text = read_text_file(path, error=DocumentError)
         return cls.from_json(text, source=str(path))
-
-
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write a text file atomically: a temporary file in the same folder, then a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp makes the file private (0600); give it the mode an ordinary write would
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        Path(tmp).replace(path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _is_generated_field(scenario: Scenario, sensors: NDArray[np.float64]) -> bool:
@@ -404,15 +365,6 @@ def _read_route(raw: Any, where: str) -> RouteRecord:
     )
 
 
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            raise DocumentError(f"duplicate key '{key:.60}' in one JSON object")
-        out[key] = value
-    return out
-
-
 class _Reader:
     """Typed access to a JSON object, with errors that name the key."""
 
@@ -470,6 +422,10 @@ def _number(value: Any, where: str) -> float:
         raise DocumentError(f"{where}: missing")
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise DocumentError(f"{where}: expected a number, got {value!r:.60}")
+    try:
+        value = float(value)
+    except OverflowError:  # an integer beyond the range of a float
+        value = math.inf
     if not math.isfinite(value):
         raise DocumentError(f"{where}: must be finite, got {value!r}")
-    return float(value)
+    return value
