@@ -8,6 +8,10 @@ stalls and runs to its 2 s cap).
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -261,3 +265,109 @@ def test_solomon_stopped_early_is_repeatable(name: str, data_dir: Path) -> None:
     second = solve_ortools(inst, name, opts)
     assert first.info.termination is Termination.SOLUTION_LIMIT
     assert first.routes == second.routes
+
+
+def _interrupt_after(command: list[str], wait_s: float, ready: str | None = None) -> tuple:
+    """Start ``command``, send SIGINT ``wait_s`` s after it prints ``ready`` (or starts).
+
+    Returns (exit code, stdout, stderr, seconds from the signal to the exit); a process
+    still running 15 s after the signal is killed (and the test fails on its time).
+    """
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    if ready is not None:
+        assert proc.stdout.readline().strip() == ready
+    time.sleep(wait_s)
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    return proc.returncode, out, err, time.perf_counter() - sent
+
+
+TESTS = Path(__file__).parent
+
+
+@pytest.mark.parametrize("router", ["tabu", "generic-tabu", "sa"])
+def test_ctrl_c_stops_the_search(router: str) -> None:
+    # Without the check, OR-Tools would ignore SIGINT and search for its whole 60 s.
+    code, out, err, after = _interrupt_after(
+        [sys.executable, str(TESTS / "interrupt_worker.py"), router], 1.5, ready="searching"
+    )
+    assert out.split() == ["interrupted"], err
+    assert after < 3.0
+    assert code == 0
+
+
+def test_ctrl_c_during_the_warm_start_of_an_exact_router() -> None:
+    # The exact routers start from a 2 s OR-Tools search (GLS): stopped there.
+    _, out, err, after = _interrupt_after(
+        [sys.executable, str(TESTS / "interrupt_worker.py"), "sp"], 1.0, ready="searching"
+    )
+    assert out.split() == ["interrupted"], err
+    assert after < 3.0
+
+
+def test_ctrl_c_keeps_the_previous_output(tmp_path: Path) -> None:
+    from interrupt_worker import long_instance
+
+    from milp_uav.problems.routing_io import write_routing_instance
+
+    instance = write_routing_instance(long_instance(), tmp_path / "long.json")
+    out_file = tmp_path / "out.json"
+    out_file.write_text('{"previous": true}\n')
+    command = [sys.executable, "-m", "milp_uav.cli", "route", "--instance", str(instance)]
+    command += ["--router", "tabu", "--time-limit", "60", "--json", str(out_file)]
+    code, _, err, after = _interrupt_after(command, 3.0)
+    assert code == 130, err
+    assert "interrupted" in err
+    assert after < 3.0
+    assert out_file.read_text() == '{"previous": true}\n'
+
+
+def test_interrupt_check_leaves_other_sigint_handlers_alone() -> None:
+    # A program with its own SIGINT handler keeps it, and the search still runs.
+    calls = []
+    previous = signal.signal(signal.SIGINT, lambda *_: calls.append(1))
+    try:
+        sol = solve_ortools(uav_routing_instance(BASE, CROSS), "gls", FAST)
+        assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert sol.value.served == 4
+    assert signal.getsignal(signal.SIGINT) is previous
+
+
+def test_default_scales_are_lowered_to_fit() -> None:
+    # Arc costs of 1e16: at 1000 units per cost unit the objective overflows int64. Left
+    # to its default, the cost scale is lowered (and the message says so); set by the
+    # user, it is refused with its name.
+    inst = _toy(1e16, cost=np.array([[0, 1e16, 1e16], [1e16, 0, 2e16], [1e16, 2e16, 0]]))
+    sol = solve_ortools(inst, "tabu", FAST)
+    assert sol.value.feasible and _served(sol) == {1, 2}
+    assert sol.info.details["scales"]["cost"] < 1000.0
+    assert "cost_scale lowered" in sol.info.message
+    with pytest.raises(InputError, match=r"OrToolsOptions\.cost_scale"):
+        solve_ortools(inst, "tabu", OrToolsOptions(cost_scale=1000.0))
+
+
+def test_huge_values_of_unreachable_customers_are_not_scaled() -> None:
+    # Customer 2 can never be reached (due before the travel time) and its arcs take
+    # 1e300 s: it is left out before any scaling, customer 1 is routed.
+    travel = np.array([[0, 1, 1e300], [1, 0, 1e300], [1e300, 1e300, 0]])
+    inst = _toy(1.0, travel_time=travel, resource=np.minimum(travel, 1.0))
+    sol = solve_ortools(inst, "tabu", FAST)
+    assert sol.value.feasible and _served(sol) == {1}
+    assert set(sol.info.details["unreachable"]) == {2}
+    assert sol.info.message == "one customer, served alone"
+
+
+def test_one_customer_needs_no_search() -> None:
+    # A local search finds no move on one customer and would run to its time limit.
+    inst = uav_routing_instance(BASE, CROSS[:1])
+    sol = solve_ortools(inst, "tabu", OrToolsOptions(time_limit_s=30.0))
+    assert sol.routes == ((1,),)
+    assert sol.info.termination is Termination.COMPLETED

@@ -7,7 +7,10 @@ cap, so each test takes a fraction of a second.
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -301,3 +304,49 @@ def test_missing_pyvrp_is_an_input_error(monkeypatch: pytest.MonkeyPatch) -> Non
     monkeypatch.setitem(sys.modules, "pyvrp", None)  # makes `import pyvrp` fail
     with pytest.raises(InputError, match=r"pip install 'milp-uav\[pyvrp\]'"):
         solve_pyvrp(uav_routing_instance(BASE, CROSS))
+
+
+def test_ctrl_c_stops_the_search() -> None:
+    # PyVRP's search loop is Python: SIGINT raises KeyboardInterrupt between iterations.
+    tests = Path(__file__).parent
+    proc = subprocess.Popen(
+        [sys.executable, str(tests / "interrupt_worker.py"), "pyvrp"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stdout is not None and proc.stdout.readline().strip() == "searching"
+    time.sleep(1.5)
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+    assert out.split() == ["interrupted"], err
+    assert time.perf_counter() - sent < 3.0
+
+
+def test_default_scales_are_lowered_to_fit() -> None:
+    # A mission of 1e15 s at 1e-6 m/s: at 1000 units per second the time penalties
+    # overflow; the default time scale is lowered, and the message says so.
+    scenario = BASE.replace(speed_mps=1e-6, deadline_s=1e15, mission_time_s=1e15, battery_mah=1e300)
+    inst = uav_routing_instance(scenario, np.random.default_rng(5).uniform(700, 1300, (8, 2)))
+    sol = solve_pyvrp(inst, FAST)
+    assert sol.value.feasible and sol.value.served == 8
+    assert sol.info.details["scales"]["time"] < 1000.0
+    assert "time_scale lowered" in sol.info.message
+    with pytest.raises(InputError, match=r"PyvrpOptions\.time_scale"):
+        solve_pyvrp(inst, PyvrpOptions(time_scale=1000.0))
+
+
+def test_a_battery_no_route_can_empty_keeps_the_energy_resolution() -> None:
+    # PyVRP's cost is the energy on the resource scale: fitted to a 1e300 mAh battery it
+    # would round every arc to one unit. It is fitted to what routes can use instead.
+    chs = np.random.default_rng(5).uniform(700, 1300, (8, 2))
+    opts = PyvrpOptions(max_iterations=300)
+    usual = solve_pyvrp(uav_routing_instance(BASE, chs), opts)
+    huge = solve_pyvrp(uav_routing_instance(BASE.replace(battery_mah=1e300), chs), opts)
+    assert usual.value.vehicles == huge.value.vehicles == 1  # the usual battery is loose
+    assert huge.value.cost <= 1.01 * usual.value.cost

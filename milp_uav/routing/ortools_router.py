@@ -9,7 +9,8 @@ Integer scaling and rounding
 ----------------------------
 OR-Tools works on 64-bit integers only. Every quantity is multiplied by a scale
 (:class:`OrToolsOptions`: ``time_scale`` units per second, ``resource_scale`` units per
-resource unit, ``cost_scale`` units per cost unit) and rounded *conservatively*:
+resource unit, ``cost_scale`` units per cost unit) and rounded *conservatively*, with
+the helpers of :mod:`milp_uav.routing.scaling`:
 
 - what a route consumes is rounded up (``ceil``): arc transit times (service at the
   tail plus travel), ready times, arc resources, arc costs, the fixed vehicle cost;
@@ -19,18 +20,29 @@ resource unit, ``cost_scale`` units per cost unit) and rounded *conservatively*:
 So every integer-feasible route is feasible on the float instance: by induction along
 the route the integer service start (divided by the scale) is never earlier than the
 float one, which is the earliest possible, and the integer budgets are never larger
-than the float ones. A value within 1e-6 units of an integer is first snapped to it,
-so that 0.1 * 1000 counts as 100 and not 101; the error this admits (at most 1e-6
-units per arc, 1e-9 s per arc at 1000 units/s) stays far below the checker's
-tolerance (:data:`~milp_uav.problems.routing.FEASIBILITY_TOL`). The routes are checked
-on the float instance anyway; should they fail there, the result says so (status
-``NONE`` and the violations in the message), it is never hidden.
+than the float ones. A value within 1e-6 units of an integer (less at coarse scales)
+is first snapped to it, so that 0.1 * 1000 counts as 100 and not 101; the error this
+admits stays far below the checker's tolerance
+(:data:`~milp_uav.problems.routing.FEASIBILITY_TOL`). The routes are checked on the
+float instance anyway; should they fail there, the result says so (status ``NONE`` and
+the violations in the message), it is never hidden.
 
-``resource_scale`` defaults to the largest power of ten that maps the capacity to at
-most 1e7 units: 10 units per J for the paper's 1.4e5 J battery, 1e4 units per unit of
-demand for Solomon's capacity of 200. Rounding loses at most one unit per arc.
-A customer that rounding alone makes unreachable on its own (a time window narrower
-than the time resolution, say) is left out and reported under ``lost_to_rounding``.
+Only the depot and the customers that can be served (see below) are scaled. A transit
+time beyond the time budget (the horizon, or the latest any route over these nodes can
+end) counts as one unit more than the budget, an arc resource beyond the capacity as
+one unit more than the capacity: such arcs stay unusable and every integer stays
+small. The cost of an unusable arc is capped at the largest cost of a usable one.
+
+``time_scale`` and ``cost_scale`` default to 1000 units; ``resource_scale`` to the
+largest power of ten that maps the capacity to at most 1e7 units (10 units per J for
+the paper's 1.4e5 J battery, 1e4 units per unit of demand for Solomon's capacity of
+200). Left to their defaults (``None``), the scales are lowered by powers of ten until
+the budgets and the largest possible objective fit (see Objectives), and the message
+says which were lowered; a scale set in the options is kept, and a model that does
+not fit it raises :class:`~milp_uav.errors.InputError` naming it. Rounding loses at
+most one unit per arc. A customer that rounding alone makes unreachable on its own (a
+time window narrower than the time resolution, say) is left out and reported under
+``lost_to_rounding``.
 
 Dimensions
 ----------
@@ -59,8 +71,8 @@ the other two terms together (at most ``V * Fv + C``). So the integer objective 
 route sets exactly as P4 does, the last level up to the rounding of the costs (at most
 one unit, ``1 / cost_scale``, per arc). ``instance.penalty`` is not used: this order
 fixes the penalty. The largest possible objective must fit in int64 with a margin
-(below 2**62, as OR-Tools adds penalties of its own in guided local search);
-otherwise :class:`~milp_uav.errors.InputError` names ``cost_scale``.
+(below 2**62, as OR-Tools adds penalties of its own in guided local search); an
+automatic ``cost_scale`` is lowered until it does.
 Customers that :func:`~milp_uav.problems.routing.unreachable_customers` rules out
 (none can be served, even alone) are left out of the model and reported unserved.
 
@@ -72,6 +84,15 @@ one does; greedy descent and, on small instances, tabu search may end by themsel
 when the search used (98 % of) ``time_limit_s``, ``COMPLETED`` otherwise. The status
 is kept in ``details["ortools_status"]``. No search proves optimality here: the status
 is ``FEASIBLE`` or, without a feasible route set, ``NONE``.
+
+Ctrl-C
+------
+OR-Tools holds Python's interpreter lock for the whole search, so Python would only
+see a Ctrl-C when the search ends. The search therefore carries a custom limit, a
+Python check OR-Tools calls thousands of times a second, and while it runs SIGINT
+only raises a flag that the check reads (when the search runs in the main thread and
+SIGINT has Python's default handler). The search then stops within milliseconds and
+:func:`solve_ortools` raises :class:`KeyboardInterrupt`, as Python would have.
 
 Determinism
 -----------
@@ -88,7 +109,11 @@ as many solutions as it has time for.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,6 +124,18 @@ from milp_uav.errors import InputError
 from milp_uav.problems.routing import RoutingInstance, unreachable_customers
 from milp_uav.result import Termination
 from milp_uav.routing.base import RoutingSolution, heuristic_solution
+from milp_uav.routing.scaling import (
+    MAX_UNITS,
+    ScaleOverflow,
+    auto_resource_scale,
+    budget_units,
+    down,
+    effective_capacity,
+    fit_scales,
+    resource_span,
+    time_span,
+    up,
+)
 
 # Names of OR-Tools' local-search metaheuristics (``LocalSearchMetaheuristic`` values).
 METAHEURISTICS: dict[str, str] = {
@@ -130,14 +167,10 @@ FIRST_SOLUTION_STRATEGIES: dict[str, str] = {
     "auto": "AUTOMATIC",
 }
 
-# Largest scaled value of one quantity: beyond 2**53 a float no longer holds every integer.
-MAX_UNITS = 2**53
 # Bound on the largest possible objective, with room for OR-Tools' own additions.
 MAX_OBJECTIVE = 2**62
-# Distance (in scaled units) within which a value is snapped to the nearest integer.
-SNAP = 1e-6
-# The capacity's target size in resource units when ``resource_scale`` is automatic.
-RESOURCE_UNITS = 1e7
+# Default time and cost scales, in units per second and per cost unit.
+DEFAULT_SCALE = 1000.0
 
 
 def _positive_finite(name: str, value: Any) -> None:
@@ -154,16 +187,17 @@ class OrToolsOptions:
     ``time_limit_s`` is always set (a safety cap); ``solution_limit`` bounds the number
     of solutions OR-Tools generates, a deterministic budget. ``time_scale``,
     ``resource_scale`` and ``cost_scale`` are integer units per second, per resource
-    unit and per cost unit; ``resource_scale=None`` picks a power of ten that maps
-    the capacity to at most 1e7 units.
+    unit and per cost unit; ``None`` (the default) lets the router choose: 1000 units
+    per second and per cost unit, and a power of ten that maps the capacity to at most
+    1e7 units, each lowered if the integer model would not fit in 64 bits.
     """
 
     time_limit_s: float = 10.0
     solution_limit: int | None = None
     first_solution: str = "path-cheapest-arc"
-    time_scale: float = 1000.0
+    time_scale: float | None = None
     resource_scale: float | None = None
-    cost_scale: float = 1000.0
+    cost_scale: float | None = None
     log_search: bool = False
 
     def __post_init__(self) -> None:
@@ -182,40 +216,143 @@ class OrToolsOptions:
                 f"OrToolsOptions.first_solution: {self.first_solution!r} not understood; use "
                 f"one of {', '.join(FIRST_SOLUTION_STRATEGIES)}"
             )
-        _positive_finite("time_scale", self.time_scale)
-        if self.resource_scale is not None:
-            _positive_finite("resource_scale", self.resource_scale)
-        _positive_finite("cost_scale", self.cost_scale)
+        for name in ("time_scale", "resource_scale", "cost_scale"):
+            if getattr(self, name) is not None:
+                _positive_finite(name, getattr(self, name))
         if not isinstance(self.log_search, bool):
             raise InputError(
                 f"OrToolsOptions.log_search: expected true or false, got {self.log_search!r}"
             )
 
+    def scales(self, capacity: float) -> tuple[dict[str, float], set[str]]:
+        """The starting scales for an instance of this capacity, and those set by the user."""
+        chosen = {
+            name
+            for name in ("time_scale", "resource_scale", "cost_scale")
+            if getattr(self, name) is not None
+        }
+        return {
+            "time_scale": self.time_scale or DEFAULT_SCALE,
+            "resource_scale": self.resource_scale or auto_resource_scale(capacity),
+            "cost_scale": self.cost_scale or DEFAULT_SCALE,
+        }, chosen
 
-def auto_resource_scale(capacity: float) -> float:
-    """The largest power of ten that maps ``capacity`` to at most 1e7 units (1 if degenerate)."""
-    if not math.isfinite(capacity) or capacity <= 0:
-        return 1.0
-    return float(10.0 ** math.floor(math.log10(RESOURCE_UNITS / capacity)))
 
+@dataclass(frozen=True)
+class IntegerData:
+    """The scaled model over ``nodes`` (model node k is instance node ``nodes[k]``, 0 the depot).
 
-def _up(values: NDArray[np.float64] | float, scale: float, field: str) -> NDArray[np.int64]:
-    """Consumption in integer units, rounded up (after snapping near-integers)."""
-    scaled = np.asarray(values, dtype=float) * scale
-    if np.any(scaled > MAX_UNITS):
-        raise InputError(
-            f"OrToolsOptions.{field}: {float(np.max(scaled)):.3g} units exceed "
-            f"2**53; choose a smaller scale"
+    Matrices and vectors are indexed by model node; ``resource`` and ``capacity`` are
+    ``None`` when the capacity is infinite; ``fixed`` is the scaled fixed vehicle cost.
+    """
+
+    nodes: list[int]
+    transit: NDArray[np.int64]
+    ready: NDArray[np.int64]
+    due: NDArray[np.int64]
+    horizon: int
+    resource: NDArray[np.int64] | None
+    capacity: int | None
+    cost: NDArray[np.int64]
+    fixed: int
+
+    def lost_alone(self, k: int) -> bool:
+        """Model customer k cannot be served alone in the integer model."""
+        start = max(int(self.ready[0]) + int(self.transit[0, k]), int(self.ready[k]))
+        if start > self.due[k] or start + int(self.transit[k, 0]) > self.horizon:
+            return True
+        if self.resource is None or self.capacity is None:
+            return False
+        return int(self.resource[0, k]) + int(self.resource[k, 0]) > self.capacity
+
+    def restricted(self, keep: list[int]) -> IntegerData:
+        """The data of the model nodes ``keep`` (0 first)."""
+        sub = np.ix_(keep, keep)
+        return IntegerData(
+            [self.nodes[k] for k in keep],
+            self.transit[sub],
+            self.ready[keep],
+            self.due[keep],
+            self.horizon,
+            None if self.resource is None else self.resource[sub],
+            self.capacity,
+            self.cost[sub],
+            self.fixed,
         )
-    return np.ceil(scaled - SNAP).astype(np.int64)
 
 
-def _down(value: float, scale: float) -> int:
-    """A budget in integer units, rounded down; an infinite or huge budget is capped."""
-    scaled = value * scale
-    if not scaled < MAX_UNITS:  # also catches inf and nan
-        return MAX_UNITS
-    return math.floor(scaled + SNAP)
+def objective_weights(
+    cost: NDArray[np.int64], n_vehicles: int, fixed: int, lexicographic: bool
+) -> tuple[int, int, int]:
+    """Vehicle cost, penalty and a bound on the objective, as exact (Python) integers."""
+    rows = [int(v) for v in cost.max(axis=1)] if cost.size else [0]
+    arc_bound = n_vehicles * rows[0] + sum(rows[1:])
+    if lexicographic:
+        vehicle_cost = arc_bound + 1 + fixed
+        penalty = n_vehicles * vehicle_cost + arc_bound + 1
+        worst = (len(rows) - 1) * penalty + n_vehicles * vehicle_cost + arc_bound
+    else:
+        vehicle_cost, penalty = fixed, 0
+        worst = n_vehicles * fixed + arc_bound
+    return vehicle_cost, penalty, worst
+
+
+def integer_data(
+    instance: RoutingInstance, nodes: list[int], n_vehicles: int, scales: dict[str, float]
+) -> IntegerData:
+    """The model over ``nodes`` at these scales; :class:`ScaleOverflow` if it does not fit."""
+    ts, rs, cs = scales["time_scale"], scales["resource_scale"], scales["cost_scale"]
+    m = len(nodes)
+    sub = np.ix_(nodes, nodes)
+    # A budget below this many units keeps every sum OR-Tools forms along a route in int64.
+    limit = min(MAX_UNITS / 2, MAX_OBJECTIVE / (m + 1))
+    off = ~np.eye(m, dtype=bool)
+
+    transit_s = instance.service[nodes][:, None] + instance.travel_time[sub]
+    span_s = time_span(instance.ready[nodes], transit_s * off)
+    budget_s = min(instance.horizon, span_s)
+    if budget_s * ts > limit:
+        raise ScaleOverflow("time_scale", budget_s * ts / limit, "the time budget overflows")
+    horizon = budget_units(instance.horizon, span_s, ts, m)
+    transit = up(transit_s, ts, cap=horizon + 1)
+    ready = up(instance.ready[nodes], ts, cap=horizon + 1)
+    due = np.array([min(down(float(d), ts), horizon) for d in instance.due[nodes]], np.int64)
+    usable = off & (transit <= horizon)
+
+    resource = capacity = None
+    if math.isfinite(instance.capacity):
+        span_r = resource_span(instance.resource[sub] * off)
+        budget = min(instance.capacity, span_r)
+        if budget * rs > limit:
+            raise ScaleOverflow("resource_scale", budget * rs / limit, "the capacity overflows")
+        capacity = budget_units(instance.capacity, span_r, rs, m)
+        resource = up(instance.resource[sub], rs, cap=capacity + 1)
+        usable &= resource <= capacity
+
+    scaled_cost = instance.cost[sub] * cs
+    top = float(np.max(scaled_cost[usable], initial=0.0))
+    fixed_scaled = instance.fixed_vehicle_cost * cs
+    if max(top, fixed_scaled) * (m + 1) > MAX_OBJECTIVE:
+        raise ScaleOverflow(
+            "cost_scale", max(top, fixed_scaled) * (m + 1) / MAX_OBJECTIVE, "a cost overflows"
+        )
+    # An unusable arc's cost never counts: capped, it does not inflate the weights.
+    cost = up(np.where(usable, instance.cost[sub], 0.0), cs)
+    cost[~usable & off] = int(np.ceil(top))
+    fixed = int(up(instance.fixed_vehicle_cost, cs))
+    for a in (transit, cost):
+        np.fill_diagonal(a, 0)
+    if resource is not None:
+        np.fill_diagonal(resource, 0)
+    lexicographic = instance.objective == "lexicographic"
+    worst = objective_weights(cost, n_vehicles, fixed, lexicographic)[2]
+    if worst >= MAX_OBJECTIVE:
+        raise ScaleOverflow(
+            "cost_scale",
+            worst / MAX_OBJECTIVE,
+            f"the objective may reach {worst:.3g} units, more than int64 allows with a margin",
+        )
+    return IntegerData(nodes, transit, ready, due, horizon, resource, capacity, cost, fixed)
 
 
 def _termination_from(name: str) -> Termination:
@@ -231,6 +368,32 @@ def _termination_from(name: str) -> Termination:
     return Termination.COMPLETED
 
 
+@contextmanager
+def interruptible(routing: Any) -> Iterator[None]:
+    """Let Ctrl-C stop the search within milliseconds, then raise KeyboardInterrupt.
+
+    See the module docstring: SIGINT sets a flag (when this is the main thread and
+    SIGINT has Python's default handler), a custom limit reads it.
+    """
+    interrupted = [False]
+    limit = routing.solver().CustomLimit(lambda: interrupted[0])  # kept alive by this frame
+    routing.AddSearchMonitor(limit)
+    take_over = (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    )
+    if not take_over:
+        yield
+        return
+    signal.signal(signal.SIGINT, lambda signum, frame: interrupted.__setitem__(0, True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if interrupted[0]:
+        raise KeyboardInterrupt("the OR-Tools search was interrupted")
+
+
 def solve_ortools(
     instance: RoutingInstance, metaheuristic: str = "tabu", options: OrToolsOptions | None = None
 ) -> RoutingSolution:
@@ -238,7 +401,8 @@ def solve_ortools(
 
     Never raises for a search that finds nothing: the result then has no routes,
     status ``NONE`` and a message saying why. Raises :class:`InputError` for an unknown
-    ``metaheuristic`` or scales that overflow the integers.
+    ``metaheuristic`` or scales set in ``options`` that overflow the integers, and
+    :class:`KeyboardInterrupt` on Ctrl-C.
     """
     if metaheuristic not in METAHEURISTICS:
         raise InputError(
@@ -247,7 +411,7 @@ def solve_ortools(
         )
     opts = options if options is not None else OrToolsOptions()
     try:
-        from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+        from ortools.constraint_solver import pywrapcp  # noqa: F401
     except ImportError as err:
         raise InputError(
             f"the OR-Tools routers need Google OR-Tools (import failed: {err}); "
@@ -257,41 +421,26 @@ def solve_ortools(
     began = time.perf_counter()
     method = f"ortools-{metaheuristic}"
     lexicographic = instance.objective == "lexicographic"
-    ts = opts.time_scale
-    rs = (
-        opts.resource_scale
-        if opts.resource_scale is not None
-        else auto_resource_scale(instance.capacity)
-    )
-    cs = opts.cost_scale
-
-    # Integer data over all nodes; consumption up, budgets down.
-    n = instance.n_nodes
-    transit_time = _up(instance.service[:, None] + instance.travel_time, ts, "time_scale")
-    ready = _up(instance.ready, ts, "time_scale")
-    due = np.array([_down(float(d), ts) for d in instance.due], dtype=np.int64)
-    horizon = _down(instance.horizon, ts)
-    resource = _up(instance.resource, rs, "resource_scale")
-    capacity = _down(instance.capacity, rs)
-    cost = _up(instance.cost, cs, "cost_scale")
-    fixed = int(_up(instance.fixed_vehicle_cost, cs, "cost_scale"))
-    np.fill_diagonal(transit_time, 0)
-    np.fill_diagonal(resource, 0)
-    np.fill_diagonal(cost, 0)
-
     unreachable = unreachable_customers(instance)
-    lost = {}
-    for j in instance.customers:
-        if j in unreachable:
-            continue
-        start = max(int(ready[0]) + int(transit_time[0, j]), int(ready[j]))
-        if (
-            start > due[j]
-            or start + int(transit_time[j, 0]) > horizon
-            or int(resource[0, j]) + int(resource[j, 0]) > capacity
-        ):
-            lost[j] = "feasible alone on the exact instance, not after integer rounding"
-    customers = [j for j in instance.customers if j not in unreachable and j not in lost]
+    reachable = [j for j in instance.customers if j not in unreachable]
+    # More vehicles than customers would only be left idle.
+    fleet = instance.n_nodes if instance.max_vehicles is None else instance.max_vehicles
+    modelled = np.ix_([0, *reachable], [0, *reachable])
+    off = ~np.eye(len(reachable) + 1, dtype=bool)
+    start_scales, chosen = opts.scales(
+        effective_capacity(instance.capacity, instance.resource[modelled] * off)
+    )
+    data, scales, scale_notes = fit_scales(
+        lambda s: integer_data(instance, [0, *reachable], min(fleet, len(reachable)), s),
+        start_scales,
+        chosen,
+        "OrToolsOptions",
+    )
+    lost = {
+        data.nodes[k]: "feasible alone on the exact instance, not after integer rounding"
+        for k in range(1, len(data.nodes))
+        if data.lost_alone(k)
+    }
     details: dict[str, Any] = {
         "served": 0,
         "vehicles": 0,
@@ -299,7 +448,11 @@ def solve_ortools(
         "scaled_objective": None,
         "unreachable": unreachable,
         "lost_to_rounding": lost,
-        "scales": {"time": ts, "resource": rs, "cost": cs},
+        "scales": {
+            "time": scales["time_scale"],
+            "resource": scales["resource_scale"],
+            "cost": scales["cost_scale"],
+        },
         "first_solution": opts.first_solution,
         "solution_limit": opts.solution_limit,
         "deterministic": opts.solution_limit is not None,
@@ -323,6 +476,7 @@ def solve_ortools(
             lost_to_rounding=lost,
             message=message,
             found=found,
+            extra_notes=scale_notes,
         )
 
     if not lexicographic and (unreachable or lost):
@@ -333,60 +487,64 @@ def solve_ortools(
             found=False,
             message=f"every customer must be served, and {bad[:10]} cannot be",
         )
-    if not customers:
+    keep = [k for k in range(len(data.nodes)) if k == 0 or data.nodes[k] not in lost]
+    if len(keep) == 1:
         return finish([], Termination.COMPLETED, message="no customer to route")
-    # More vehicles than customers would only be left idle.
-    fleet = n if instance.max_vehicles is None else instance.max_vehicles
-    n_vehicles = min(fleet, len(customers))
+    n_vehicles = min(fleet, len(keep) - 1)
     if n_vehicles < 1:
         return finish(
             [], Termination.COMPLETED, found=lexicographic, message="the fleet limit is 0 vehicles"
         )
-
-    # The model: model node k is instance node nodes[k]; node 0 is the depot.
-    nodes = [0, *customers]
-    m = len(nodes)
-    sub = np.ix_(nodes, nodes)
-    t_sub, r_sub, c_sub = transit_time[sub], resource[sub], cost[sub]
-
-    if lexicographic:
-        arc_bound = n_vehicles * int(c_sub[0].max()) + int(c_sub[1:].max(axis=1).sum())
-        vehicle_cost = arc_bound + 1 + fixed
-        penalty = n_vehicles * vehicle_cost + arc_bound + 1
-        worst = (m - 1) * penalty + n_vehicles * vehicle_cost + arc_bound
-    else:
-        vehicle_cost, penalty = fixed, 0
-        worst = n_vehicles * fixed + int(c_sub.max(axis=1).sum()) + n_vehicles * int(c_sub[0].max())
-    if worst >= MAX_OBJECTIVE:
-        raise InputError(
-            f"OrToolsOptions.cost_scale: the objective may reach {worst:.3g} "
-            f"units, more than int64 allows with a margin; choose a smaller scale"
+    if len(keep) == 2:
+        # One customer, feasible alone: the answer. (A local search would find no move
+        # and run to its time limit.)
+        return finish(
+            [(data.nodes[1],)], Termination.COMPLETED, message="one customer, served alone"
         )
+    return _search(
+        data.restricted(keep), n_vehicles, metaheuristic, opts, instance, details, finish
+    )
+
+
+def _search(
+    data: IntegerData,
+    n_vehicles: int,
+    metaheuristic: str,
+    opts: OrToolsOptions,
+    instance: RoutingInstance,
+    details: dict[str, Any],
+    finish: Callable[..., RoutingSolution],
+) -> RoutingSolution:
+    """Build the OR-Tools model of ``data``, search it, and hand the routes to ``finish``."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    lexicographic = instance.objective == "lexicographic"
+    nodes, m = data.nodes, len(data.nodes)
+    vehicle_cost, penalty, _ = objective_weights(data.cost, n_vehicles, data.fixed, lexicographic)
     details.update(
         vehicle_cost_scaled=vehicle_cost, penalty_scaled=penalty, model_vehicles=n_vehicles
     )
 
     manager = pywrapcp.RoutingIndexManager(m, n_vehicles, 0)
     routing = pywrapcp.RoutingModel(manager)
-    cost_cb = routing.RegisterTransitMatrix(c_sub.tolist())
+    cost_cb = routing.RegisterTransitMatrix(data.cost.tolist())
     routing.SetArcCostEvaluatorOfAllVehicles(cost_cb)
     if vehicle_cost:
         routing.SetFixedCostOfAllVehicles(vehicle_cost)
 
-    time_cb = routing.RegisterTransitMatrix(t_sub.tolist())
+    time_cb = routing.RegisterTransitMatrix(data.transit.tolist())
     # Slack is waiting; it can never usefully exceed the horizon.
-    routing.AddDimension(time_cb, horizon, horizon, False, "time")
+    routing.AddDimension(time_cb, data.horizon, data.horizon, False, "time")
     time_dim = routing.GetDimensionOrDie("time")
     for k in range(1, m):
-        j = nodes[k]
-        time_dim.CumulVar(manager.NodeToIndex(k)).SetRange(int(ready[j]), int(due[j]))
+        time_dim.CumulVar(manager.NodeToIndex(k)).SetRange(int(data.ready[k]), int(data.due[k]))
     for v in range(n_vehicles):
-        time_dim.CumulVar(routing.Start(v)).SetValue(int(ready[0]))
-        time_dim.CumulVar(routing.End(v)).SetMax(horizon)
+        time_dim.CumulVar(routing.Start(v)).SetValue(int(data.ready[0]))
+        time_dim.CumulVar(routing.End(v)).SetMax(data.horizon)
 
-    if math.isfinite(instance.capacity):
-        resource_cb = routing.RegisterTransitMatrix(r_sub.tolist())
-        routing.AddDimension(resource_cb, 0, capacity, True, "resource")
+    if data.resource is not None and data.capacity is not None:
+        resource_cb = routing.RegisterTransitMatrix(data.resource.tolist())
+        routing.AddDimension(resource_cb, 0, data.capacity, True, "resource")
 
     if lexicographic:
         for k in range(1, m):
@@ -408,7 +566,8 @@ def solve_ortools(
     params.log_search = opts.log_search
 
     search_began = time.perf_counter()
-    assignment = routing.SolveWithParameters(params)
+    with interruptible(routing):
+        assignment = routing.SolveWithParameters(params)
     search_s = time.perf_counter() - search_began
     status_name = routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status())
     details.update(ortools_status=status_name, solutions=solutions[0], search_s=search_s)
