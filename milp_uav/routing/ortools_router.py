@@ -394,6 +394,22 @@ def interruptible(routing: Any) -> Iterator[None]:
         raise KeyboardInterrupt("the OR-Tools search was interrupted")
 
 
+def _require_ortools(metaheuristic: str) -> None:
+    """InputError for an unknown metaheuristic, or when OR-Tools is not installed."""
+    if metaheuristic not in METAHEURISTICS:
+        raise InputError(
+            f"metaheuristic {metaheuristic!r} not understood; use one of "
+            f"{', '.join(METAHEURISTICS)}"
+        )
+    try:
+        from ortools.constraint_solver import pywrapcp  # noqa: F401
+    except ImportError as err:
+        raise InputError(
+            f"the OR-Tools routers need Google OR-Tools (import failed: {err}); "
+            "install it with 'pip install ortools'"
+        ) from None
+
+
 def solve_ortools(
     instance: RoutingInstance, metaheuristic: str = "tabu", options: OrToolsOptions | None = None
 ) -> RoutingSolution:
@@ -404,20 +420,8 @@ def solve_ortools(
     ``metaheuristic`` or scales set in ``options`` that overflow the integers, and
     :class:`KeyboardInterrupt` on Ctrl-C.
     """
-    if metaheuristic not in METAHEURISTICS:
-        raise InputError(
-            f"metaheuristic {metaheuristic!r} not understood; use one of "
-            f"{', '.join(METAHEURISTICS)}"
-        )
+    _require_ortools(metaheuristic)
     opts = options if options is not None else OrToolsOptions()
-    try:
-        from ortools.constraint_solver import pywrapcp  # noqa: F401
-    except ImportError as err:
-        raise InputError(
-            f"the OR-Tools routers need Google OR-Tools (import failed: {err}); "
-            "install it with 'pip install ortools'"
-        ) from None
-
     began = time.perf_counter()
     method = f"ortools-{metaheuristic}"
     lexicographic = instance.objective == "lexicographic"
@@ -448,11 +452,7 @@ def solve_ortools(
         "scaled_objective": None,
         "unreachable": unreachable,
         "lost_to_rounding": lost,
-        "scales": {
-            "time": scales["time_scale"],
-            "resource": scales["resource_scale"],
-            "cost": scales["cost_scale"],
-        },
+        "scales": {name.removesuffix("_scale"): value for name, value in scales.items()},
         "first_solution": opts.first_solution,
         "solution_limit": opts.solution_limit,
         "deterministic": opts.solution_limit is not None,

@@ -481,6 +481,7 @@ def solve_pyvrp(instance: RoutingInstance, options: PyvrpOptions | None = None) 
         if data.lost_alone(k)
     }
     cost_scale = scales["resource_scale" if mapping == "distance" else "cost_scale"]
+    used = {"time": scales["time_scale"], "resource": scales["resource_scale"], "cost": cost_scale}
     details: dict[str, Any] = {
         "served": 0,
         "vehicles": 0,
@@ -489,11 +490,7 @@ def solve_pyvrp(instance: RoutingInstance, options: PyvrpOptions | None = None) 
         "iterations": 0,
         "unreachable": unreachable,
         "lost_to_rounding": lost,
-        "scales": {
-            "time": scales["time_scale"],
-            "resource": scales["resource_scale"],
-            "cost": cost_scale,
-        },
+        "scales": used,
         "seed": opts.seed,
         "max_iterations": opts.max_iterations,
         "deterministic": False,
@@ -539,32 +536,30 @@ def solve_pyvrp(instance: RoutingInstance, options: PyvrpOptions | None = None) 
         return finish(
             [], Termination.COMPLETED, found=lexicographic, message="the fleet limit is 0 vehicles"
         )
-    model_data = data.restricted(keep)
-    vehicle_cost, prize, _ = objective_weights(
-        model_data.distance, n_vehicles, model_data.fixed, lexicographic
-    )
-    details.update(
-        vehicle_cost_scaled=vehicle_cost,
-        prize_scaled=prize,
-        model_vehicles=n_vehicles,
-        capacity_scaled=model_data.capacity,
-    )
-    model = _build_model(
-        pyvrp_module, instance, model_data, n_vehicles, vehicle_cost, prize, lexicographic
-    )
-    return _search(pyvrp_module, model, model_data, opts, lexicographic, details, finish)
+    return _search(pyvrp_module, instance, data.restricted(keep), n_vehicles, opts, details, finish)
 
 
 def _search(
     pyvrp_module: Any,
-    model: pyvrp.Model,
+    instance: RoutingInstance,
     data: PyvrpData,
+    n_vehicles: int,
     opts: PyvrpOptions,
-    lexicographic: bool,
     details: dict[str, Any],
     finish: Callable[..., RoutingSolution],
 ) -> RoutingSolution:
-    """Run PyVRP on ``model`` and hand the routes (instance nodes) to ``finish``."""
+    """Build the PyVRP model of ``data``, run it, hand the routes (instance nodes) to ``finish``."""
+    lexicographic = instance.objective == "lexicographic"
+    vehicle_cost, prize, _ = objective_weights(data.distance, n_vehicles, data.fixed, lexicographic)
+    details.update(
+        vehicle_cost_scaled=vehicle_cost,
+        prize_scaled=prize,
+        model_vehicles=n_vehicles,
+        capacity_scaled=data.capacity,
+    )
+    model = _build_model(
+        pyvrp_module, instance, data, n_vehicles, vehicle_cost, prize, lexicographic
+    )
     stop = pyvrp_module.stop
     criteria: list[Any] = [stop.MaxRuntime(opts.time_limit_s)]
     if opts.max_iterations is not None:
