@@ -22,7 +22,6 @@ from milp_uav.clustering.exact import (
     solve_assignment,
 )
 from milp_uav.clustering.relocation import move_towards_dock
-from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.pipeline import clustering_document
 from milp_uav.problems.clustering import UNASSIGNED
@@ -198,19 +197,17 @@ def test_algorithm1_short_always_meets_range_and_capacity(
     n: int, cap: int, r: float, seed: int
 ) -> None:
     """Started at sensors, Algorithm 1 always ends with a valid clustering (by k = M at worst);
-    started uniformly in the area it may stall (see its docstring) but then says so."""
+    started uniformly in the area it may stall (see its docstring), then restarts at sensors."""
     sc = Scenario().replace(
         n_sensors=n, width_m=800.0, height_m=800.0, capacity=cap, range_m=r, seed=seed
     )
     field = generate_field(sc)
     c = cluster(sc, field, "algo1-short", init="sensors")
     assert check_solution(clustering_document(sc, field, c)) == []
-    try:
-        literal = cluster(sc, field, "algo1-short")
-    except InputError as err:
-        assert "init='sensors'" in str(err)
-    else:
-        assert check_solution(clustering_document(sc, field, literal)) == []
+    literal = cluster(sc, field, "algo1-short")
+    assert check_solution(clustering_document(sc, field, literal)) == []
+    assert literal.info is not None
+    assert (literal.info.details["init"] == "sensors") == bool(literal.info.message)
 
 
 @pytest.mark.solver
@@ -223,7 +220,11 @@ def test_cover_decomposition_adds_hall_cuts_when_capacity_binds() -> None:
     lone = np.array([[800.0, 200.0], [200.0, 800.0], [800.0, 800.0]])
     field = SensorField(np.vstack([group, lone]), 1000.0, 1000.0, (500.0, 500.0))
     c = cluster(sc, field, "milp", formulation="cover", time_limit_s=30, grid_step_m=100.0)
-    assert c.n_chs == 5 and c.info is not None and c.info.proven_optimal
+    assert c.n_chs == 5 and c.info is not None
+    # The count is proven; the sum of squared distances (a local search) is not.
+    assert c.info.details["levels_proven"] == {"count": True, "sum_squared_distances": False}
+    assert c.info.details["level1"]["termination"] == "optimal"
+    assert not c.info.proven_optimal and c.info.status == "feasible"
     assert c.info.details["hall_cuts"] >= 1
     assert check_solution(clustering_document(sc, field, c)) == []
 

@@ -7,12 +7,21 @@
 - ``algo1-short``: Algorithm 1 without that move;
 - ``kmeans``: the K-means method of Alfattani et al. 2019;
 - ``hca``: hierarchical clustering cut to meet range and capacity;
-- ``milp``: the exact capacitated assignment MILP on HiGHS, warm-started from Algorithm 1.
+- ``milp``: the exact capacitated assignment MILP on HiGHS, warm-started from Algorithm 1
+  (Short); its time limit bounds the whole call, warm start included.
+
+A range beyond the field's diagonal reaches every sensor from anywhere in the area: it
+is replaced by the diagonal (the same clusterings, finite arithmetic). An area larger
+than 1e100 m on a side is refused: squared distances would overflow.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from typing import Any
+
+import numpy as np
 
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
@@ -20,6 +29,10 @@ from milp_uav.problems.clustering import Clustering
 from milp_uav.scenario import Scenario
 
 CLUSTERING_METHODS = ("algo1", "algo1-short", "kmeans", "hca", "milp")
+# Largest side of the area, in metres: squared distances of larger ones overflow a double.
+MAX_EXTENT_M = 1e100
+# Share of the exact method's time limit its warm start (Algorithm 1) may use.
+WARM_START_SHARE = 0.5
 
 
 def cluster(
@@ -37,18 +50,23 @@ def cluster(
     from milp_uav.clustering.exact import ExactClusteringOptions, exact_clustering
     from milp_uav.clustering.relocation import move_towards_dock
 
+    began = time.perf_counter()
     if method not in CLUSTERING_METHODS:
         raise InputError(
             f"clustering method {method!r} not understood; use one of "
             f"{', '.join(CLUSTERING_METHODS)}"
         )
+    scenario = computable_scenario(scenario, field)
     if method == "hca":
         return hca(scenario, field, **options)
     if method == "kmeans":
         return kmeans_alfattani(scenario, field, Algorithm1Options(**options))
     if method == "milp":
         exact = ExactClusteringOptions(**options)
-        return exact_clustering(scenario, field, exact, _warm_start(scenario, field))
+        # Half the time at most for the start: without it, a short limit could end with
+        # nothing; beyond it, the MILP would have no time.
+        start = _warm_start(scenario, field, WARM_START_SHARE * exact.time_limit_s)
+        return exact_clustering(scenario, field, exact, start, started=began)
     relocation = options.pop("relocation", "socp")
     step_m = options.pop("step_m", 1.0)
     short = algorithm1_short(scenario, field, Algorithm1Options(**options))
@@ -57,11 +75,30 @@ def cluster(
     return move_towards_dock(scenario, field, short, relocation, step_m)
 
 
-def _warm_start(scenario: Scenario, field: SensorField) -> Clustering | None:
-    """Algorithm 1 as the MILP's start; from sensor positions if the literal start stalls."""
-    for init in ("area", "sensors"):
-        try:
-            return cluster(scenario, field, "algo1", init=init)
-        except InputError:
-            continue
-    return None
+def computable_scenario(scenario: Scenario, field: SensorField) -> Scenario:
+    """The scenario with a range beyond the area's diagonal replaced by it; a huge area refused."""
+    width, height = field.width_m, field.height_m
+    sensors = np.asarray(field.sensors, dtype=float).reshape(-1, 2)
+    if sensors.size:
+        width = max(width, float(np.ptp(np.append(sensors[:, 0], [0.0, width]))))
+        height = max(height, float(np.ptp(np.append(sensors[:, 1], [0.0, height]))))
+    if not max(width, height) <= MAX_EXTENT_M:
+        raise InputError(
+            f"field.width_m, field.height_m: an area of {width:g} x {height:g} m is beyond "
+            f"what the clustering methods compute with (squared distances overflow); "
+            f"keep each side at most {MAX_EXTENT_M:g} m"
+        )
+    diagonal = math.hypot(width, height)
+    if scenario.cluster.range_m <= diagonal:
+        return scenario
+    return scenario.replace(**{"cluster.range_m": diagonal})
+
+
+def _warm_start(scenario: Scenario, field: SensorField, time_limit_s: float) -> Clustering | None:
+    """Algorithm 1 (Short) as the MILP's start, within ``time_limit_s``; None if none."""
+    from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
+
+    try:
+        return algorithm1_short(scenario, field, Algorithm1Options(time_limit_s=time_limit_s))
+    except InputError:
+        return None

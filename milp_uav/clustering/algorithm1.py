@@ -19,14 +19,19 @@ all c), so the sequential loop over sensors equals the vectorised rule used here
 first F sensors, in index order, among those whose nearest CH is c and within range.
 
 Read literally, a CH with no sensor in range never moves (the mean of no members is
-not defined; it keeps its place), so with a short range and few CHs the iteration can
-settle with every sensor unassigned, at every k. This does not happen at the paper's
-scale; where it does, ``init="sensors"`` always succeeds by k = M at the latest (each
-sensor then starts under a CH of its own).
+not defined; it keeps its place), so with a short range, a huge area or few CHs the
+iteration can settle with sensors unassigned, at every k. This does not happen at the
+paper's scale. Where it does (every k up to M fails: more CHs than sensors would leave
+some empty), the CHs are started at k distinct random sensors instead, from
+k = ceil(M / F) again, which succeeds by k = M at the latest (each sensor then starts
+under a CH of its own); ``details["init"]`` and the message say so. Only sensors at
+exactly the same point, more than F of them, can defeat that start too; then
+:class:`~milp_uav.errors.InputError` says so and names the methods that still apply.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -60,12 +65,18 @@ def initial_centres(
 
 @dataclass(frozen=True)
 class Algorithm1Options:
-    """Limits of Algorithm 1: per-k iterations, convergence tolerance, largest k tried."""
+    """Limits of Algorithm 1: per-k iterations, convergence tolerance, largest k tried.
+
+    ``init`` is the first start ("area": uniform in the area, the paper's; "sensors": at
+    random sensors); an "area" start that fails at every k falls back to "sensors".
+    ``time_limit_s`` (none by default) stops the search for k with an InputError.
+    """
 
     max_iterations: int = 300
     tolerance_m: float = 1e-6
-    max_chs: int | None = None  # default: 4 M + 10 (random starts may need more CHs than sensors)
+    max_chs: int | None = None  # default: M (more CHs than sensors leave some empty)
     init: str = "area"
+    time_limit_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.init not in INIT_METHODS:
@@ -78,6 +89,34 @@ class Algorithm1Options:
             raise InputError(f"tolerance_m: must be >= 0, got {self.tolerance_m}")
         if self.max_chs is not None and self.max_chs < 1:
             raise InputError(f"max_chs: must be >= 1, got {self.max_chs}")
+        if self.time_limit_s is not None and not (
+            self.time_limit_s > 0 and math.isfinite(self.time_limit_s)
+        ):
+            raise InputError(
+                f"time limit: must be a positive number of seconds, got {self.time_limit_s!r}"
+            )
+
+    def k_range(self, n_sensors: int, capacity: int) -> range:
+        """The numbers of CHs tried: ceil(M / F) up to ``max_chs`` (default M)."""
+        k0 = math.ceil(n_sensors / capacity)
+        return range(k0, max(k0, self.max_chs or n_sensors) + 1)
+
+    def starts(self) -> tuple[str, ...]:
+        """The starts tried in turn: the chosen one, then sensors if that was the area."""
+        return ("area", "sensors") if self.init == "area" else ("sensors",)
+
+
+class TimeLimitReached(InputError):
+    """A heuristic's own time limit stopped it before it found a clustering."""
+
+
+def check_time(options: Algorithm1Options, start: float, method: str) -> None:
+    """Raise :class:`TimeLimitReached` once ``options.time_limit_s`` has passed since ``start``."""
+    if options.time_limit_s is not None and time.perf_counter() - start > options.time_limit_s:
+        raise TimeLimitReached(
+            f"{method} reached its time limit of {options.time_limit_s:g} s before it "
+            "found a clustering"
+        )
 
 
 def nearest_centre(
@@ -154,28 +193,57 @@ def algorithm1_short(
     if m == 0:
         raise InputError("field.n_sensors: the field has no sensors to cluster")
     f = scenario.cluster.capacity
-    k0 = math.ceil(m / f)
-    k_max = options.max_chs or 4 * m + 10
+    ks = options.k_range(m, f)
     rng = np.random.default_rng(scenario.seed)
     start = time.perf_counter()
     area = (field.width_m, field.height_m)
     total_iterations = 0
     capped = 0
-    for k in range(k0, k_max + 1):
-        centres, assignment, used = capacitated_kmeans(
-            sensors, k, scenario.cluster.range_m, f, rng, area, options
-        )
-        total_iterations += used
-        capped += used == options.max_iterations
-        if not np.any(assignment == UNASSIGNED):
-            return _finish(
-                sensors, centres, assignment, "algo1-short", start, k0, k, total_iterations, capped
+    for init in options.starts():
+        starts = dataclasses.replace(options, init=init)
+        for k in ks:
+            check_time(options, start, "Algorithm 1")
+            centres, assignment, used = capacitated_kmeans(
+                sensors, k, scenario.cluster.range_m, f, rng, area, starts
             )
-    hint = "; start the CHs at sensors (init='sensors')" if options.init == "area" else ""
+            total_iterations += used
+            capped += used == options.max_iterations
+            if not np.any(assignment == UNASSIGNED):
+                clustering = _finish(
+                    sensors,
+                    centres,
+                    assignment,
+                    "algo1-short",
+                    start,
+                    ks.start,
+                    k,
+                    total_iterations,
+                    capped,
+                )
+                return with_start_note(clustering, init, options.init, ks.stop - 1)
     raise InputError(
-        f"Algorithm 1 left sensors unassigned with every k up to {k_max} CHs (d_th = "
-        f"{scenario.cluster.range_m:g} m){hint}"
+        f"Algorithm 1 left sensors unassigned with every k up to {ks.stop - 1} CHs, started "
+        f"{' and '.join(START_WORDS[s] for s in options.starts())} (d_th = "
+        f"{scenario.cluster.range_m:g} m, F = {f}); 'hca' or 'milp' still cluster this field"
     )
+
+
+START_WORDS = {"area": "uniformly in the area", "sensors": "at sensors"}
+
+
+def with_start_note(clustering: Clustering, used: str, first: str, k_max: int) -> Clustering:
+    """The clustering with ``details["init"]``, and a message when the first start failed."""
+    info = clustering.info
+    if info is None:
+        return clustering
+    message = info.message
+    if used != first:
+        message = (
+            f"started {START_WORDS[first]}, sensors were left unassigned with every k up to "
+            f"{k_max}; the CHs were started {START_WORDS[used]} instead"
+        )
+    record = dataclasses.replace(info, message=message, details={**info.details, "init": used})
+    return Clustering(clustering.ch_positions, clustering.assignment, clustering.method, record)
 
 
 def _finish(

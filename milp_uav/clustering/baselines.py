@@ -6,7 +6,9 @@ Choices the paper leaves open, made explicit here:
   random initial centres, no constraint while it runs) re-run with k = ceil(M/F),
   ceil(M/F) + 1, ... until every sensor is within d_th of its centre. Capacity is then
   enforced as in Algorithm 1: each sensor joins its nearest centre if within range and
-  the centre has room, in sensor order; k grows until no sensor is left over.
+  the centre has room, in sensor order; k grows until no sensor is left over. As in
+  Algorithm 1, centres start uniformly in the area and, if that fails with every k up
+  to M, at random sensors (which succeeds by k = M: each sensor its own centre).
 - **HCA**: agglomerative clustering of the sensors (scipy, complete linkage by default,
   which bounds cluster diameters and so suits a range constraint; Ward and others optional),
   computed once, then cut into k = ceil(M/F), ceil(M/F) + 1, ... clusters until every
@@ -24,10 +26,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.clustering.algorithm1 import (
+    START_WORDS,
     Algorithm1Options,
     capacitated_nearest_assignment,
+    check_time,
     initial_centres,
     nearest_centre,
+    with_start_note,
 )
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
@@ -70,24 +75,27 @@ def kmeans_alfattani(
     m, f, r = len(sensors), scenario.cluster.capacity, scenario.cluster.range_m
     rng = np.random.default_rng(scenario.seed)
     start = time.perf_counter()
-    k0 = math.ceil(m / f)
+    ks = options.k_range(m, f)
     area = (field.width_m, field.height_m)
-    for k in range(k0, (options.max_chs or 4 * m + 10) + 1):
-        initial = initial_centres(sensors, k, rng, area, options.init)
-        centres, labels, _ = lloyd_kmeans(
-            sensors, initial, options.max_iterations, options.tolerance_m
-        )
-        dist = np.linalg.norm(sensors - centres[labels], axis=1)
-        if np.any(dist > r):
-            continue
-        assignment = capacitated_nearest_assignment(sensors, centres, r, f)
-        if not np.any(assignment == UNASSIGNED):
-            return _result(
-                "kmeans", sensors, centres, assignment, start, {"k_start": k0, "k_final": k}
+    for init in options.starts():
+        for k in ks:
+            check_time(options, start, "K-means")
+            initial = initial_centres(sensors, k, rng, area, init)
+            centres, labels, _ = lloyd_kmeans(
+                sensors, initial, options.max_iterations, options.tolerance_m
             )
+            dist = np.linalg.norm(sensors - centres[labels], axis=1)
+            if np.any(dist > r):
+                continue
+            assignment = capacitated_nearest_assignment(sensors, centres, r, f)
+            if not np.any(assignment == UNASSIGNED):
+                details: dict[str, object] = {"k_start": ks.start, "k_final": k}
+                clustering = _result("kmeans", sensors, centres, assignment, start, details)
+                return with_start_note(clustering, init, options.init, ks.stop - 1)
     raise InputError(
         f"K-means left sensors out of range or over capacity with every k up to "
-        f"{options.max_chs or 4 * m + 10}"
+        f"{ks.stop - 1}, started {' and '.join(START_WORDS[s] for s in options.starts())} "
+        f"(d_th = {r:g} m, F = {f}); 'hca' or 'milp' still cluster this field"
     )
 
 

@@ -25,6 +25,7 @@ P2 is in effect a geometric set cover, and the decomposition below is exact:
    by total unimodularity) and moving each CH to the best point for its members that
    keeps them all in range (the projection of their mean onto the intersection of their
    range discs, a small cone program). Each step is monotone; the count never changes.
+   It is a local search: this level is not proven, so the result is never OPTIMAL.
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
+
+from milp_uav.result import Termination
 
 # Sensors on the boundary of a pair circle are within d_th up to rounding: count them.
 COVER_REL_TOL = 1e-9
@@ -57,6 +60,24 @@ def coverage(
     )
     a.sort_indices()
     return a
+
+
+def coverage_until(
+    sites: NDArray[np.float64],
+    sensors: NDArray[np.float64],
+    radius: float,
+    deadline: float,
+    block: int = 20_000,
+) -> sp.csr_matrix | None:
+    """:func:`coverage` by blocks of sites, or None once ``deadline`` has passed."""
+    parts = []
+    for first in range(0, len(sites), block):
+        if time.perf_counter() > deadline:
+            return None
+        parts.append(coverage(sites[first : first + block], sensors, radius))
+    if not parts:
+        return coverage(sites, sensors, radius)
+    return sp.vstack(parts, format="csr")
 
 
 def pair_circle_centres(points: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
@@ -225,12 +246,17 @@ def continuous_lp_bound(
 
     start = time.perf_counter()
     m = len(sensors)
+    deadline = start + time_limit_s
+    sites = np.asarray(initial_sites, dtype=float).reshape(-1, 2)
     every = np.vstack([sensors, pair_circle_centres(sensors, radius)])
-    every_cover = coverage(every, sensors, radius)
+    every_cover = coverage_until(every, sensors, radius, deadline)
+    if every_cover is None:  # no time to price: no bound but the trivial one
+        return ContinuousBound(
+            None, 0.0, 0, False, sites, np.zeros((0, 2)), time.perf_counter() - start
+        )
     unique = dominated_site_filter(every_cover, duplicates_only=True)
     every = every[unique]
     pricing = every_cover[unique].tocsr().astype(np.float32)
-    sites = np.asarray(initial_sites, dtype=float).reshape(-1, 2)
     cov = coverage(sites, sensors, radius)
     keep = dominated_site_filter(cov)
     sites, cov = sites[keep], cov[keep].tocsr()
@@ -307,16 +333,22 @@ def hall_cut(
 
 
 def squared_distance_assignment(
-    sensors: NDArray[np.float64], centres: NDArray[np.float64], radius: float, capacity: int
+    sensors: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    radius: float,
+    capacity: int,
+    time_limit_s: float = 60.0,
 ) -> tuple[float, NDArray[np.int64] | None]:
     """Least sum of squared distances assignment to fixed centres within range and capacity.
 
     The P2 assignment model with every site open: a transportation problem, integral.
+    ``(inf, None)`` when there is none, or none was found within ``time_limit_s``.
     """
     from milp_uav.models.p2_assignment import build_p2_model
     from milp_uav.problems.clustering import ClusteringInstance
     from milp_uav.solve import SolverOptions, solve
 
+    started = time.perf_counter()
     cov = coverage(centres, sensors, radius).tocoo()
     pairs = np.column_stack([cov.col, cov.row]).astype(np.int64)
     d2 = ((sensors[cov.col] - centres[cov.row]) ** 2).sum(axis=1)
@@ -326,7 +358,10 @@ def squared_distance_assignment(
     model = build_p2_model(inst, linking="aggregated", objective="cost")
     for j in model.SITES:
         model.open_site[j].fix(1)
-    info = solve(model, SolverOptions(time_limit_s=60.0))
+    left = time_limit_s - (time.perf_counter() - started)
+    if left <= 0:
+        return math.inf, None
+    info = solve(model, SolverOptions(time_limit_s=left))
     if not info.has_solution:
         return math.inf, None
     out = np.full(len(sensors), -1, dtype=np.int64)
@@ -336,6 +371,22 @@ def squared_distance_assignment(
     return float(info.objective or 0.0), out
 
 
+@dataclass(frozen=True)
+class Level2:
+    """Level 2's answer: CH positions, the assignment, its sum of squared distances.
+
+    ``termination`` is COMPLETED when the alternation stopped improving (or after
+    ``max_rounds``), TIME_LIMIT when the deadline cut it short.
+    """
+
+    centres: NDArray[np.float64]
+    assignment: NDArray[np.int64]
+    sum_squared: float
+    rounds: int
+    termination: Termination
+    seconds: float
+
+
 def improve_squared_distances(
     sensors: NDArray[np.float64],
     centres: NDArray[np.float64],
@@ -343,28 +394,63 @@ def improve_squared_distances(
     capacity: int,
     area: tuple[float, float],
     max_rounds: int = 30,
-) -> tuple[NDArray[np.float64], NDArray[np.int64], float, int]:
-    """Level 2: alternate the assignment and moving each CH to its members' best point."""
+    deadline: float | None = None,
+    cover: sp.csr_matrix | None = None,
+) -> Level2:
+    """Level 2: alternate the assignment and moving each CH to its members' best point.
+
+    Every step gets the time left before ``deadline``. Should the first assignment not
+    finish in it, the max-flow assignment (any within range and capacity) over ``cover``
+    (the open sites' coverage; computed if not given) is kept, unimproved.
+    """
     from milp_uav.clustering.relocation import project_onto_discs
 
+    started = time.perf_counter()
+    deadline = math.inf if deadline is None else deadline
+
+    def left() -> float:
+        return deadline - time.perf_counter()
+
     current = np.asarray(centres, dtype=float).copy()
-    cost, assignment = squared_distance_assignment(sensors, current, radius, capacity)
+    cost, assignment = squared_distance_assignment(
+        sensors, current, radius, capacity, min(left(), 60.0)
+    )
     if assignment is None:
-        raise ValueError("the open sites do not admit a capacity-feasible assignment")
+        if left() > 0:
+            raise ValueError("the open sites do not admit a capacity-feasible assignment")
+        cover = coverage(current, sensors, radius) if cover is None else cover
+        assigned, assignment = assign_maxflow(cover, np.arange(len(current)), capacity)
+        if assigned < len(sensors):
+            raise ValueError("the open sites do not admit a capacity-feasible assignment")
+        cost = float(((sensors - current[assignment]) ** 2).sum())
+        return Level2(
+            current, assignment, cost, 0, Termination.TIME_LIMIT, time.perf_counter() - started
+        )
     rounds = 0
+    termination = Termination.COMPLETED
     for rounds in range(1, max_rounds + 1):  # noqa: B007 - reported after the loop
         moved = current.copy()
         for k in range(len(current)):
+            if left() <= 0:
+                break
             members = sensors[assignment == k]
             if len(members):
                 point = project_onto_discs(members, members.mean(axis=0), radius, area, current[k])
                 if point is not None:
                     moved[k] = point
-        new_cost, new_assignment = squared_distance_assignment(sensors, moved, radius, capacity)
+        if left() <= 0:
+            termination = Termination.TIME_LIMIT
+            break
+        new_cost, new_assignment = squared_distance_assignment(
+            sensors, moved, radius, capacity, min(left(), 60.0)
+        )
+        if new_assignment is None and left() <= 0:
+            termination = Termination.TIME_LIMIT
+            break
         if new_assignment is None or new_cost >= cost * (1 - 1e-9):
             break
         current, cost, assignment = moved, new_cost, new_assignment
-    return current, assignment, cost, rounds
+    return Level2(current, assignment, cost, rounds, termination, time.perf_counter() - started)
 
 
 def enriched_sites(
@@ -394,6 +480,7 @@ def enriched_sites(
 
 __all__ = [
     "ContinuousBound",
+    "Level2",
     "assign_maxflow",
     "continuous_lp_bound",
     "coverage",

@@ -4,8 +4,10 @@ Level 1 minimises the number of open sites; level 2 minimises the sum of squared
 sensor-CH distances (the paper's P2 objective) among solutions with that many sites.
 Candidate sites are a grid (``grid_step_m``), optionally the sensor positions, and the
 CHs of a warm-start clustering (so that the warm start, for example Algorithm 1, is a
-feasible point of the model). A time limit never raises: the best solution found is
-returned with its proven bound and gap.
+feasible point of the model). The time limit bounds the whole call, every build and
+solve included; reaching it returns the best solution found with its proven bound and
+gap (the warm start, if the MILP found nothing). The result is OPTIMAL only when both
+levels are proven; ``details["levels_proven"]`` says which are.
 
 The same solver runs the p-median mode (a fixed number of sites, least cost), which is
 how it is checked against the Osman-Christofides instances.
@@ -13,10 +15,11 @@ how it is checked against the Osman-Christofides instances.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,11 +33,21 @@ from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 from milp_uav.solve import SolverOptions, solve
 
+if TYPE_CHECKING:
+    from milp_uav.clustering.cover import ContinuousBound, Level2
+
 OBJECTIVE_MODES = ("lexicographic", "weighted")
 FORMULATIONS = ("auto", "assignment", "cover")
-# Above this many sensors 'auto' uses the cover decomposition (the assignment model's
-# root LP no longer finishes in minutes at the paper's scale).
+# Above this many sensors, or sensor-site pairs, 'auto' uses the cover decomposition
+# (the assignment model's root LP no longer finishes in minutes at the paper's scale).
 AUTO_COVER_SENSORS = 500
+AUTO_COVER_PAIRS = 100_000
+# Most grid cells a candidate grid may have.
+MAX_GRID_SITES = 1_000_000
+# A solve is not started with less time than this left (seconds).
+MIN_SOLVE_S = 0.2
+# Share of the cover decomposition's time kept for level 2 (the sum of squared distances).
+LEVEL2_SHARE = 0.1
 
 
 @dataclass(frozen=True)
@@ -90,13 +103,25 @@ class AssignmentResult:
 
 
 def grid_sites(width_m: float, height_m: float, step_m: float) -> NDArray[np.float64]:
-    """Cell centres of a grid with the given step covering the area."""
-    nx = max(1, math.ceil(width_m / step_m))
-    ny = max(1, math.ceil(height_m / step_m))
+    """Cell centres of a grid with the given step covering the area (at most 1e6 cells)."""
+    nx, ny = _grid_shape(width_m, height_m, step_m)
+    if nx * ny > MAX_GRID_SITES:
+        step = 10.0 ** math.ceil(math.log10(math.sqrt(width_m * height_m / MAX_GRID_SITES)))
+        while math.prod(_grid_shape(width_m, height_m, step)) > MAX_GRID_SITES:
+            step *= 10.0
+        raise InputError(
+            f"grid step: {step_m:g} m over a {width_m:g} x {height_m:g} m area gives "
+            f"{float(nx) * ny:.3g} candidate sites, more than {MAX_GRID_SITES:g}; choose a "
+            f"grid step of at least {step:g} m"
+        )
     xs = (np.arange(nx) + 0.5) * (width_m / nx)
     ys = (np.arange(ny) + 0.5) * (height_m / ny)
     gx, gy = np.meshgrid(xs, ys, indexing="ij")
     return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def _grid_shape(width_m: float, height_m: float, step_m: float) -> tuple[int, int]:
+    return max(1, math.ceil(width_m / step_m)), max(1, math.ceil(height_m / step_m))
 
 
 def assignment_instance(
@@ -144,6 +169,18 @@ def candidate_sites(
     return np.unique(np.vstack(parts), axis=0)
 
 
+def in_range_of_a_sensor(
+    sites: NDArray[np.float64], sensors: NDArray[np.float64], range_m: float
+) -> NDArray[np.bool_]:
+    """Which sites some sensor can reach: the others could only be opened in vain."""
+    from scipy.spatial import cKDTree
+
+    distance, _ = cKDTree(np.asarray(sensors, dtype=float)).query(
+        sites, k=1, distance_upper_bound=range_m * (1 + 1e-12)
+    )
+    return np.isfinite(distance)
+
+
 def _start_values(
     model: object, instance: ClusteringInstance, assignment: NDArray[np.int64]
 ) -> list:
@@ -169,27 +206,25 @@ def solve_assignment(
     instance: ClusteringInstance,
     options: ExactClusteringOptions,
     warm_start: NDArray[np.int64] | None = None,
+    deadline: float | None = None,
 ) -> AssignmentResult:
-    """Solve P2 (lexicographic or weighted) or the p-median mode of an instance."""
+    """Solve P2 (lexicographic or weighted) or the p-median mode of an instance.
+
+    ``deadline`` (a ``time.perf_counter()`` instant; default: ``options.time_limit_s``
+    from now) bounds every build and solve: a level that finds no time left is not run.
+    """
     uncovered = instance.uncovered_points()
     if len(uncovered):
-        message = (
-            f"infeasible because {len(uncovered)} points have no candidate site within "
-            f"range (first: point {int(uncovered[0])})"
-        )
-        info = SolveInfo("highs", Termination.INFEASIBLE, SolutionStatus.NONE, message=message)
-        return AssignmentResult(
-            np.zeros(0, dtype=np.int64),
-            np.full(instance.n_points, UNASSIGNED, dtype=np.int64),
-            info,
-            (info,),
-        )
+        return _infeasible(instance, uncovered)
     start = time.perf_counter()
-    deadline = start + options.time_limit_s
+    deadline = start + options.time_limit_s if deadline is None else deadline
+
+    def left() -> float:
+        return deadline - time.perf_counter()
 
     def solver_options(limit: float) -> SolverOptions:
         return SolverOptions(
-            time_limit_s=max(limit, 1.0),
+            time_limit_s=max(limit, MIN_SOLVE_S),
             mip_rel_gap=options.mip_rel_gap,
             threads=options.threads,
             log=options.log,
@@ -206,44 +241,115 @@ def solve_assignment(
         )
 
     if instance.n_medians is not None or options.objective == "weighted":
-        objective = "cost" if instance.n_medians is not None else "weighted"
-        model = build(objective)
-        ws = _start_values(model, instance, warm_start) if warm_start is not None else None
-        info = solve(model, solver_options(options.time_limit_s), warm_start=ws)
+        # one level: the p-median mode, or the weighted objective
+        model = build("cost" if instance.n_medians is not None else "weighted")
+        info = not_run("highs", "no time left for the solve")
+        if left() >= MIN_SOLVE_S:
+            ws = _start_values(model, instance, warm_start) if warm_start is not None else None
+            info = solve(model, solver_options(left()), warm_start=ws)
         assignment = _read_assignment(model, instance) if info.has_solution else None
         return _result(instance, assignment, info, (info,), start)
 
     # level 1: fewest sites
     model = build("count")
+    if left() < MIN_SOLVE_S:
+        info = not_run("highs-level1", "no time left for level 1 (the number of CHs)")
+        return _result(instance, None, info, (info,), start)
     ws = _start_values(model, instance, warm_start) if warm_start is not None else None
     level1 = solve(
-        model,
-        solver_options(options.time_limit_s * options.level1_share),
-        warm_start=ws,
-        method="highs-level1",
+        model, solver_options(options.level1_share * left()), warm_start=ws, method="highs-level1"
     )
     if not level1.has_solution:
         return _result(instance, None, level1, (level1,), start)
     first = _read_assignment(model, instance)
     k_best = round(level1.objective or 0)
     # level 2: least sum of squared distances with at most k_best sites
-    model2 = build("cost", max_sites=k_best)
-    remaining = max(deadline - time.perf_counter(), 1.0)
-    level2 = solve(
-        model2,
-        solver_options(remaining),
-        warm_start=_start_values(model2, instance, first),
-        method="highs-level2",
+    level2 = not_run("highs-level2", "no time left for level 2 (the sum of squared distances)")
+    assignment = first
+    if left() >= MIN_SOLVE_S:
+        model2 = build("cost", max_sites=k_best)
+        if left() >= MIN_SOLVE_S:
+            level2 = solve(
+                model2,
+                solver_options(left()),
+                warm_start=_start_values(model2, instance, first),
+                method="highs-level2",
+            )
+            if level2.has_solution:
+                assignment = _read_assignment(model2, instance)
+    sum_sq = (
+        float(level2.objective or 0.0)
+        if level2.has_solution
+        else float(((instance.points - instance.sites[first]) ** 2).sum())
     )
-    assignment = _read_assignment(model2, instance) if level2.has_solution else first
-    k_bound = math.ceil(level1.best_bound - 1e-6) if level1.best_bound is not None else None
-    proven = level1.proven_optimal and level2.proven_optimal
+    # P2.min holds whatever HiGHS proved in its time
+    k_bound = math.ceil(float(instance.demands.sum()) / instance.capacity - 1e-9)
+    if level1.best_bound is not None:
+        k_bound = max(k_bound, math.ceil(level1.best_bound - 1e-6))
+    info = _lexicographic_record(
+        level1, level2, k_best, k_bound, sum_sq, level2.best_bound, start, options.time_limit_s
+    )
+    return _result(instance, assignment, info, (level1, level2), start)
+
+
+def _infeasible(instance: ClusteringInstance, uncovered: NDArray[np.int64]) -> AssignmentResult:
+    message = (
+        f"infeasible because {len(uncovered)} points have no candidate site within "
+        f"range (first: point {int(uncovered[0])})"
+    )
+    info = SolveInfo("highs", Termination.INFEASIBLE, SolutionStatus.NONE, message=message)
+    empty = np.full(instance.n_points, UNASSIGNED, dtype=np.int64)
+    return AssignmentResult(np.zeros(0, dtype=np.int64), empty, info, (info,))
+
+
+def not_run(method: str, message: str) -> SolveInfo:
+    """The record of a level the time limit left no time for."""
+    return SolveInfo(method, Termination.TIME_LIMIT, SolutionStatus.NONE, message=message)
+
+
+def level_record(info: SolveInfo | None, **values: Any) -> dict[str, Any]:
+    """One level of the record: termination, value, bound, proven (and the solve's record)."""
+    record = info.to_dict() if info is not None else {}
+    record.update(values)
+    return record
+
+
+def _lexicographic_record(
+    level1: SolveInfo,
+    level2: SolveInfo,
+    k_best: int,
+    k_bound: int | None,
+    sum_sq: float,
+    sum_sq_bound: float | None,
+    start: float,
+    time_limit_s: float,
+) -> SolveInfo:
+    """The two levels in one record: OPTIMAL only when both are proven.
+
+    ``objective``, ``best_bound`` and ``gap`` are those of the number of CHs (level 1);
+    ``details["levels_proven"]`` says which levels are proven, ``details["level2"]``
+    holds the sum of squared distances with its own bound.
+    """
+    count_proven = level1.proven_optimal or (k_bound is not None and k_bound >= k_best)
+    sum_proven = count_proven and level2.proven_optimal
+    proven = count_proven and sum_proven
     termination = (
         Termination.OPTIMAL
         if proven
-        else (level1.termination if not level1.proven_optimal else level2.termination)
+        else (level1.termination if not count_proven else level2.termination)
     )
-    info = SolveInfo(
+    unproven = [
+        name
+        for name, ok in (
+            ("the number of CHs", count_proven),
+            ("the sum of squared distances", sum_proven),
+        )
+        if not ok
+    ]
+    message = f"not proven optimal: {' and '.join(unproven)}" if unproven else ""
+    if level2.message and not level2.has_solution:
+        message = f"{message}; {level2.message}"
+    return SolveInfo(
         method="highs",
         termination=termination,
         status=SolutionStatus.OPTIMAL if proven else SolutionStatus.FEASIBLE,
@@ -251,15 +357,18 @@ def solve_assignment(
         best_bound=float(k_bound) if k_bound is not None else None,
         gap=relative_gap(float(k_best), float(k_bound) if k_bound is not None else None),
         runtime_s=time.perf_counter() - start,
-        time_limit_s=options.time_limit_s,
+        time_limit_s=time_limit_s,
+        message=message,
         details={
-            "level1": level1.to_dict(),
-            "level2": level2.to_dict(),
-            "sum_squared_distances_m2": level2.objective,
-            "sum_squared_distances_bound_m2": level2.best_bound,
+            "level1": level_record(level1, proven=count_proven),
+            "level2": level_record(
+                level2, objective=sum_sq, best_bound=sum_sq_bound, proven=sum_proven
+            ),
+            "levels_proven": {"count": count_proven, "sum_squared_distances": sum_proven},
+            "sum_squared_distances_m2": sum_sq,
+            "sum_squared_distances_bound_m2": sum_sq_bound,
         },
     )
-    return _result(instance, assignment, info, (level1, level2), start)
 
 
 def _result(
@@ -280,19 +389,31 @@ def exact_clustering(
     field: SensorField,
     options: ExactClusteringOptions | None = None,
     warm_start: Clustering | None = None,
+    started: float | None = None,
 ) -> Clustering:
-    """P2 by the MILP; a ``warm_start`` (e.g. Algorithm 1) seeds HiGHS and adds its CHs as sites."""
+    """P2 by the MILP; a ``warm_start`` (e.g. Algorithm 1) seeds HiGHS and adds its CHs as sites.
+
+    ``options.time_limit_s`` counts from ``started`` (a ``time.perf_counter()`` instant,
+    default now: a caller that computed the warm start passes its own start), and bounds
+    every step. Should the MILP find nothing in that time, the warm start is returned,
+    with the bound ceil(M / F).
+    """
     options = options or ExactClusteringOptions()
+    began = time.perf_counter() if started is None else started
+    deadline = began + options.time_limit_s
     if len(field.sensors) == 0:
         raise InputError("field.n_sensors: the field has no sensors to cluster")
     formulation = options.formulation
-    if formulation == "auto":
-        formulation = "cover" if len(field.sensors) > AUTO_COVER_SENSORS else "assignment"
+    if formulation == "auto" and len(field.sensors) > AUTO_COVER_SENSORS:
+        formulation = "cover"
     if formulation == "cover":
-        return cover_clustering(scenario, field, options, warm_start)
+        return cover_clustering(scenario, field, options, warm_start, deadline, began)
     extra = warm_start.ch_positions if warm_start is not None else None
     sites = candidate_sites(scenario, field, options, extra)
+    sites = sites[in_range_of_a_sensor(sites, field.sensors, scenario.cluster.range_m)]
     instance = assignment_instance(scenario, field, sites, name=scenario.name)
+    if formulation == "auto" and len(instance.pairs) > AUTO_COVER_PAIRS:
+        return cover_clustering(scenario, field, options, warm_start, deadline, began)
     start_assignment = None
     if warm_start is not None:
         lookup = {tuple(p): j for j, p in enumerate(sites)}
@@ -302,10 +423,11 @@ def exact_clustering(
             UNASSIGNED,
             site_of_ch[np.maximum(warm_start.assignment, 0)],
         )
-    result = solve_assignment(instance, options, start_assignment)
+    result = solve_assignment(instance, options, start_assignment, deadline)
     details = dict(result.info.details)
     details.update(
         {
+            "formulation": "assignment",
             "candidate_sites": instance.n_sites,
             "pairs": len(instance.pairs),
             "grid_step_m": options.grid_step_m,
@@ -313,19 +435,15 @@ def exact_clustering(
             "warm_start": warm_start.method if warm_start is not None else None,
         }
     )
-    info = SolveInfo(
-        result.info.method,
-        result.info.termination,
-        result.info.status,
-        result.info.objective,
-        result.info.best_bound,
-        result.info.gap,
-        result.info.runtime_s,
-        result.info.time_limit_s,
-        result.info.message,
-        details,
-    )
+    info = dataclasses.replace(result.info, runtime_s=time.perf_counter() - began, details=details)
     if not result.info.has_solution:
+        if result.info.termination is Termination.TIME_LIMIT:
+            if warm_start is not None:
+                return _warm_start_result(field, scenario, warm_start, info)
+            raise InputError(
+                f"exact clustering found no solution within its time limit of "
+                f"{options.time_limit_s:g} s; allow more time (--time-limit)"
+            )
         raise InputError(f"exact clustering found no solution: {info.summary()}")
     used = result.open_sites
     remap = np.full(instance.n_sites, UNASSIGNED, dtype=np.int64)
@@ -333,39 +451,193 @@ def exact_clustering(
     return Clustering(sites[used], remap[result.assignment], "milp", info)
 
 
+def _warm_start_result(
+    field: SensorField, scenario: Scenario, warm_start: Clustering, info: SolveInfo
+) -> Clustering:
+    """The warm start as the answer of a MILP that found nothing better in its time."""
+    k = warm_start.n_chs
+    bound = math.ceil(len(field.sensors) / scenario.cluster.capacity)  # P2.min
+    record = dataclasses.replace(
+        info,
+        termination=Termination.TIME_LIMIT,
+        status=SolutionStatus.FEASIBLE,
+        objective=float(k),
+        best_bound=float(bound),
+        gap=relative_gap(float(k), float(bound)),
+        message=f"{info.message}; the MILP found no solution within the time limit: "
+        f"the warm start ({warm_start.method}) is returned".lstrip("; "),
+        details={
+            **info.details,
+            "levels_proven": {"count": False, "sum_squared_distances": False},
+            "sum_squared_distances_m2": warm_start.sum_squared_distances(field.sensors),
+        },
+    )
+    return Clustering(warm_start.ch_positions, warm_start.assignment, "milp", record)
+
+
 def cover_clustering(
     scenario: Scenario,
     field: SensorField,
     options: ExactClusteringOptions,
     warm_start: Clustering | None = None,
+    deadline: float | None = None,
+    started: float | None = None,
 ) -> Clustering:
-    """P2 by the cover decomposition (:mod:`milp_uav.clustering.cover`)."""
-    from milp_uav.clustering.cover import (
-        assign_maxflow,
-        enriched_sites,
-        greedy_cover,
-        hall_cut,
-        improve_squared_distances,
-    )
-    from milp_uav.models.p2_cover import add_hall_cut, build_p2_cover_model
+    """P2 by the cover decomposition (:mod:`milp_uav.clustering.cover`), within ``deadline``.
 
-    start = time.perf_counter()
-    deadline = start + options.time_limit_s
+    The continuous LP bound gets ``bound_share`` of the time left, the master loop what
+    remains but a reserve (``LEVEL2_SHARE``) for level 2; each solve gets the time left.
+    The count is proven at best (on the candidate sites); level 2 is a local search, so
+    the result is never OPTIMAL: ``details["levels_proven"]`` says which level is.
+    """
+    from milp_uav.clustering.cover import enriched_sites, improve_squared_distances
+
+    began = time.perf_counter() if started is None else started
+    deadline = began + options.time_limit_s if deadline is None else deadline
+    budget = max(deadline - time.perf_counter(), 0.0)
     sensors = np.asarray(field.sensors, dtype=float)
     r, f = scenario.cluster.range_m, scenario.cluster.capacity
     area = (field.width_m, field.height_m)
     grid = grid_sites(field.width_m, field.height_m, options.grid_step_m)
     extra = warm_start.ch_positions if warm_start is not None else None
-    sites, cover, lp = enriched_sites(
-        sensors, grid, r, area, extra, options.bound_share * options.time_limit_s
-    )
+    sites, cover, lp = enriched_sites(sensors, grid, r, area, extra, options.bound_share * budget)
     uncovered = np.flatnonzero(np.asarray(cover.sum(axis=0)).ravel() == 0)
     if len(uncovered):
         raise InputError(
             f"infeasible because sensor {int(uncovered[0])} has no candidate site "
             f"within d_th = {r:g} m"
         )
-    # the best capacity-feasible start: the warm start's own sites, or a greedy cover
+    master = _cover_master(
+        scenario, cover, sites, warm_start, options, deadline - LEVEL2_SHARE * budget
+    )
+    level2 = improve_squared_distances(
+        sensors,
+        sites[master.open_sites],
+        r,
+        f,
+        area,
+        deadline=deadline,
+        cover=cover[master.open_sites],
+    )
+    record = _cover_record(master, level2, lp, len(sites), int(cover.nnz), len(sensors), f, options)
+    record = dataclasses.replace(
+        record,
+        runtime_s=time.perf_counter() - began,
+        details={
+            **record.details,
+            "warm_start": warm_start.method if warm_start is not None else None,
+            "warm_start_chs": warm_start.n_chs if warm_start is not None else None,
+        },
+    )
+    return Clustering(level2.centres, level2.assignment, "milp", record)
+
+
+def _cover_record(
+    master: CoverMaster,
+    level2: Level2,
+    lp: ContinuousBound,
+    n_sites: int,
+    n_pairs: int,
+    n_sensors: int,
+    f: int,
+    options: ExactClusteringOptions,
+) -> SolveInfo:
+    """The record of the cover decomposition: the count's proof at best, level 2 never."""
+    k_best = len(master.open_sites)
+    raw_bound = master.info.best_bound if master.info is not None else None
+    k_bound = math.ceil(n_sensors / f)  # P2.min holds whatever HiGHS proved in its time
+    if raw_bound is not None:
+        k_bound = max(k_bound, math.ceil(raw_bound - 1e-6))
+    count_proven = k_bound >= k_best
+    count_termination = (
+        Termination.OPTIMAL
+        if count_proven
+        else master.info.termination
+        if master.info is not None
+        else Termination.TIME_LIMIT
+    )
+    details = {
+        "formulation": "cover",
+        "candidate_sites": n_sites,
+        "pairs": n_pairs,
+        "grid_step_m": options.grid_step_m,
+        "hall_cuts": master.cuts,
+        "master_rounds": master.rounds,
+        "continuous_bound": max(math.ceil(lp.bound - 1e-6), math.ceil(n_sensors / f)),
+        "continuous_lp": lp.lp_value,
+        "continuous_lp_converged": lp.converged,
+        "continuous_lp_s": round(lp.seconds, 2),
+        "bound_is_for": "the candidate sites (continuous_bound: any CH positions)",
+        "master": master.info.to_dict() if master.info is not None else None,
+        "level1": {
+            "termination": count_termination.value,
+            "objective": float(k_best),
+            "best_bound": float(k_bound),
+            "proven": count_proven,
+        },
+        "level2": {
+            "termination": level2.termination.value,
+            "objective": level2.sum_squared,
+            "best_bound": None,
+            "proven": False,
+            "rounds": level2.rounds,
+        },
+        "levels_proven": {"count": count_proven, "sum_squared_distances": False},
+        "sum_squared_distances_m2": level2.sum_squared,
+        "level2_rounds": level2.rounds,
+        "level2_s": round(level2.seconds, 2),
+    }
+    stopped = not count_proven or level2.termination is Termination.TIME_LIMIT
+    count_note = "proven optimal" if count_proven else "not proven optimal"
+    record = SolveInfo(
+        method="highs-cover",
+        termination=Termination.TIME_LIMIT if stopped else Termination.COMPLETED,
+        status=SolutionStatus.FEASIBLE,
+        objective=float(k_best),
+        best_bound=float(k_bound),
+        gap=relative_gap(float(k_best), float(k_bound)),
+        time_limit_s=options.time_limit_s,
+        message=f"the number of CHs is {count_note} on the candidate sites; the sum of "
+        f"squared distances is a local optimum, not proven"
+        + (
+            ""
+            if level2.termination is not Termination.TIME_LIMIT
+            else " (cut short by the time limit)"
+        ),
+        details=details,
+    )
+    return record
+
+
+@dataclass(frozen=True)
+class CoverMaster:
+    """The open sites the master loop ends with, its last solve, rounds and cuts."""
+
+    open_sites: NDArray[np.int64]
+    info: SolveInfo | None
+    rounds: int
+    cuts: int
+
+
+def _cover_master(
+    scenario: Scenario,
+    cover: Any,
+    sites: NDArray[np.float64],
+    warm_start: Clustering | None,
+    options: ExactClusteringOptions,
+    deadline: float,
+) -> CoverMaster:
+    """The master loop: solve the set cover, cut capacity violations (P2.hall), repeat.
+
+    Starts from the best capacity-feasible start (the warm start's sites or a greedy
+    cover); each solve gets the time left before ``deadline``; without time or a
+    capacity-feasible master solution, that start is the answer.
+    """
+    from milp_uav.clustering.cover import assign_maxflow, greedy_cover, hall_cut
+    from milp_uav.models.p2_cover import add_hall_cut, build_p2_cover_model
+
+    f = scenario.cluster.capacity
+    n_sensors = cover.shape[1]
     starts = [greedy_cover(cover, f)]
     if warm_start is not None:
         lookup = {tuple(p): j for j, p in enumerate(sites)}
@@ -373,95 +645,56 @@ def cover_clustering(
         if all(j is not None for j in own):
             starts.append([int(j) for j in own if j is not None])
     feasible_starts = [
-        st for st in starts if assign_maxflow(cover, np.array(st), f)[0] == len(sensors)
+        st for st in starts if assign_maxflow(cover, np.array(st), f)[0] == n_sensors
     ]
     incumbent = min(feasible_starts, key=len) if feasible_starts else None
-    model = build_p2_cover_model(cover, f, name=scenario.name)
-    highs = {
-        "presolve": "on",
-        "mip_abs_gap": 0.99,
-        "mip_heuristic_effort": 0.2,
-        **options.highs_options,
-    }
     rounds = cuts = 0
     info: SolveInfo | None = None
-    open_sites: NDArray[np.int64] | None = None
-    while True:
-        rounds += 1
-        remaining = max(deadline - time.perf_counter() - 0.1 * options.time_limit_s, 1.0)
-        ws = (
-            [(model.open_site[j], 1.0 if j in set(incumbent) else 0.0) for j in model.SITES]
-            if incumbent is not None
-            else None
-        )
-        info = solve(
-            model,
-            SolverOptions(
-                time_limit_s=remaining,
-                mip_rel_gap=0.0,
-                threads=options.threads,
-                log=options.log,
-                highs_options=highs,
-            ),
-            warm_start=ws,
-            method="highs-cover",
-        )
-        if not info.has_solution:
-            break
-        chosen = np.array([j for j in model.SITES if (model.open_site[j].value or 0) > 0.5])
-        cut = hall_cut(cover, chosen, f)
-        if cut is None:
-            open_sites = chosen
-            break
-        add_hall_cut(model, *cut)
-        cuts += 1
-        if time.perf_counter() > deadline:
-            break
-    if open_sites is None:
+    chosen: NDArray[np.int64] | None = None
+    if deadline - time.perf_counter() >= MIN_SOLVE_S:
+        model = build_p2_cover_model(cover, f, name=scenario.name)
+        highs = {
+            "presolve": "on",
+            "mip_abs_gap": 0.99,
+            "mip_heuristic_effort": 0.2,
+            **options.highs_options,
+        }
+        while deadline - time.perf_counter() >= MIN_SOLVE_S:
+            rounds += 1
+            ws = (
+                [(model.open_site[j], 1.0 if j in set(incumbent) else 0.0) for j in model.SITES]
+                if incumbent is not None
+                else None
+            )
+            info = solve(
+                model,
+                SolverOptions(
+                    time_limit_s=deadline - time.perf_counter(),
+                    mip_rel_gap=0.0,
+                    threads=options.threads,
+                    log=options.log,
+                    highs_options=highs,
+                ),
+                warm_start=ws,
+                method="highs-cover",
+            )
+            if not info.has_solution:
+                break
+            solution = np.array([j for j in model.SITES if (model.open_site[j].value or 0) > 0.5])
+            cut = hall_cut(cover, solution, f)
+            if cut is None:
+                chosen = solution
+                break
+            add_hall_cut(model, *cut)
+            cuts += 1
+    if chosen is None:
         if incumbent is None:
             raise InputError(
                 f"exact clustering found no capacity-feasible solution: "
-                f"{info.summary() if info else 'no solve'}"
+                f"{info.summary() if info else 'no time for a solve'}"
             )
-        open_sites = np.array(incumbent)
-    k_best = len(open_sites)
-    raw_bound = info.best_bound if info is not None else None
-    k_bound = math.ceil(raw_bound - 1e-6) if raw_bound is not None else None
-    continuous = max(math.ceil(lp.bound - 1e-6), math.ceil(len(sensors) / f))
-    level2_start = time.perf_counter()
-    centres, assignment, sum_sq, moves = improve_squared_distances(
-        sensors, sites[open_sites], r, f, area
-    )
-    proven = k_bound is not None and k_bound >= k_best
-    details = {
-        "formulation": "cover",
-        "candidate_sites": len(sites),
-        "pairs": int(cover.nnz),
-        "grid_step_m": options.grid_step_m,
-        "hall_cuts": cuts,
-        "master_rounds": rounds,
-        "continuous_bound": continuous,
-        "continuous_lp": lp.lp_value,
-        "continuous_lp_converged": lp.converged,
-        "continuous_lp_s": round(lp.seconds, 2),
-        "bound_is_for": "the candidate sites (continuous_bound: any CH positions)",
-        "master": info.to_dict() if info is not None else None,
-        "sum_squared_distances_m2": sum_sq,
-        "level2_rounds": moves,
-        "level2_s": round(time.perf_counter() - level2_start, 2),
-        "warm_start": warm_start.method if warm_start is not None else None,
-        "warm_start_chs": warm_start.n_chs if warm_start is not None else None,
-    }
-    record = SolveInfo(
-        method="highs-cover",
-        termination=Termination.OPTIMAL if proven else Termination.TIME_LIMIT,
-        status=SolutionStatus.OPTIMAL if proven else SolutionStatus.FEASIBLE,
-        objective=float(k_best),
-        best_bound=float(k_bound) if k_bound is not None else None,
-        gap=relative_gap(float(k_best), float(k_bound) if k_bound is not None else None),
-        runtime_s=time.perf_counter() - start,
-        time_limit_s=options.time_limit_s,
-        message="" if proven else "count not proven optimal on the candidate sites",
-        details=details,
-    )
-    return Clustering(centres, assignment, "milp", record)
+        chosen = np.array(incumbent, dtype=np.int64)
+        if info is not None and info.proven_optimal:
+            # the last master was cut off by a Hall cut: its bound holds, it is not proven
+            info = dataclasses.replace(info, termination=Termination.TIME_LIMIT)
+    return CoverMaster(chosen, info, rounds, cuts)

@@ -226,6 +226,7 @@ def move_towards_dock(
         status=SolutionStatus.FEASIBLE,
         objective=float(result.n_chs),
         runtime_s=(base.runtime_s if base else 0.0) + details["relocation_s"],
+        message=base.message if base else "",
         details=details,
     )
     return Clustering(moved, clustering.assignment, "algo1", info)
