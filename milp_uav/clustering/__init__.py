@@ -7,8 +7,8 @@
 - ``algo1-short``: Algorithm 1 without that move;
 - ``kmeans``: the K-means method of Alfattani et al. 2019;
 - ``hca``: hierarchical clustering cut to meet range and capacity;
-- ``milp``: the exact capacitated assignment MILP on HiGHS, warm-started from Algorithm 1
-  (Short); its time limit bounds the whole call, warm start included.
+- ``milp``: the exact capacitated assignment MILP on HiGHS, warm-started from Algorithm 1;
+  its time limit bounds the whole call, warm start included.
 
 A range beyond the field's diagonal reaches every sensor from anywhere in the area: it
 is replaced by the diagonal (the same clusterings, finite arithmetic). An area larger
@@ -18,6 +18,7 @@ than 1e100 m on a side is refused: squared distances would overflow.
 from __future__ import annotations
 
 import math
+import sys
 import time
 from typing import Any
 
@@ -33,6 +34,8 @@ CLUSTERING_METHODS = ("algo1", "algo1-short", "kmeans", "hca", "milp")
 MAX_EXTENT_M = 1e100
 # Share of the exact method's time limit its warm start (Algorithm 1) may use.
 WARM_START_SHARE = 0.5
+# About how long loading the cone modeller (cvxpy) for the move towards the dock takes.
+CONE_IMPORT_S = 2.0
 
 
 def cluster(
@@ -95,10 +98,23 @@ def computable_scenario(scenario: Scenario, field: SensorField) -> Scenario:
 
 
 def _warm_start(scenario: Scenario, field: SensorField, time_limit_s: float) -> Clustering | None:
-    """Algorithm 1 (Short) as the MILP's start, within ``time_limit_s``; None if none."""
-    from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
+    """Algorithm 1 as the MILP's start, within ``time_limit_s``; None if it found none.
 
+    Its CHs moved towards the dock are the start when the move fits in the time too (they
+    make better candidate sites than the unmoved ones on the fields measured), else the
+    unmoved ones (Algorithm 1 (Short)).
+    """
+    from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
+    from milp_uav.clustering.relocation import move_towards_dock
+
+    began = time.perf_counter()
     try:
-        return algorithm1_short(scenario, field, Algorithm1Options(time_limit_s=time_limit_s))
+        short = algorithm1_short(scenario, field, Algorithm1Options(time_limit_s=time_limit_s))
     except InputError:
         return None
+    # the move solves a small cone program per CH, about as long as Algorithm 1 took,
+    # after loading the cone modeller (about 2 s) if that was not done yet
+    elapsed = time.perf_counter() - began
+    if 2 * elapsed + (0.0 if "cvxpy" in sys.modules else CONE_IMPORT_S) > time_limit_s:
+        return short
+    return move_towards_dock(scenario, field, short, "socp", 1.0)

@@ -360,7 +360,11 @@ def _lexicographic_record(
         time_limit_s=time_limit_s,
         message=message,
         details={
-            "level1": level_record(level1, proven=count_proven),
+            "level1": level_record(
+                level1,
+                best_bound=float(k_bound) if k_bound is not None else None,
+                proven=count_proven,
+            ),
             "level2": level_record(
                 level2, objective=sum_sq, best_bound=sum_sq_bound, proven=sum_proven
             ),
