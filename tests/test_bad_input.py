@@ -313,15 +313,6 @@ CATALOGUE: list[tuple[dict[str, str | bytes], list[str], str]] = [
         "i.json: capacity: must be finite",
     ),
     (
-        {
-            "i.json": routing_instance(
-                lambda d: (d["ready"].__setitem__(2, 90.0), d["due"].__setitem__(2, 10.0))
-            )
-        },
-        ["route", "--instance", "i.json"],
-        "i.json: due[2]: 10 is before ready[2] = 90",
-    ),
-    (
         {"i.json": routing_instance(lambda d: d.update(horizon=0))},
         ["route", "--instance", "i.json"],
         "i.json: horizon: must be > 0, got 0",
@@ -596,3 +587,18 @@ def test_verbose_lets_the_solver_log_through_and_nothing_comes_without_it(
     assert "HiGHS" in loud and len(loud.splitlines()) > len(quiet.splitlines()) + 5
     assert "HiGHS" not in quiet
     assert all(line.startswith(("paper-default", "  ")) for line in quiet.splitlines()), quiet
+
+
+def test_a_window_that_closes_before_it_opens_is_an_unservable_customer(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Not bad input: the customer is left unserved, with the reason, and the rest is routed."""
+    path = tmp_path / "i.json"
+    path.write_text(
+        routing_instance(lambda d: (d["ready"].__setitem__(2, 90.0), d["due"].__setitem__(2, 10.0)))
+    )
+    out_json = tmp_path / "out.json"
+    assert main(["route", "--instance", str(path), "--router", "sp", "--json", str(out_json)]) == 0
+    result = json.loads(out_json.read_text())
+    served = {j for r in result["routes"] for j in r}
+    assert 2 not in served and len(served) == 11

@@ -92,10 +92,8 @@ def _validate(inst: RoutingInstance) -> None:
     for name in ("ready", "due", "service"):
         object.__setattr__(inst, name, _float_array(name, getattr(inst, name), (n,)))
     _at_least("service", inst.service, 0.0)
-    late = np.flatnonzero(inst.due < inst.ready)
-    if late.size:
-        j = int(late[0])
-        raise InstanceError(f"due[{j}]: {inst.due[j]:g} is before ready[{j}] = {inst.ready[j]:g}")
+    # A window that closes before it opens is legal: that customer cannot be served (a
+    # UAV instance has one for a CH whose collection outlasts its deadline).
     _finite_number("capacity", inst.capacity, positive=True)
     _finite_number("horizon", inst.horizon, positive=True)
     _finite_number("fixed_vehicle_cost", inst.fixed_vehicle_cost, positive=False)
