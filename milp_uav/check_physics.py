@@ -86,7 +86,10 @@ def _real(n: int) -> float:
 
 
 def _whole_slots(amount: float) -> float:
-    return float(math.ceil(amount - WHOLE_SLOT_SLACK)) if math.isfinite(amount) else math.inf
+    if not math.isfinite(amount):
+        return math.inf
+    # any data at all takes a slot, however fast the link
+    return float(max(math.ceil(amount - WHOLE_SLOT_SLACK), 1)) if amount > 0 else 0.0
 
 
 def collection_slots(rate: float, data: DataParams) -> float:

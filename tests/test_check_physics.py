@@ -212,6 +212,10 @@ def test_the_two_implementations_agree_on_random_inputs(
     assert rate == pytest.approx(float(theirs.rate_bps(slant, h, sc.radio)), rel=1e-9)
     # a slot count is a ceiling: only where the amount is not a whole number to round-off
     data = sc.data
+    if rate * data.slot_s == 0.0:  # no link: the upload never ends, in both
+        assert mine.collection_time_s(offset, sc) == math.inf
+        assert float(theirs.collection_time_s(offset, sc)) == math.inf
+        return
     amount = (
         data.packet_bits / (rate * data.slot_s)
         if data.collection_time_model == "per-packet"

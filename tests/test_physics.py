@@ -128,3 +128,42 @@ def test_sn_range_inverts_the_snr_threshold() -> None:
     d = sn_range_m(sn_power_dbm=0.0, noise_dbm=-109.0, snr_threshold_db=10.0, alpha=2.7)
     snr_db = 0.0 + 109.0 - 10 * 2.7 * math.log10(d)
     assert snr_db == pytest.approx(10.0)
+
+
+def test_any_data_takes_at_least_one_slot() -> None:
+    """However fast the link, a CH with data needs a whole slot (the round-off slack must not
+    round a tiny positive amount down to none); without data, none."""
+    from milp_uav.physics.collection import collection_slots
+
+    slots = collection_slots(np.array([1e300, 1e12, 1e6]), 50_000, 8192.0, 0.1)
+    assert list(slots) == [1.0, 1.0, math.ceil(50_000 * 8192 / 1e5)]
+    assert list(collection_slots(np.array([1e6]), 0, 8192.0, 0.1)) == [0.0]
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"noise_power_dbm": 1e9},
+        {"excess_loss_los_db": 1e9, "excess_loss_nlos_db": 1e9},
+        {"altitude_m": 1e300},
+        {"speed_mps": 1e-300},
+        {"bandwidth_hz": 1e-300},
+    ],
+)
+def test_physics_beyond_any_link_gives_a_finite_instance_without_warnings(
+    changes: dict[str, float],
+) -> None:
+    """No radio link or an endless flight: every CH is unservable, the instance is finite and
+    numpy says nothing."""
+    import warnings
+
+    from milp_uav.problems.routing import unreachable_customers
+    from milp_uav.problems.uav import uav_routing_instance
+
+    scenario = Scenario().replace(**changes)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        inst = uav_routing_instance(scenario, np.array([[2600.0, 2500.0], [4000.0, 1000.0]]))
+        assert sorted(unreachable_customers(inst)) == [1, 2]
+    for a in (inst.travel_time, inst.cost, inst.resource, inst.service, inst.due):
+        assert np.all(np.isfinite(a))

@@ -23,7 +23,9 @@ _CEIL_SLACK = 1e-9
 
 
 def _ceil(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.ceil(x - _CEIL_SLACK)
+    # any data at all takes a whole slot, however fast the link (and the slack must not
+    # round a tiny positive amount down to none)
+    return np.where(x > 0, np.maximum(np.ceil(x - _CEIL_SLACK), 1.0), 0.0)
 
 
 def slots_per_packet(rate: ArrayLike, packet_bits: float, slot_s: float) -> NDArray[np.float64]:
@@ -36,10 +38,12 @@ def collection_slots(
 ) -> NDArray[np.float64]:
     """Slots to upload Q_c packets at rate R (eq. 10), in the chosen reading."""
     r = np.asarray(rate, dtype=float)
-    if model == "volume":
-        return _ceil(packets * packet_bits / (r * slot_s))
-    if model == "per-packet":
-        return packets * slots_per_packet(r, packet_bits, slot_s)
+    # a rate of 0 (no link) takes forever: infinity, without a warning
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        if model == "volume":
+            return _ceil(packets * packet_bits / (r * slot_s))
+        if model == "per-packet":
+            return packets * slots_per_packet(r, packet_bits, slot_s)
     raise ValueError(f"collection model {model!r} not understood; use one of {COLLECTION_MODELS}")
 
 

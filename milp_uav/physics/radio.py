@@ -15,7 +15,8 @@ FloatArray = NDArray[np.float64]
 
 def db_to_linear(db: ArrayLike) -> FloatArray:
     """10^(x/10): a power ratio (or a power in dBm to mW)."""
-    return np.power(10.0, np.asarray(db, dtype=float) / 10.0)
+    with np.errstate(over="ignore"):  # beyond the float range: infinity
+        return np.power(10.0, np.asarray(db, dtype=float) / 10.0)
 
 
 def sn_snr(

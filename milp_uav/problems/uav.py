@@ -45,8 +45,16 @@ def uav_routing_instance(
         [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario)]
     )
     fly_w = float(propulsion_power_w(scenario.uav.speed_mps, scenario.rotor))
-    energy = fly_w * travel + hover_power_w(scenario.rotor) * service[None, :]
+    with np.errstate(over="ignore", invalid="ignore"):
+        energy = fly_w * travel + hover_power_w(scenario.rotor) * service[None, :]
     np.fill_diagonal(energy, 0.0)
+    # Extreme physics (no radio link, a flight longer than a float holds) gives infinite
+    # times or energies: any finite value beyond the mission time or the battery makes
+    # the same arcs and CHs unusable, and the instance stays finite.
+    horizon = scenario.mission.mission_time_s
+    travel = _finite_beyond(travel, 2.0 * horizon + 1.0)
+    service = _finite_beyond(service, 2.0 * horizon + 1.0)
+    energy = _finite_beyond(energy, 2.0 * scenario.uav.usable_energy_j + 1.0)
     n = len(points)
     due = scenario.mission.deadline_s - service
     due[0] = scenario.mission.mission_time_s
@@ -66,6 +74,11 @@ def uav_routing_instance(
         labels=(-1, *ids),
         details={"hover_points": hover, "ch_positions": chs},
     )
+
+
+def _finite_beyond(values: NDArray[np.float64], beyond: float) -> NDArray[np.float64]:
+    """Values, with the non-finite ones (and any above ``beyond``) replaced by ``beyond``."""
+    return np.where(np.isfinite(values) & (values < beyond), values, beyond)
 
 
 def instance_from_clustering(scenario: Scenario, clustering: Clustering) -> RoutingInstance:
