@@ -67,3 +67,22 @@ def test_range_pipeline_passes_the_checker() -> None:
         above.document.totals.energy_j,
     )
     assert key <= base
+
+
+@pytest.mark.solver
+def test_the_time_limit_bounds_every_round_together() -> None:
+    """Algorithm 1 (Range) re-routes several times: the routing stage's time limit bounds all
+    rounds and their cone programs together, not each round (a field where each round's exact
+    routing needs its whole limit)."""
+    import time
+
+    scenario = Scenario().replace(
+        n_sensors=26, width_m=427.1, height_m=2024.1, dock_x_m=150.8, dock_y_m=987.6,
+        range_m=415.8, capacity=2, deadline_s=147.1, mission_time_s=287.1,
+        battery_mah=1718.8, reserve_mah=472.6, speed_mps=18.32, max_speed_mps=34.45,
+        altitude_m=158.2, hover_radius_m=78.0, packets_per_ch=110558, max_uavs=4,
+    )  # fmt: skip
+    began = time.perf_counter()
+    result = run_pipeline(scenario, "hca", "sp", routing_time_limit_s=4.0)
+    assert time.perf_counter() - began - result.timings_s["clustering"] < 4.0 + 3.0
+    assert check_solution(result.document) == []

@@ -23,6 +23,8 @@ the exact model by the independent checker.
 
 from __future__ import annotations
 
+import math
+import time
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -30,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from milp_uav.objective import LexValue
 from milp_uav.physics.collection import collection_time_s
 from milp_uav.physics.energy import hover_power_w, propulsion_power_w
 from milp_uav.quiet_imports import import_cvxpy
@@ -124,7 +127,10 @@ class _RouteSocp:
         self.problem = cp.Problem(cp.Minimize(flight), cons)
 
     def solve(
-        self, radii: NDArray[np.float64], collect: NDArray[np.float64]
+        self,
+        radii: NDArray[np.float64],
+        collect: NDArray[np.float64],
+        time_limit_s: float = CONE_TIME_LIMIT_S,
     ) -> NDArray[np.float64] | None:
         cp = import_cvxpy()
 
@@ -134,7 +140,7 @@ class _RouteSocp:
             with warnings.catch_warnings():
                 # an inaccurate answer is fine: every plan is re-evaluated on the exact model
                 warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver=cp.CLARABEL, time_limit=CONE_TIME_LIMIT_S)
+                self.problem.solve(solver=cp.CLARABEL, time_limit=max(time_limit_s, 0.01))
         except cp.error.SolverError:
             return None
         if self.problem.status not in ("optimal", "optimal_inaccurate") or self.h.value is None:
@@ -149,9 +155,17 @@ class _RouteSocp:
 
 
 def optimise_route_hover(
-    scenario: Scenario, chs: NDArray[np.float64], max_passes: int = 3
+    scenario: Scenario,
+    chs: NDArray[np.float64],
+    max_passes: int = 3,
+    *,
+    deadline: float | None = None,
 ) -> HoverPlan:
-    """Hover points for one route (CHs in visiting order) within the scenario's radius."""
+    """Hover points for one route (CHs in visiting order) within the scenario's radius.
+
+    ``deadline`` (a ``time.perf_counter()`` instant) stops the search with the best plan so
+    far; each cone program is limited to the time left.
+    """
     chs = np.asarray(chs, dtype=float).reshape(-1, 2)
     above = evaluate_hover(scenario, chs, chs.copy())
     if scenario.uav.hover_radius_m <= 0 or len(chs) == 0:
@@ -176,9 +190,12 @@ def optimise_route_hover(
             ):
                 trial = list(choice)
                 trial[k] = candidate
+                left = math.inf if deadline is None else deadline - time.perf_counter()
+                if left <= 0:
+                    return best if best.feasible else above
                 radii = np.array([levels[c][1] for c in trial])
                 collect = np.array([levels[c][0] * delta for c in trial])
-                points = program.solve(radii, collect)
+                points = program.solve(radii, collect, time_limit_s=min(CONE_TIME_LIMIT_S, left))
                 if points is None:
                     continue
                 plan = evaluate_hover(scenario, chs, points)
@@ -205,6 +222,11 @@ class RangeResult:
     def energy_j(self) -> float:
         return float(sum(p.energy_j for p in self.plans))
 
+    @property
+    def lex(self) -> LexValue:
+        """The value in P4's order, with the energy of the optimised hover points."""
+        return LexValue.of(sum(len(r) for r in self.routes), len(self.routes), self.energy_j)
+
 
 def route_with_hover_range(
     scenario: Scenario,
@@ -212,36 +234,55 @@ def route_with_hover_range(
     router: str,
     *,
     rounds: int = 2,
+    time_limit_s: float | None = None,
     **route_options: Any,
 ) -> RangeResult:
     """Route, optimise the hover points of each route, route again through them; keep the best.
 
     The value compared is the lexicographic one (CHs served, UAVs, exact energy with the
     optimised hover points). Each round's routing uses the hover points of the best plan
-    so far (CHs not yet visited hover above themselves).
+    so far (CHs not yet visited hover above themselves). ``time_limit_s`` bounds the whole
+    call, every round and cone program included (default: the router's own limit): each
+    round's routing gets an equal share of what is left, and no round starts without time.
     """
     from milp_uav.problems.uav import uav_routing_instance
     from milp_uav.routing import route
 
+    budget = time_limit_s if time_limit_s is not None else default_time_limit_s(router)
+    deadline = time.perf_counter() + budget
     chs = np.asarray(ch_positions, dtype=float).reshape(-1, 2)
     hover = chs.copy()
     best: RangeResult | None = None
     for round_no in range(rounds + 1):
-        instance = uav_routing_instance(scenario, chs, hover_points=hover, name=scenario.name)
-        solution = route(instance, router, **route_options)
-        plans = tuple(optimise_route_hover(scenario, chs[np.array(r) - 1]) for r in solution.routes)
-        candidate = RangeResult(solution.routes, plans, solution, round_no)
-        key = (-sum(len(r) for r in candidate.routes), len(candidate.routes), candidate.energy_j)
-        if best is None or key < (
-            -sum(len(r) for r in best.routes),
-            len(best.routes),
-            best.energy_j,
-        ):
-            best = candidate
-        else:
+        left = deadline - time.perf_counter()
+        if best is not None and left <= 0.05 * budget:
             break
+        share = max(left / (rounds + 1 - round_no), 0.1)
+        instance = uav_routing_instance(scenario, chs, hover_points=hover, name=scenario.name)
+        solution = route(instance, router, time_limit_s=share, **route_options)
+        plans = tuple(
+            optimise_route_hover(scenario, chs[np.array(r) - 1], deadline=deadline)
+            for r in solution.routes
+        )
+        candidate = RangeResult(solution.routes, plans, solution, round_no)
+        if best is not None and not candidate.lex.better_than(best.lex):
+            break
+        best = candidate
         hover = chs.copy()
         for r, plan in zip(best.routes, best.plans, strict=True):
             hover[np.array(r) - 1] = plan.points
     assert best is not None
     return best
+
+
+def default_time_limit_s(router: str) -> float:
+    """The time limit a router applies when it is given none (its options' default)."""
+    from milp_uav.routing import EXACT_ROUTERS
+
+    if router in EXACT_ROUTERS:
+        from milp_uav.routing.exact import ArcMilpOptions
+
+        return ArcMilpOptions().time_limit_s
+    from milp_uav.routing.ortools_router import OrToolsOptions
+
+    return OrToolsOptions().time_limit_s
