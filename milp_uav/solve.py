@@ -19,7 +19,7 @@ import re
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +79,33 @@ class CompiledModel:
     @property
     def n_integer(self) -> int:
         return int(self.integer.sum())
+
+    def subset(self, keep: np.ndarray) -> CompiledModel:
+        """The same model over the columns ``keep`` only (the others fixed at 0)."""
+        return CompiledModel(
+            columns=[self.columns[k] for k in keep],
+            rows=self.rows,
+            cost=self.cost[keep],
+            offset=self.offset,
+            maximise=self.maximise,
+            col_lower=self.col_lower[keep],
+            col_upper=self.col_upper[keep],
+            integer=self.integer[keep],
+            row_lower=self.row_lower,
+            row_upper=self.row_upper,
+            matrix=self.matrix[:, keep],
+        )
+
+    def is_feasible_point(self, x: np.ndarray, tol: float = 1e-9) -> bool:
+        """Whether x meets the column bounds, integrality and every row (within ``tol``)."""
+        if np.any(x < self.col_lower - tol) or np.any(x > self.col_upper + tol):
+            return False
+        if np.any(np.abs(x[self.integer] - np.round(x[self.integer])) > tol):
+            return False
+        activity = self.matrix @ x
+        return bool(
+            np.all(activity >= self.row_lower - tol) and np.all(activity <= self.row_upper + tol)
+        )
 
 
 def _highspy() -> Any:
@@ -212,28 +239,74 @@ def solve(
     ``pyomo.environ.ComponentMap``; HiGHS completes a partial start where it can.
     ``progress(incumbent, bound)`` is called as HiGHS improves either. The returned
     info always carries termination, solution status, incumbent, bound and gap; with
-    a solution, values are loaded into the model's variables.
+    a solution, values are loaded into the model's variables. The time limit covers
+    the compilation to matrices too.
+    """
+    from pyomo.common.errors import InfeasibleConstraintException
+
+    options = options or SolverOptions()
+    start = time.perf_counter()
+    try:
+        compiled = compile_model(model)
+    except InfeasibleConstraintException as err:
+        # a row with no variable left that its bounds exclude (0 == 1): proven infeasible
+        return SolveInfo(
+            method,
+            Termination.INFEASIBLE,
+            SolutionStatus.NONE,
+            runtime_s=time.perf_counter() - start,
+            time_limit_s=options.time_limit_s,
+            message=str(err),
+        )
+    start_cols = _start_columns(compiled, warm_start) if warm_start else None
+    # compiling a large model takes time too: HiGHS gets what is left of the limit
+    left = max(options.time_limit_s - (time.perf_counter() - start), 0.1)
+    info, values = solve_compiled(
+        compiled,
+        options,
+        warm_start=start_cols,
+        method=method,
+        progress=progress,
+        time_limit_s=left,
+    )
+    if values is not None:
+        for var, value, integer in zip(compiled.columns, values, compiled.integer, strict=True):
+            var.set_value(round(value) if integer else value, skip_validation=True)
+    return _with_runtime(info, time.perf_counter() - start, options.time_limit_s)
+
+
+def solve_compiled(
+    compiled: CompiledModel,
+    options: SolverOptions | None = None,
+    *,
+    warm_start: tuple[np.ndarray, np.ndarray] | None = None,
+    method: str = "highs",
+    progress: Callable[[float | None, float | None], None] | None = None,
+    time_limit_s: float | None = None,
+) -> tuple[SolveInfo, np.ndarray | None]:
+    """Solve a model given in matrix form: the record, and the column values if any.
+
+    ``warm_start`` is (column indices, values). ``time_limit_s`` (default: the
+    options') is what HiGHS gets.
     """
     options = options or SolverOptions()
     highspy = _highspy()
     start = time.perf_counter()
-    compiled = compile_model(model)
-    # compiling a large model takes time too: HiGHS gets what is left of the limit
-    left = max(options.time_limit_s - (time.perf_counter() - start), 0.1)
-    h = _configured_highs(highspy, compiled, options, time_limit_s=left)
-    if warm_start:
+    limit = options.time_limit_s if time_limit_s is None else time_limit_s
+    h = _configured_highs(highspy, compiled, options, time_limit_s=limit)
+    if warm_start is not None and len(warm_start[0]):
         _set_start(h, compiled, warm_start)
     if progress is not None:
         _attach_progress(h, highspy, progress)
     _run_interruptible(h)
     mismatch = _objective_mismatch(h, compiled)
-    if warm_start and mismatch is not None:
+    if warm_start is not None and mismatch is not None:
         # HiGHS 1.16 can report the optimum it found in presolve's reduced space while
         # returning the MIP start's values (log: "MIP start solution is feasible in the
         # reduced space" with another objective). The values are then not the reported
         # solution: solve again without the start, within the time left.
-        remaining = options.time_limit_s - (time.perf_counter() - start)
-        h = _configured_highs(highspy, compiled, options, time_limit_s=max(remaining, 0.5))
+        remaining = limit - (time.perf_counter() - start)
+        h = _configured_highs(highspy, compiled, options, time_limit_s=max(remaining, 0.1))
         if progress is not None:
             _attach_progress(h, highspy, progress)
         _run_interruptible(h)
@@ -242,27 +315,19 @@ def solve(
         note += "solved again without it"
     else:
         note = ""
-    runtime = time.perf_counter() - start
-    info = _read_result(h, highspy, compiled, options, method, runtime)
+    info, values = _read_result(h, highspy, compiled, options, method, time.perf_counter() - start)
     if mismatch is not None:
         raise RuntimeError(
             f"HiGHS returned a solution whose objective {mismatch:.10g} differs "
             f"from the one it reports ({info.objective!r})"
         )
     if note:
-        info = SolveInfo(
-            info.method,
-            info.termination,
-            info.status,
-            info.objective,
-            info.best_bound,
-            info.gap,
-            info.runtime_s,
-            info.time_limit_s,
-            note,
-            {**info.details, "warm_start_discarded": True},
-        )
-    return info
+        info = replace(info, message=note, details={**info.details, "warm_start_discarded": True})
+    return info, values
+
+
+def _with_runtime(info: SolveInfo, runtime_s: float, time_limit_s: float) -> SolveInfo:
+    return replace(info, runtime_s=runtime_s, time_limit_s=time_limit_s)
 
 
 def _configured_highs(
@@ -358,22 +423,26 @@ def _objective_mismatch(h: Any, compiled: CompiledModel) -> float | None:
     return computed
 
 
-def _set_start(
-    h: Any, compiled: CompiledModel, start: Mapping[Any, float] | Iterable[tuple[Any, float]]
-) -> None:
+def _start_columns(
+    compiled: CompiledModel, start: Mapping[Any, float] | Iterable[tuple[Any, float]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """A start given by Pyomo variables, as (column indices, values) of the compiled model."""
     index = {id(v): j for j, v in enumerate(compiled.columns)}
     items = start.items() if isinstance(start, Mapping) or hasattr(start, "items") else start
     pairs = sorted((index[id(v)], float(x)) for v, x in items if id(v) in index)
-    if not pairs:
-        return
     cols = np.array([j for j, _ in pairs], dtype=np.int32)
     vals = np.array([x for _, x in pairs], dtype=float)
+    return cols, vals
+
+
+def _set_start(h: Any, compiled: CompiledModel, start: tuple[np.ndarray, np.ndarray]) -> None:
+    cols, vals = start
     if len(cols) == len(compiled.columns):
         sol = h.getSolution()
-        sol.col_value = vals
+        sol.col_value = vals[np.argsort(cols)]
         h.setSolution(sol)
     else:
-        h.setSolution(len(cols), cols, vals)
+        h.setSolution(len(cols), np.asarray(cols, dtype=np.int32), np.asarray(vals, dtype=float))
 
 
 def _attach_progress(
@@ -417,7 +486,8 @@ def _read_result(
     options: SolverOptions,
     method: str,
     runtime: float,
-) -> SolveInfo:
+) -> tuple[SolveInfo, np.ndarray | None]:
+    """The record of a finished run, and the column values when there is a solution."""
     model_status = h.getModelStatus()
     status_name = str(model_status).split(".")[-1]
     termination = _TERMINATIONS.get(status_name, Termination.ERROR)
@@ -443,10 +513,7 @@ def _read_result(
         status = SolutionStatus.OPTIMAL
     else:
         status = SolutionStatus.FEASIBLE if has_solution else SolutionStatus.NONE
-    if has_solution:
-        values = h.getSolution().col_value
-        for var, value, integer in zip(compiled.columns, values, compiled.integer, strict=True):
-            var.set_value(round(value) if integer else value, skip_validation=True)
+    values = np.asarray(h.getSolution().col_value, dtype=float) if has_solution else None
     message = "" if termination is not Termination.ERROR else f"HiGHS model status {status_name}"
     details: dict[str, Any] = {
         "columns": len(compiled.columns),
@@ -456,7 +523,7 @@ def _read_result(
     }
     if mip:
         details["nodes"] = int(info.mip_node_count)
-    return SolveInfo(
+    record = SolveInfo(
         method=method,
         termination=termination,
         status=status,
@@ -468,6 +535,7 @@ def _read_result(
         message=message,
         details=details,
     )
+    return record, values
 
 
 @dataclass
@@ -488,32 +556,61 @@ def solve_lp(model: Any, options: SolverOptions | None = None) -> LpSolution:
     """Solve the LP relaxation and return reduced costs and row duals with the record.
 
     Signs are HiGHS's: for a minimisation, reduced cost d = c - A^T y, so a column at its
-    lower bound has d >= 0 at an optimum.
+    lower bound has d >= 0 at an optimum. Values are loaded into the model's variables.
     """
     from pyomo.environ import ComponentMap
 
-    highspy = _highspy()
     options = options or SolverOptions()
     start = time.perf_counter()
     compiled = compile_model(model)
-    compiled.integer = np.zeros_like(compiled.integer)
-    h = _to_highs(compiled)
+    left = max(options.time_limit_s - (time.perf_counter() - start), 0.1)
+    lp = solve_lp_compiled(compiled, replace(options, time_limit_s=left))
+    reduced = ComponentMap()
+    duals = ComponentMap()
+    if lp.values is not None and lp.col_duals is not None and lp.row_duals is not None:
+        for var, value, d in zip(compiled.columns, lp.values, lp.col_duals, strict=True):
+            var.set_value(float(value), skip_validation=True)
+            reduced[var] = float(d)
+        for con, y in zip(compiled.rows, lp.row_duals, strict=True):
+            duals[con] = duals.get(con, 0.0) + float(y)
+    info = _with_runtime(lp.info, time.perf_counter() - start, options.time_limit_s)
+    return LpSolution(info, reduced, duals)
+
+
+@dataclass
+class CompiledLpSolution:
+    """An LP relaxation of a compiled model: record, values and duals (None without a solution)."""
+
+    info: SolveInfo
+    values: np.ndarray | None
+    col_duals: np.ndarray | None
+    row_duals: np.ndarray | None
+
+
+def solve_lp_compiled(
+    compiled: CompiledModel, options: SolverOptions | None = None
+) -> CompiledLpSolution:
+    """The LP relaxation of a compiled model (integrality dropped), with its duals."""
+    highspy = _highspy()
+    options = options or SolverOptions()
+    start = time.perf_counter()
+    relaxed = replace(compiled, integer=np.zeros_like(compiled.integer))
+    h = _to_highs(relaxed)
     h.setOptionValue("time_limit", float(options.time_limit_s))
     h.setOptionValue("output_flag", bool(options.log))
     _use_threads(highspy, h, options.threads)
     for key, value in options.highs_options.items():
         h.setOptionValue(key, value)
     _run_interruptible(h)
-    info = _read_result(h, highspy, compiled, options, "highs-lp", time.perf_counter() - start)
-    reduced = ComponentMap()
-    duals = ComponentMap()
-    if info.has_solution:
-        sol = h.getSolution()
-        for var, d in zip(compiled.columns, sol.col_dual, strict=True):
-            reduced[var] = float(d)
-        for con, y in zip(compiled.rows, sol.row_dual, strict=True):
-            duals[con] = duals.get(con, 0.0) + float(y)
-    return LpSolution(info, reduced, duals)
+    info, values = _read_result(
+        h, highspy, relaxed, options, "highs-lp", time.perf_counter() - start
+    )
+    if values is None:
+        return CompiledLpSolution(info, None, None, None)
+    sol = h.getSolution()
+    return CompiledLpSolution(
+        info, values, np.asarray(sol.col_dual, dtype=float), np.asarray(sol.row_dual, dtype=float)
+    )
 
 
 def export_model(model: Any, path: str | Path) -> Path:
@@ -606,6 +703,13 @@ class LpMaster:
 
     def set_option(self, name: str, value: Any) -> None:
         self.h.setOptionValue(name, value)
+
+    def set_cost(self, column: int, cost: float) -> None:
+        self.h.changeColCost(int(column), float(cost))
+
+    def set_upper(self, column: int, upper: float) -> None:
+        inf = self._highspy.kHighsInf
+        self.h.changeColBounds(int(column), 0.0, inf if not math.isfinite(upper) else float(upper))
 
     def solve(self, time_limit_s: float = 60.0) -> tuple[str, float | None, np.ndarray, np.ndarray]:
         """(status, objective, column values, row duals) of the current master LP."""
