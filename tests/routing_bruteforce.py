@@ -1,15 +1,14 @@
 """Exhaustive search for tiny routing instances, independent of every router in the package.
 
 Every elementary route (every order of every subset) is tried; then the best set of
-disjoint routes is found by dynamic programming over subsets, in P4's lexicographic
-order (most customers served, fewest vehicles, least cost) or, for 'cost' instances,
-least cost with every customer served.
+disjoint routes is found by dynamic programming over subsets and route counts, in P4's
+lexicographic order (most customers served, fewest vehicles, least cost) or, for 'cost'
+instances, least cost with every customer served (within the fleet limit).
 """
 
 from __future__ import annotations
 
 import itertools
-import math
 
 from milp_uav.problems.routing import RoutingInstance, evaluate_route
 
@@ -29,36 +28,43 @@ def best_route_per_subset(inst: RoutingInstance) -> dict[int, tuple[float, tuple
 
 
 def optimum(inst: RoutingInstance) -> tuple[int, int, float, list[tuple[int, ...]]]:
-    """(served, vehicles, cost, routes) of the optimal route set."""
+    """(served, vehicles, cost, routes) of the optimal route set.
+
+    Lexicographic instances: most served, then fewest vehicles, then least cost; 'cost'
+    instances: every customer served at least cost (vehicles only within the fleet
+    limit; among equal costs, the fewest). Raises ValueError when a 'cost' instance has
+    no feasible route set.
+    """
     n = inst.n_nodes - 1
     routes = best_route_per_subset(inst)
-    inf = (math.inf, math.inf)
-    # cover[mask] = (vehicles, cost) of the best partition of mask into feasible routes
-    cover: list[tuple[float, float]] = [inf] * (1 << n)
-    choice: list[int] = [0] * (1 << n)
-    cover[0] = (0, 0.0)
+    most = n if inst.max_vehicles is None else min(n, inst.max_vehicles)
+    # cover[mask][v] = (cost, last route) of the cheapest partition of mask into v routes
+    cover: list[dict[int, tuple[float, int]]] = [{} for _ in range(1 << n)]
+    cover[0][0] = (0.0, 0)
     for mask in range(1, 1 << n):
         low = mask & -mask
         sub = mask
         while sub:
-            if sub & low and sub in routes and cover[mask ^ sub] != inf:
-                v, c = cover[mask ^ sub]
-                cand = (v + 1, c + routes[sub][0])
-                if inst.max_vehicles is not None and cand[0] > inst.max_vehicles:
-                    pass
-                elif cand < cover[mask]:
-                    cover[mask] = cand
-                    choice[mask] = sub
+            if sub & low and sub in routes:
+                for v, (c, _) in cover[mask ^ sub].items():
+                    cand = c + routes[sub][0]
+                    if v + 1 <= most and (v + 1 not in cover[mask] or cand < cover[mask][v + 1][0]):
+                        cover[mask][v + 1] = (cand, sub)
             sub = (sub - 1) & mask
-    candidates = [m for m in range(1 << n) if cover[m] != inf]
     if inst.objective == "cost":
-        candidates = [m for m in candidates if m == (1 << n) - 1]
-        if not candidates:
+        full = cover[(1 << n) - 1]
+        if not full:
             raise ValueError("infeasible")
-    best = min(candidates, key=lambda m: (-bin(m).count("1"), cover[m][0], cover[m][1]))
+        mask, v = (1 << n) - 1, min(full, key=lambda k: (full[k][0], k))
+    else:
+        candidates = [(m, v) for m in range(1 << n) for v in cover[m]]
+        mask, v = min(
+            candidates, key=lambda mv: (-bin(mv[0]).count("1"), mv[1], cover[mv[0]][mv[1]][0])
+        )
+    served, vehicles, cost = bin(mask).count("1"), v, cover[mask][v][0]
     out = []
-    m = best
-    while m:
-        out.append(routes[choice[m]][1])
-        m ^= choice[m]
-    return bin(best).count("1"), int(cover[best][0]), float(cover[best][1]), out
+    while mask:
+        sub = cover[mask][v][1]
+        out.append(routes[sub][1])
+        mask, v = mask ^ sub, v - 1
+    return served, vehicles, float(cost), out

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from routing_bruteforce import optimum
 from test_routing_exact import REGIMES, random_uav_instance
 
-from milp_uav.errors import InputError
+from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon
 from milp_uav.routing.column_generation import (
     ColumnGenerationOptions,
@@ -60,7 +61,42 @@ def test_ng_neighbourhoods_hold_the_nearest_customers() -> None:
         assert mask >> j & 1 and bin(mask).count("1") == 3
 
 
-def test_fleet_limit_is_refused_with_a_clear_message() -> None:
-    inst = random_uav_instance(3, 4, max_uavs=2)
-    with pytest.raises(InputError, match="fleet limit"):
-        solve_column_generation(inst)
+@pytest.mark.solver
+@pytest.mark.parametrize("router", ["milp", "sp", "cg"])
+def test_the_fleet_limit_holds_for_a_cost_objective(router: str) -> None:
+    """Two customers, one vehicle: one route serving both, although two cost less. Column
+    generation's integer master dropped the fleet limit of 'cost' instances and returned
+    the two routes as optimal."""
+    from milp_uav.routing import route
+
+    t = np.array([[0.0, 10.0, 10.0], [10.0, 0.0, 25.0], [10.0, 25.0, 0.0]])
+    inst = RoutingInstance(
+        name="two",
+        travel_time=t,
+        cost=t.copy(),
+        resource=np.ones((3, 3)) - np.eye(3),
+        capacity=10.0,
+        ready=np.zeros(3),
+        due=np.full(3, 100.0),
+        service=np.zeros(3),
+        horizon=100.0,
+        objective="cost",
+        max_vehicles=1,
+    )
+    sol = route(inst, router, time_limit_s=20)
+    assert sol.value.vehicles == 1 and sol.value.feasible
+    assert sol.info.proven_optimal and sol.value.cost == pytest.approx(45.0)
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(4))
+def test_fleet_limited_lexicographic_instances_match_exhaustive_search(seed: int) -> None:
+    inst = random_uav_instance(1500 + seed, 5 + seed % 3, deadline_s=100.0, max_uavs=2)
+    served, vehicles, cost, _ = optimum(inst)
+    sol = solve_column_generation(inst, ColumnGenerationOptions(time_limit_s=30))
+    assert sol.value.feasible and sol.value.vehicles <= 2
+    levels = sol.info.details["levels"]
+    assert levels["served"]["bound"] >= served >= sol.value.served
+    if sol.info.proven_optimal:
+        assert (sol.value.served, sol.value.vehicles) == (served, vehicles)
+        assert sol.value.cost == pytest.approx(cost, rel=1e-6)

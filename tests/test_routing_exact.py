@@ -94,3 +94,79 @@ def test_battery_too_small_for_any_ch_gives_an_empty_valid_solution() -> None:
     assert len(unreachable_customers(inst)) == 4
     sol = solve_arc_milp(inst)
     assert sol.routes == () and sol.value.feasible and sol.info.proven_optimal
+
+
+def random_field_instance(seed: int):  # type: ignore[no-untyped-def]
+    """The routing instance of a random small field (20-60 sensors on 1.5-2.5 km squares,
+    central or random dock, deadline 40-140 s, battery 400-3500 mAh, mission 120-240 s),
+    clustered by Algorithm 1, as 'milp-uav run --set ...' would build it."""
+    from milp_uav.clustering import cluster
+    from milp_uav.field import generate_field
+    from milp_uav.problems.uav import instance_from_clustering
+
+    rng = np.random.default_rng(seed)
+    side = float(rng.uniform(1500, 2500))
+    sets = [
+        f"seed={seed}",
+        f"field.n_sensors={int(rng.integers(20, 61))}",
+        f"field.width_m={side}",
+        f"field.height_m={side}",
+        f"mission.deadline_s={float(rng.uniform(40, 140))}",
+        f"uav.battery_mah={float(rng.uniform(400, 3500))}",
+        f"mission.mission_time_s={float(rng.uniform(120, 240))}",
+    ]
+    if rng.random() < 0.5:
+        sets += [f"field.dock_x_m={rng.uniform(0, side)}", f"field.dock_y_m={rng.uniform(0, side)}"]
+    sc = Scenario.default().with_overrides(sets)
+    return instance_from_clustering(sc, cluster(sc, generate_field(sc), "algo1"))
+
+
+def smallest_coefficient(inst, **levels: object) -> float:  # type: ignore[no-untyped-def]
+    from milp_uav.models.p4_arc import build_p4_arc_model
+    from milp_uav.solve import compile_model
+
+    out = np.inf
+    for objective in ("served", "fleet", "total_cost"):
+        model = build_p4_arc_model(inst, objective=objective, **levels)  # type: ignore[arg-type]
+        data = compile_model(model).matrix.data
+        out = min(out, float(np.abs(data).min(initial=np.inf)))
+    return out
+
+
+@pytest.mark.solver
+def test_a_ch_on_the_dock_leaves_no_round_off_coefficient() -> None:
+    """A CH 1e-10 m from the dock: t_0j ~ 3e-12 s and the return's energy ~ 1e-9 J would
+    enter the fleet rows; HiGHS drops such entries with a warning the old code took for a
+    refusal (RuntimeError). No coefficient below 1e-9 may reach the matrix."""
+    sc = Scenario()
+    x, y = sc.field.dock
+    chs = np.array([[x + 1e-10, y], [x + 600.0, y], [x, y + 600.0]])
+    inst = uav_routing_instance(sc, chs)
+    assert smallest_coefficient(inst, min_served=1) >= 1e-9
+    served, vehicles, cost, _ = optimum(inst)
+    sol = solve_arc_milp(inst)
+    assert sol.info.proven_optimal and (sol.value.served, sol.value.vehicles) == (served, vehicles)
+    assert sol.value.cost == pytest.approx(cost, rel=1e-7)
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", [0, 4, 7])
+def test_random_small_fields_compile_cleanly_and_solve(seed: int) -> None:
+    """Seeds on which 'milp-uav run --router milp' raised 'HiGHS refused the model' (each
+    has a CH within 1e-7 m of the dock)."""
+    from milp_uav.routing.set_partitioning import solve_set_partitioning
+
+    inst = random_field_instance(seed)
+    assert smallest_coefficient(inst, min_served=1) >= 1e-9
+    sol = solve_arc_milp(inst, ArcMilpOptions(time_limit_s=30))
+    assert sol.value.feasible
+    reference = solve_set_partitioning(inst)
+    assert reference.info.proven_optimal
+    if sol.info.proven_optimal:
+        assert (sol.value.served, sol.value.vehicles) == (
+            reference.value.served,
+            reference.value.vehicles,
+        )
+        assert sol.value.cost == pytest.approx(reference.value.cost, rel=1e-7)
+    else:
+        assert not sol.lex.better_than(reference.lex)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from routing_bruteforce import best_route_per_subset, optimum
 from test_routing_exact import REGIMES, random_uav_instance
@@ -56,16 +57,6 @@ def test_enumeration_budget_stops_a_loose_instance(data_dir: Path) -> None:
 
 
 @pytest.mark.solver
-def test_incomplete_enumeration_is_feasible_but_not_proven() -> None:
-    inst = random_uav_instance(5, 8)
-    sol = solve_set_partitioning(inst, SetPartitioningOptions(max_routes=3))
-    assert not sol.info.details["enumeration_complete"]
-    assert sol.info.termination != "optimal" and sol.info.best_bound is None
-    assert "not proven" in sol.info.message
-    assert sol.value.feasible
-
-
-@pytest.mark.solver
 @pytest.mark.parametrize("seed", range(4))
 def test_incomplete_enumeration_is_never_worse_than_its_warm_start(seed: int) -> None:
     """Found on a 90-CH field: the warm start's routes were not listed, its partial image
@@ -111,3 +102,78 @@ def test_solomon_25_by_enumeration(data_dir: Path, name: str, optimal: float) ->
     sol = solve_set_partitioning(inst)
     assert sol.info.proven_optimal and sol.value.served == 25
     assert sol.value.cost == pytest.approx(optimal, abs=1e-6)
+
+
+@pytest.mark.solver
+def test_an_lp_stopped_by_its_time_limit_proves_and_removes_nothing(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The LP of reduced-cost elimination stops on its time limit holding a feasible, far
+    from optimal point: its value bounds nothing. Here it holds the warm start itself (one
+    UAV per CH); trusting it 'proved' that fleet optimal by the ceiling of the LP value."""
+    import dataclasses
+
+    import milp_uav.routing.set_partitioning as sp
+    from milp_uav.result import SolutionStatus, SolveInfo, Termination
+    from milp_uav.routing.base import RoutingSolution
+
+    inst = random_uav_instance(5, 6)
+    served, vehicles, cost, _ = optimum(inst)
+    singles = [(j,) for j in inst.customers]
+    assert served == len(singles) and vehicles < len(singles)
+    warm = RoutingSolution.of(
+        inst, singles, SolveInfo("singles", Termination.COMPLETED, SolutionStatus.FEASIBLE)
+    )
+    real = sp.solve_lp_compiled
+
+    def stopped_early(compiled, options=None):  # type: ignore[no-untyped-def]
+        lp = real(compiled, options)
+        cover = [i for i, name in enumerate(compiled.rows) if str(name).startswith("cover")]
+        single = np.asarray((compiled.matrix.toarray()[cover] != 0).sum(axis=0) == 1, float)
+        info = dataclasses.replace(
+            lp.info,
+            termination=Termination.TIME_LIMIT,
+            status=SolutionStatus.FEASIBLE,
+            objective=float(compiled.cost @ single),
+            best_bound=None,
+        )
+        return dataclasses.replace(lp, info=info, values=single)
+
+    monkeypatch.setattr(sp, "solve_lp_compiled", stopped_early)
+    sol = solve_set_partitioning(inst, warm_start=warm)
+    assert sol.info.proven_optimal
+    assert sol.info.best_bound is not None and sol.info.best_bound <= cost * (1 + 1e-9)
+    assert (sol.value.served, sol.value.vehicles) == (served, vehicles)
+    assert sol.value.cost == pytest.approx(cost, rel=1e-7)
+    eliminated = [v for k, v in sol.info.details.items() if k.startswith("elimination_")]
+    assert eliminated and all(not e.get("proven_by_lp") for e in eliminated)
+    assert all(e.get("routes_removed", 0) == 0 for e in eliminated)
+
+
+def test_the_matrix_model_is_the_pyomo_model() -> None:
+    """The router solves sp_matrices; the documented model is build_p4_sp_model."""
+    from milp_uav.models.p4_set_partitioning import build_p4_sp_model, sp_matrices
+    from milp_uav.solve import compile_model
+
+    routes, costs = [(1,), (2,), (3,), (1, 2), (2, 3), (1, 2, 3)], [4.0, 5.0, 6.0, 7.5, 8.0, 12.0]
+    cases = [
+        {"objective": "served", "fleet_limit": 1},
+        {"objective": "fleet", "min_served": 2},
+        {"objective": "fleet", "partition": True},
+        {"objective": "total_cost", "partition": True, "max_vehicles": 2, "fleet_limit": 3},
+    ]
+    for kw in cases:
+        mine = sp_matrices(routes, costs, **kw)  # type: ignore[arg-type]
+        theirs = compile_model(build_p4_sp_model(routes, costs, **kw))  # type: ignore[arg-type]
+        order = [int(v.index()) for v in theirs.columns]  # Pyomo's column k is route order[k]
+        assert np.allclose(mine.cost[order], theirs.cost) and mine.maximise == theirs.maximise
+        assert np.array_equal(mine.integer[order], theirs.integer)
+
+        def rows(c, cols):  # type: ignore[no-untyped-def]
+            a = c.matrix.toarray()[:, cols] if cols is not None else c.matrix.toarray()
+            return sorted(
+                (tuple(a[i]), lo, up)
+                for i, (lo, up) in enumerate(zip(c.row_lower, c.row_upper, strict=True))
+            )
+
+        assert rows(mine, order) == rows(theirs, None), kw

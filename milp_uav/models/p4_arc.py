@@ -15,6 +15,12 @@ Variables
     vehicles          number of vehicles that leave the depot
     start[j]          service start at j, in [e_j, L_j]
     used[j]           resource used once service at j ends, in [lb_j, Q - back_j]
+
+Bounds come from shortest paths (the matrices need not satisfy the triangle
+inequality), and the depot legs get their own rows, which the bounds imply when the
+direct arc is the shortest path (then they are not emitted). No row carries a
+coefficient below NEGLIGIBLE (round-off): such a row or term is implied within that
+amount and left out (see ``_negligible``).
 Constraints
     visit_in[j]       sum_i x[i, j] = visit[j]         each CH at most once     [P4.a]
     visit_out[j]      sum_k x[j, k] = visit[j]         flow conservation        [P4.flow]
@@ -23,6 +29,9 @@ Constraints
     time_prop[i, j]   start[j] >= start[i] + s_i + t_ij - M_ij (1 - x[i, j])     [P4.c]
     energy_prop[i, j] used[j] >= used[i] + r_ij - R_ij (1 - x[i, j])              [P4.d]
     first_leg[j]      used[j] >= r_0j x[0, j] + lb_j (1 - x[0, j])               [P4.d]
+    depart_time[j]    start[j] >= e_j + (a_j - e_j) x[0, j]                      [P4.c0]
+    return_time[j]    start[j] <= L_j - (L_j - H + s_j + t_j0) x[j, 0]          [P4.c0]
+    return_energy[j]  used[j] <= ub_j - (r_j0 - (Q - ub_j)) x[j, 0]              [P4.d0]
     fleet_energy      sum r_ij x[i, j] <= Q vehicles                             [P4.fleet]
     fleet_time        sum (s_i + t_ij) x[i, j] <= H vehicles                     [P4.fleet]
     two_cycle[i, j]   x[i, j] + x[j, i] <= visit[i]    (i < j, optional)          [P4.cycle]
@@ -49,14 +58,23 @@ from numpy.typing import NDArray
 from milp_uav.problems.routing import FEASIBILITY_TOL, RoutingInstance, unreachable_customers
 
 P4_OBJECTIVES = ("served", "fleet", "total_cost", "weighted")
+# Coefficients at or below this are round-off (HiGHS drops matrix entries below 1e-9
+# with a warning): the rows and terms they would carry are left out, see _negligible.
+NEGLIGIBLE = 1e-9
 
 
-def _shortest_paths(weight: NDArray[np.float64]) -> NDArray[np.float64]:
-    """All-pairs shortest paths (Floyd-Warshall) of a dense non-negative matrix."""
-    d = weight.copy()
-    for k in range(len(d)):
-        d = np.minimum(d, d[:, k : k + 1] + d[k : k + 1, :])
-    return d
+def _negligible(coefficient: float) -> bool:
+    """Whether a big-M or depot-leg coefficient is round-off, and its row redundant.
+
+    Every such row has the form  y >= y_lb + d x  (or y <= y_ub - d x), with y_lb (y_ub)
+    a bound of y that the model already imposes and x binary. With 0 <= d <= NEGLIGIBLE
+    the row asks at most NEGLIGIBLE more than the bound, for either value of x: it is
+    implied to within that amount (far inside FEASIBILITY_TOL = 1e-7, also along a
+    route of a hundred such rows) and leaving it out loses no solution and admits none
+    that evaluate_route would reject beyond its tolerance. A negative d (clipped to 0)
+    means the row is implied exactly.
+    """
+    return coefficient <= NEGLIGIBLE
 
 
 @dataclass(frozen=True)
@@ -78,21 +96,16 @@ class ArcModelData:
 def arc_model_data(instance: RoutingInstance) -> ArcModelData:
     """Reachable customers, time and resource bounds per node, and the arcs that survive.
 
-    Valid reductions only: earliest starts are shortest-path lower bounds, latest starts
-    leave time for the direct return, resource bounds are shortest paths from and to the
-    depot; an arc is removed when even these optimistic bounds break a window or the
-    capacity.
+    Valid reductions only, without assuming the triangle inequality: earliest starts are
+    shortest-path lower bounds, latest starts leave time for the shortest way back,
+    resource bounds are shortest paths from and to the depot; an arc is removed when
+    even these optimistic bounds break a window, the horizon or the capacity.
     """
     unreachable = unreachable_customers(instance)
     customers = tuple(j for j in instance.customers if j not in unreachable)
-    step = instance.service[:, None] + instance.travel_time  # time from start at i to arrival at j
-    np.fill_diagonal(step, 0.0)
-    sp_time = _shortest_paths(step)
-    earliest = np.maximum(instance.ready, instance.ready[0] + sp_time[0])
-    latest = instance.latest_start.copy()
-    resource = instance.resource.copy()
-    np.fill_diagonal(resource, 0.0)
-    sp_res = _shortest_paths(resource)
+    earliest = instance.earliest_start
+    latest = instance.latest_start
+    sp_res = instance.shortest_resources
     used_lb = sp_res[0].copy()
     used_ub = instance.capacity - sp_res[:, 0]
     earliest[0] = latest[0] = instance.ready[0]
@@ -105,19 +118,18 @@ def arc_model_data(instance: RoutingInstance) -> ArcModelData:
             if i == j:
                 continue
             total += 1
+            leave = earliest[i] + instance.service[i] + instance.travel_time[i, j]
             if j != 0:
-                arrive = max(
-                    earliest[i] + instance.service[i] + instance.travel_time[i, j],
-                    instance.ready[j],
-                )
-                if arrive > latest[j] + FEASIBILITY_TOL:
-                    removed_time += 1
-                    continue
-            back = 0.0 if j == 0 else sp_res[j, 0]
-            if used_lb[i] + resource[i, j] + back > instance.capacity + FEASIBILITY_TOL:
-                removed_res += 1
+                arrive = max(leave, instance.ready[j])
+                late = arrive > latest[j] + FEASIBILITY_TOL
+            else:
+                late = leave > instance.horizon + FEASIBILITY_TOL
+            if late:
+                removed_time += 1
                 continue
-            if i == 0 and j == 0:
+            back = 0.0 if j == 0 else sp_res[j, 0]
+            if used_lb[i] + instance.resource[i, j] + back > instance.capacity + FEASIBILITY_TOL:
+                removed_res += 1
                 continue
             arcs.append((i, j))
     return ArcModelData(
@@ -226,39 +238,91 @@ def _add_time(m: Any, inst: RoutingInstance, data: ArcModelData, tight: bool = T
         step = inst.service[i] + inst.travel_time[i, j]
         # tight: the least M that frees the row when x = 0; naive: the horizon plus the step
         big_m = max(0.0, data.latest[i] + step - data.earliest[j]) if tight else inst.horizon + step
+        if _negligible(big_m):  # start[j] >= e_j >= L_i + step - M: implied by the bounds
+            return pyo.Constraint.Skip
         return m.start[j] >= m.start[i] + step - big_m * (1 - m.x[i, j])
 
     m.CUSTOMER_ARCS = pyo.Set(initialize=_customer_arcs(m), dimen=2, ordered=True)
     m.time_prop = pyo.Constraint(m.CUSTOMER_ARCS, rule=time_prop, doc="P4.c")
     # [end snippet]
+    _add_depot_time(m, inst, data)
+
+
+# [snippet p4-depot-time]
+def _add_depot_time(m: Any, inst: RoutingInstance, data: ArcModelData) -> None:
+    """Times of the legs from and to the depot; implied by the bounds on metric instances."""
+
+    def depart_time(m: Any, j: int) -> Any:
+        if (0, j) not in m.ARCS:
+            return pyo.Constraint.Skip
+        direct = max(inst.ready[0] + inst.service[0] + inst.travel_time[0, j], inst.ready[j])
+        extra = direct - data.earliest[j]  # > 0 only if a path through others is quicker
+        if _negligible(extra):
+            return pyo.Constraint.Skip
+        return m.start[j] >= data.earliest[j] + extra * m.x[0, j]
+
+    def return_time(m: Any, j: int) -> Any:
+        if (j, 0) not in m.ARCS:
+            return pyo.Constraint.Skip
+        direct = inst.horizon - inst.service[j] - inst.travel_time[j, 0]
+        extra = data.latest[j] - direct  # > 0 only if the way back through others is quicker
+        if _negligible(extra):
+            return pyo.Constraint.Skip
+        return m.start[j] <= data.latest[j] - extra * m.x[j, 0]
+
+    m.depart_time = pyo.Constraint(m.CUSTOMERS, rule=depart_time, doc="P4.c0")
+    m.return_time = pyo.Constraint(m.CUSTOMERS, rule=return_time, doc="P4.c0")
+
+
+# [end snippet]
 
 
 # [snippet p4-energy]
 def _add_energy(m: Any, inst: RoutingInstance, data: ArcModelData) -> None:
     def energy_prop(m: Any, i: int, j: int) -> Any:
         big_m = max(0.0, data.used_ub[i] + inst.resource[i, j] - data.used_lb[j])
+        if _negligible(big_m):  # used[j] >= lb_j >= ub_i + r_ij - R: implied by the bounds
+            return pyo.Constraint.Skip
         return m.used[j] >= m.used[i] + inst.resource[i, j] - big_m * (1 - m.x[i, j])
 
     def first_leg(m: Any, j: int) -> Any:
         if (0, j) not in m.ARCS:
             return pyo.Constraint.Skip
         lb = data.used_lb[j]
-        return m.used[j] >= inst.resource[0, j] * m.x[0, j] + lb * (1 - m.x[0, j])
+        extra = inst.resource[0, j] - lb  # > 0 only if a path through others is cheaper
+        if _negligible(extra):
+            return pyo.Constraint.Skip
+        return m.used[j] >= lb + extra * m.x[0, j]
+
+    def return_energy(m: Any, j: int) -> Any:
+        if (j, 0) not in m.ARCS:
+            return pyo.Constraint.Skip
+        ub = data.used_ub[j]
+        extra = ub - (inst.capacity - inst.resource[j, 0])  # > 0 only if a cheaper way back
+        if _negligible(extra):
+            return pyo.Constraint.Skip
+        return m.used[j] <= ub - extra * m.x[j, 0]
 
     m.energy_prop = pyo.Constraint(m.CUSTOMER_ARCS, rule=energy_prop, doc="P4.d")
     m.first_leg = pyo.Constraint(m.CUSTOMERS, rule=first_leg, doc="P4.d")
+    m.return_energy = pyo.Constraint(m.CUSTOMERS, rule=return_energy, doc="P4.d0")
 
 
 # [end snippet]
 
 
 def _add_fleet_rows(m: Any, inst: RoutingInstance) -> None:
+    # Terms of negligible coefficient (a customer at the depot: t_0j ~ 1e-10) are left
+    # out: dropping a non-negative term from the left of a <= row only relaxes it.
+    def total(weight: Any) -> Any:
+        return sum(weight(i, j) * m.x[i, j] for i, j in m.ARCS if weight(i, j) > NEGLIGIBLE)
+
     m.fleet_energy = pyo.Constraint(
-        expr=sum(inst.resource[i, j] * m.x[i, j] for i, j in m.ARCS) <= inst.capacity * m.vehicles,
+        expr=total(lambda i, j: inst.resource[i, j]) <= inst.capacity * m.vehicles,
         doc="P4.fleet",
     )
     m.fleet_time = pyo.Constraint(
-        expr=sum((inst.service[i] + inst.travel_time[i, j]) * m.x[i, j] for i, j in m.ARCS)
+        expr=total(lambda i, j: inst.service[i] + inst.travel_time[i, j])
         <= (inst.horizon - inst.ready[0]) * m.vehicles,
         doc="P4.fleet",
     )

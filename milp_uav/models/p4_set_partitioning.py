@@ -24,10 +24,15 @@ Objectives
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import pyomo.environ as pyo
+from scipy import sparse
+
+from milp_uav.solve import CompiledModel
 
 SP_OBJECTIVES = ("served", "fleet", "total_cost")
 
@@ -121,3 +126,64 @@ def start_from_routes(m: Any, routes: Sequence[tuple[int, ...]]) -> list[tuple[A
     """A MIP start: use the model's route for each given route's customer set (if listed)."""
     chosen = {m._index[frozenset(r)] for r in routes if frozenset(r) in m._index}
     return [(m.use[k], 1.0 if k in chosen else 0.0) for k in m.ROUTES]
+
+
+def sp_matrices(
+    routes: Sequence[tuple[int, ...]],
+    costs: Sequence[float],
+    *,
+    partition: bool = False,
+    objective: str = "total_cost",
+    min_served: int | None = None,
+    max_vehicles: int | None = None,
+    fleet_limit: int | None = None,
+) -> CompiledModel:
+    """The model of :func:`build_p4_sp_model` directly in matrix form (no Pyomo).
+
+    The same columns (one per route, in order), rows and objective; it is what the
+    router solves, because building and compiling the Pyomo model of a few hundred
+    thousand routes takes longer than many time limits (a test checks that both give
+    the same matrices). Columns are the route indices.
+    """
+    if objective not in SP_OBJECTIVES:
+        raise ValueError(f"objective {objective!r} not understood; use one of {SP_OBJECTIVES}")
+    n = len(routes)
+    customers = sorted({j for r in routes for j in r})
+    row_of = {j: k for k, j in enumerate(customers)}
+    sizes = np.array([len(r) for r in routes], dtype=float)
+    extra: list[tuple[np.ndarray, float, float]] = []  # (coefficients, lower, upper)
+    if fleet_limit is not None:
+        extra.append((np.ones(n), -math.inf, float(fleet_limit)))
+    if min_served is not None:
+        extra.append((sizes, float(min_served), math.inf))
+    if max_vehicles is not None:
+        extra.append((np.ones(n), -math.inf, float(max_vehicles)))
+    rows, cols, vals = [], [], []
+    for k, r in enumerate(routes):
+        for j in set(r):
+            rows.append(row_of[j])
+            cols.append(k)
+            vals.append(float(r.count(j)))
+    for e, (coefficients, _, _) in enumerate(extra):
+        nonzero = np.flatnonzero(coefficients)
+        rows += [len(customers) + e] * len(nonzero)
+        cols += nonzero.tolist()
+        vals += coefficients[nonzero].tolist()
+    n_rows = len(customers) + len(extra)
+    matrix = sparse.csc_array((vals, (rows, cols)), shape=(n_rows, n))
+    matrix.sort_indices()
+    cover_lower = 1.0 if partition else -math.inf
+    cost = {"served": sizes, "fleet": np.ones(n), "total_cost": np.asarray(costs, dtype=float)}
+    return CompiledModel(
+        columns=list(range(n)),
+        rows=[f"cover[{j}]" for j in customers] + ["level"] * len(extra),
+        cost=cost[objective].copy(),
+        offset=0.0,
+        maximise=objective == "served",
+        col_lower=np.zeros(n),
+        col_upper=np.ones(n),
+        integer=np.ones(n, dtype=bool),
+        row_lower=np.array([cover_lower] * len(customers) + [lo for _, lo, _ in extra]),
+        row_upper=np.array([1.0] * len(customers) + [up for _, _, up in extra]),
+        matrix=matrix,
+    )

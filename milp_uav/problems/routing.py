@@ -18,11 +18,17 @@ Conventions (node 0 is the depot, nodes 1..n the customers):
   least total cost, fleet unlimited unless ``max_vehicles``: the Solomon convention);
 - ``penalty[j]`` is what leaving j unserved costs a router that prices it (OR-Tools);
   the lexicographic order itself needs no penalty.
+
+The matrices need not satisfy the triangle inequality (Solomon's truncated distances
+break it slightly; a generic instance may break it a lot): every bound derived here
+uses shortest paths, never the direct arc, as the quickest or cheapest way between two
+nodes.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -85,12 +91,40 @@ class RoutingInstance:
     def customers(self) -> range:
         return range(1, self.n_nodes)
 
+    @cached_property
+    def shortest_times(self) -> NDArray[np.float64]:
+        """[i, j]: least time from the service start at i to the arrival at j, any path.
+
+        A path i -> k -> j takes s_i + t_ik + s_k + t_kj (the vehicle serves what it
+        visits); waiting is ignored, so this is a lower bound on every route's timing.
+        """
+        step = self.service[:, None] + self.travel_time
+        np.fill_diagonal(step, 0.0)
+        return shortest_paths(step)
+
+    @cached_property
+    def shortest_resources(self) -> NDArray[np.float64]:
+        """[i, j]: least resource of any path from i to j (a lower bound for every route)."""
+        resource = self.resource.copy()
+        np.fill_diagonal(resource, 0.0)
+        return shortest_paths(resource)
+
     @property
     def latest_start(self) -> NDArray[np.float64]:
-        """Latest service start at each customer that still lets the vehicle return in time."""
-        back = self.horizon - self.service - self.travel_time[:, 0]
-        out = np.minimum(self.due, back)
+        """Latest service start at each customer that still lets the vehicle return in time.
+
+        The way back is the shortest path to the depot (through other customers if that
+        is quicker), so the bound is valid without the triangle inequality.
+        """
+        out = np.minimum(self.due, self.horizon - self.shortest_times[:, 0])
         out[0] = self.due[0]
+        return out
+
+    @property
+    def earliest_start(self) -> NDArray[np.float64]:
+        """Earliest service start at each node: its ready time or the shortest path there."""
+        out = np.maximum(self.ready, self.ready[0] + self.shortest_times[0])
+        out[0] = self.ready[0]
         return out
 
 
@@ -191,25 +225,44 @@ def evaluate_routes(
     return RouteSetValue(served, vehicles, cost, not violations, tuple(violations))
 
 
-def unreachable_customers(instance: RoutingInstance) -> dict[int, str]:
-    """Customers no vehicle can serve alone (depot -> j -> depot), with the reason.
+def shortest_paths(weight: NDArray[np.float64]) -> NDArray[np.float64]:
+    """All-pairs shortest paths (Floyd-Warshall) of a dense non-negative matrix."""
+    d = np.array(weight, dtype=float)
+    for k in range(len(d)):
+        d = np.minimum(d, d[:, k : k + 1] + d[k : k + 1, :])
+    return d
 
-    A customer that cannot be served on its own route cannot be served on any route
-    when travel times (plus service) and resources satisfy the triangle inequality, as
-    they do for the UAV instances (straight flights at constant speed and power): more
-    stops before j only delay it and use more of the capacity.
+
+def unreachable_customers(instance: RoutingInstance) -> dict[int, str]:
+    """Customers that no route can serve, provably, with the reason.
+
+    The proof is a relaxation: the quickest path from the depot to j (ignoring the
+    other customers' windows) starts service at j after its due time, or the quickest
+    path there and back ends after the horizon, or the least resource there and back
+    exceeds the capacity. Without the triangle inequality a customer that cannot be
+    served on its own route may still be served after another one, so failing the
+    single route j alone proves nothing; such customers are left to the routers.
+    (With the triangle inequality, as for the UAV instances, the relaxation and the
+    single route coincide.)
     """
+    earliest = instance.earliest_start
+    latest_return = earliest + instance.shortest_times[:, 0]
+    res = instance.shortest_resources
+    round_trip = res[0] + res[:, 0]
     out = {}
     for j in instance.customers:
-        ev = evaluate_route(instance, (j,))
-        if ev.feasible:
-            continue
         reasons = []
-        if any("due" in v for v in ev.violations):
+        if earliest[j] > instance.due[j] + FEASIBILITY_TOL:
             reasons.append("deadline: cannot be reached in time")
-        if any("horizon" in v for v in ev.violations):
+        if latest_return[j] > instance.horizon + FEASIBILITY_TOL:
             reasons.append("mission time: cannot return by the horizon")
-        if any("capacity" in v for v in ev.violations):
+        if round_trip[j] > instance.capacity + FEASIBILITY_TOL:
             reasons.append("battery: the round trip needs more than the capacity")
-        out[j] = "; ".join(reasons)
+        if reasons:
+            out[j] = "; ".join(reasons)
     return out
+
+
+def served_alone(instance: RoutingInstance) -> set[int]:
+    """Customers whose own route (depot -> j -> depot) is feasible."""
+    return {j for j in instance.customers if evaluate_route(instance, (j,)).feasible}

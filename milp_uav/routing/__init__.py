@@ -3,7 +3,7 @@
 :func:`route` dispatches by name:
 
 - ``milp``: the exact arc-based MILP on HiGHS (lexicographic), warm-started from a short
-  metaheuristic run (OR-Tools GLS, 2 s);
+  metaheuristic run (OR-Tools GLS, 2 s or a tenth of the time limit, within the limit);
 - ``sp``: every feasible route enumerated, then a set-partitioning MILP on HiGHS
   (lexicographic): exact at the paper's scale, where the arc model stalls;
 - ``cg``: column generation (ng-route pricing) for a lower bound where routes are too
@@ -26,8 +26,10 @@ ORTOOLS_ROUTERS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto")
 EXACT_ROUTERS = ("milp", "sp", "cg")
 OTHER_HEURISTICS = ("pyvrp",)
 ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS
-# Budget of the metaheuristic that warm-starts the exact routers.
+# Budget of the metaheuristic that warm-starts the exact routers: at most this, and at
+# most this share of the exact router's time limit (which the warm start counts against).
 WARM_START_TIME_S = 2.0
+WARM_START_SHARE = 0.1
 
 
 def route(
@@ -54,20 +56,30 @@ def route(
         if time_limit_s is not None:
             options["time_limit_s"] = time_limit_s
         return solve_ortools(instance, router, OrToolsOptions(**options))
+    import time
+
     from milp_uav.routing.exact import ArcMilpOptions, solve_arc_milp
     from milp_uav.routing.set_partitioning import SetPartitioningOptions, solve_set_partitioning
 
-    if warm_start is None and instance.n_nodes > 1:
-        warm_start = route(instance, "gls", time_limit_s=WARM_START_TIME_S)
+    # the time limit bounds the whole run, the warm start included
+    started = time.perf_counter()
     if time_limit_s is not None:
         options["time_limit_s"] = time_limit_s
     if router == "sp":
-        return solve_set_partitioning(instance, SetPartitioningOptions(**options), warm_start)
-    if router == "cg":
-        from milp_uav.routing.column_generation import (
-            ColumnGenerationOptions,
-            solve_column_generation,
-        )
+        exact_options: Any = SetPartitioningOptions(**options)
+    elif router == "cg":
+        from milp_uav.routing.column_generation import ColumnGenerationOptions
 
-        return solve_column_generation(instance, ColumnGenerationOptions(**options), warm_start)
-    return solve_arc_milp(instance, ArcMilpOptions(**options), warm_start)
+        exact_options = ColumnGenerationOptions(**options)
+    else:
+        exact_options = ArcMilpOptions(**options)
+    if warm_start is None and instance.n_nodes > 1:
+        budget = min(WARM_START_TIME_S, WARM_START_SHARE * exact_options.time_limit_s)
+        warm_start = route(instance, "gls", time_limit_s=budget)
+    if router == "sp":
+        return solve_set_partitioning(instance, exact_options, warm_start, started=started)
+    if router == "cg":
+        from milp_uav.routing.column_generation import solve_column_generation
+
+        return solve_column_generation(instance, exact_options, warm_start, started=started)
+    return solve_arc_milp(instance, exact_options, warm_start, started=started)

@@ -3,15 +3,19 @@
 The LP relaxation of the set-partitioning master (``formulations/p4-set-partitioning.md``)
 is solved over a restricted set of routes; new routes are priced with the duals by a
 resource-constrained shortest-path labelling (time and resource; elementary, or
-ng-route relaxed). Each complete pricing gives a valid lower bound on the master LP and
-hence on P4 (Lasdon's bound z + K min(0, min reduced cost) for the energy level,
-Farley's z / (1 - min reduced cost) for the fleet level). An integer solution comes
-from the final restricted master solved as a MILP. The result reports the bound and
-the gap honestly: "not proven" whenever they differ.
+ng-route relaxed). Each complete pricing gives a valid bound on the master LP and
+hence on P4 (Lasdon's bound z + K min(0, min reduced cost) for the served and energy
+levels, Farley's z / (1 - min reduced cost) for the fleet level); a pricing stopped by
+its label budget or the deadline gives none. An integer solution comes from each
+level's final restricted master solved as a MILP. A level is proven only when its
+integer value meets its bound; the result says which levels are.
 
-Supported: instances whose objective is 'cost' (every customer served: the Solomon
-convention) and P4's lexicographic order with no fleet limit (then every reachable
-customer is served and levels 2 and 3, fewest vehicles then least energy, are priced).
+Every objective and fleet limit is supported: P4's lexicographic order (the served
+level is priced too unless every customer can have a vehicle of its own) and 'cost'
+instances (every customer served: the Solomon convention), with or without
+``max_vehicles``. When the first master has no feasible point (a customer with no
+feasible route of its own, or a fleet limit), a phase I with one artificial column per
+customer finds one or proves, by a complete pricing, that there is none.
 """
 
 from __future__ import annotations
@@ -22,21 +26,26 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from milp_uav.errors import InputError
-from milp_uav.models.p4_set_partitioning import build_p4_sp_model, chosen_routes, start_from_routes
-from milp_uav.objective import relative_gap
+from milp_uav.models.p4_set_partitioning import sp_matrices
 from milp_uav.problems.routing import (
     FEASIBILITY_TOL,
     RoutingInstance,
     evaluate_routes,
+    served_alone,
     unreachable_customers,
 )
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import RoutingSolution, nothing_to_route
-from milp_uav.routing.exact import LevelRecord
-from milp_uav.solve import LpMaster, SolverOptions, solve
+from milp_uav.routing.exact import LevelRecord, finish_levels, level_gap, time_left
+from milp_uav.solve import LpMaster, SolverOptions, solve_compiled
 
 NEGATIVE = -1e-7
+# A cost level is proven when its integer value is within this relative gap of its bound
+# (HiGHS's own default optimality gap for the MILPs).
+PROOF_REL_GAP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -47,7 +56,7 @@ class ColumnGenerationOptions:
     ng_size: int | None = 8
     max_labels: int = 300_000
     columns_per_iteration: int = 60
-    integer_master_share: float = 0.3  # of the time left, for the final MILP of each level
+    integer_master_share: float = 0.3  # of a level's time, for its final MILP
     threads: int | None = None
     log: bool = False
     details: dict[str, Any] = field(default_factory=dict)
@@ -87,16 +96,20 @@ def price(
     A forward labelling over (time, resource, reduced cost, memory): the memory is the set
     of customers visited (elementary) or, with ``ng`` (each customer's ng-neighbourhood as
     a bit mask), the ng-memory, which allows cycles that leave the neighbourhood and so
-    relaxes elementarity (a valid relaxation for the bound). A label dominates another at
-    the same customer if it is no later, has used no more resource, has no larger
-    reduced cost and its memory is a subset. ``min_reduced_cost`` is exact only when the
-    labelling finished within ``max_labels`` and the deadline (otherwise None).
+    relaxes elementarity (a valid relaxation for the bound). Labels are pruned by the
+    latest start and the least resource back (shortest paths, so no triangle inequality
+    is assumed); a label closes into a route by the direct arc to the depot only when
+    that arc keeps the horizon and the capacity. A label dominates another at the same
+    customer if it is no later, has used no more resource, has no larger reduced cost
+    and its memory is a subset. ``min_reduced_cost`` is exact only when the labelling
+    finished within ``max_labels`` and the deadline (otherwise None).
     """
     latest = instance.latest_start
     tt, svc, ready = instance.travel_time, instance.service, instance.ready
     res, cost = instance.resource, instance.cost
-    back = res[:, 0]
+    back = instance.shortest_resources[:, 0]
     cap = instance.capacity + FEASIBILITY_TOL
+    horizon = instance.horizon + FEASIBILITY_TOL
     eps = 1e-9
     # label: (time, resource, reduced cost, memory, node, parent)
     labels: list[tuple[float, float, float, int, int, int]] = [
@@ -155,7 +168,8 @@ def price(
                 keep_front.append(new)
                 fronts[j] = keep_front
                 nxt.append(new)
-                closed.append((cj + (cost[j, 0] if arc_costs else 0.0), new))
+                if rj + res[j, 0] <= cap and sj + svc[j] + tt[j, 0] <= horizon:
+                    closed.append((cj + (cost[j, 0] if arc_costs else 0.0), new))
         queue = nxt
     closed.sort()
     out: list[tuple[tuple[int, ...], float]] = []
@@ -198,261 +212,441 @@ def _elementary(route: tuple[int, ...]) -> bool:
     return len(set(route)) == len(route)
 
 
+@dataclass(frozen=True)
+class LevelSpec:
+    """One level's master: its objective and the rows that fix the earlier levels.
+
+    ``name``: 'served' (maximise customers served), 'fleet' (minimise vehicles) or
+    'cost'. ``partition``: every customer covered exactly once (else at most once).
+    ``vehicle_cap``: the fleet limit and the earlier vehicles level, whichever is less.
+    """
+
+    name: str
+    partition: bool
+    min_served: int | None = None
+    vehicle_cap: int | None = None
+
+    @property
+    def record_name(self) -> str:
+        return "vehicles" if self.name == "fleet" else self.name
+
+
+@dataclass
+class LpBound:
+    """The outcome of pricing one level's master LP."""
+
+    bound: float | None  # valid for every integer solution of the level (its own sense)
+    lp_value: float | None
+    converged: bool
+    infeasible: bool  # proven: the level's master has no feasible point at all
+    timed_out: bool  # stopped by the deadline before converging
+    columns: list[tuple[int, ...]]
+    iterations: int
+
+
+class _Master:
+    """The restricted master LP of one level, with phase I artificials."""
+
+    def __init__(self, spec: LevelSpec, customers: list[int], log: bool) -> None:
+        self.spec = spec
+        self.row_of = {j: k for k, j in enumerate(customers)}
+        self.n = len(customers)
+        lower = [1.0 if spec.partition else -math.inf] * self.n
+        upper = [1.0] * self.n
+        self.fleet_row = self.served_row = None
+        if spec.vehicle_cap is not None:
+            self.fleet_row = len(lower)
+            lower.append(-math.inf)
+            upper.append(float(spec.vehicle_cap))
+        if spec.min_served is not None:
+            self.served_row = len(lower)
+            lower.append(float(spec.min_served))
+            upper.append(math.inf)
+        self.lp = LpMaster(lower, upper, log=log)
+        self.columns: list[tuple[int, ...]] = []
+        self.costs: list[float] = []
+        # one artificial per customer (covers it, counts as served, no vehicle): phase I
+        self.artificials = [
+            self.lp.add_column(0.0, *self._entries((j,), vehicle=False), upper=0.0)
+            for j in customers
+        ]
+
+    def _entries(
+        self, route: tuple[int, ...], vehicle: bool = True
+    ) -> tuple[list[int], list[float]]:
+        counts: dict[int, int] = {}
+        for j in route:
+            counts[j] = counts.get(j, 0) + 1
+        rows = [self.row_of[j] for j in counts]
+        values = [float(c) for c in counts.values()]
+        if self.fleet_row is not None and vehicle:
+            rows.append(self.fleet_row)
+            values.append(1.0)
+        if self.served_row is not None:
+            rows.append(self.served_row)
+            values.append(float(len(route)))
+        return rows, values
+
+    def objective(self, route: tuple[int, ...], cost: float) -> float:
+        name = self.spec.name
+        return -float(len(route)) if name == "served" else 1.0 if name == "fleet" else cost
+
+    def add(self, route: tuple[int, ...], cost: float, phase_one: bool) -> None:
+        self.lp.add_column(0.0 if phase_one else self.objective(route, cost), *self._entries(route))
+        self.columns.append(route)
+        self.costs.append(cost)
+
+    def set_phase(self, phase_one: bool) -> None:
+        start = len(self.artificials)
+        for k, (route, cost) in enumerate(zip(self.columns, self.costs, strict=True)):
+            self.lp.set_cost(start + k, 0.0 if phase_one else self.objective(route, cost))
+        for a in self.artificials:
+            self.lp.set_cost(a, 1.0 if phase_one else 0.0)
+            self.lp.set_upper(a, math.inf if phase_one else 0.0)
+
+    def pricing_terms(self, duals: Any, phase_one: bool) -> tuple[dict[int, float], float]:
+        """Per-customer prizes and the vehicle's fixed term of the reduced cost."""
+        mu = float(duals[self.fleet_row]) if self.fleet_row is not None else 0.0
+        sigma = float(duals[self.served_row]) if self.served_row is not None else 0.0
+        profit = 1.0 if (self.spec.name == "served" and not phase_one) else 0.0
+        prizes = {j: float(duals[k]) + sigma + profit for j, k in self.row_of.items()}
+        return prizes, -mu
+
+
+def _lp_bound(spec: LevelSpec, z: float, rc: float, kappa: float) -> float:
+    """The bound on the level's LP optimum from one complete pricing (min reduced cost rc).
+
+    Masters are minimisations (the served level minimises minus the customers served).
+    Lasdon: z* >= z + kappa min(0, rc), kappa bounding the routes flown; Farley for the
+    fleet level (every column costs 1): z* >= z / (1 - min(0, rc)). The served bound is
+    returned as an upper bound on customers served.
+    """
+    rc = min(rc, 0.0)
+    if spec.name == "fleet":
+        return z / (1.0 - rc)
+    lasdon = z + kappa * rc
+    return -lasdon if spec.name == "served" else lasdon
+
+
+def price_level(
+    instance: RoutingInstance,
+    customers: list[int],
+    spec: LevelSpec,
+    pool: dict[tuple[int, ...], float],
+    ng: dict[int, int] | None,
+    options: ColumnGenerationOptions,
+    deadline: float,
+) -> LpBound:
+    """Column generation on one level's master LP, to a valid bound if the time allows.
+
+    ``pool`` seeds the master with known feasible routes and receives the generated ones.
+    """
+    master = _Master(spec, customers, options.log)
+    for route, cost in pool.items():
+        master.add(route, cost, phase_one=False)
+    status, z, _, _ = master.lp.solve(max(time_left(deadline), 0.1))
+    phase_one = z is None and status in ("kInfeasible", "kUnboundedOrInfeasible")
+    if phase_one:
+        master.set_phase(True)
+    kappa = float(
+        len(customers) if spec.vehicle_cap is None else min(spec.vehicle_cap, len(customers))
+    )
+    in_master = set(master.columns)
+    bound: float | None = None
+    lp_value: float | None = None
+    converged = infeasible = False
+    iterations = 0
+    vehicle_base = (
+        1.0
+        if spec.name == "fleet"
+        else (instance.fixed_vehicle_cost if spec.name == "cost" else 0.0)
+    )
+    while time_left(deadline) > 0:
+        iterations += 1
+        status, z, _, duals = master.lp.solve(max(time_left(deadline), 0.1))
+        if z is None:
+            break
+        prizes, vehicle_term = master.pricing_terms(duals, phase_one)
+        priced = price(
+            instance,
+            customers,
+            prizes,
+            vehicle_cost=vehicle_term + (0.0 if phase_one else vehicle_base),
+            arc_costs=spec.name == "cost" and not phase_one,
+            ng=ng,
+            max_labels=options.max_labels,
+            keep=options.columns_per_iteration,
+            deadline=deadline,
+        )
+        complete = priced.min_reduced_cost is not None
+        new = [r for r, _ in priced.routes if r not in in_master]
+        if phase_one:
+            if z <= 1e-9:  # the artificials are out: a feasible master, on to phase II
+                phase_one = False
+                master.set_phase(False)
+                continue
+            if not new:
+                # no column of negative reduced cost and artificials still needed: the
+                # (relaxed) master, hence the level, has no feasible point
+                infeasible = complete and z > 1e-6
+                break
+        else:
+            lp_value = z
+            if complete:
+                assert priced.min_reduced_cost is not None
+                candidate = _lp_bound(spec, z, priced.min_reduced_cost, kappa)
+                better = spec.name == "served"
+                bound = (
+                    candidate
+                    if bound is None
+                    else (min(bound, candidate) if better else max(bound, candidate))
+                )
+            if not new:
+                converged = complete
+                break
+        for route in new:
+            cost = pool.setdefault(route, _route_cost(instance, route))
+            master.add(route, cost, phase_one)
+            in_master.add(route)
+    if converged and lp_value is not None:
+        exact = -lp_value if spec.name == "served" else lp_value
+        if bound is None:
+            bound = exact
+        else:
+            bound = min(bound, exact) if spec.name == "served" else max(bound, exact)
+    timed_out = not (converged or infeasible) and time_left(deadline) <= 0
+    return LpBound(bound, lp_value, converged, infeasible, timed_out, master.columns, iterations)
+
+
 def solve_column_generation(
     instance: RoutingInstance,
     options: ColumnGenerationOptions | None = None,
     warm_start: RoutingSolution | None = None,
+    *,
+    started: float | None = None,
 ) -> RoutingSolution:
-    """Column generation with a final integer master; see the module docstring."""
+    """Column generation with a final integer master per level; see the module docstring.
+
+    ``started``: when the caller's clock started (its warm start counts against the limit).
+    """
     options = options or ColumnGenerationOptions()
-    start = time.perf_counter()
+    start = time.perf_counter() if started is None else started
     deadline = start + options.time_limit_s
-    if instance.objective == "lexicographic" and instance.max_vehicles is not None:
-        raise InputError(
-            "column generation: instances with a fleet limit are not supported; "
-            "use the arc MILP ('milp') or set partitioning ('sp')"
-        )
     unreachable = unreachable_customers(instance)
     customers = [j for j in instance.customers if j not in unreachable]
     details: dict[str, Any] = {
         "unreachable": {str(j): r for j, r in unreachable.items()},
         "ng_size": options.ng_size,
     }
-    if instance.objective == "cost" and unreachable:
-        info = SolveInfo(
-            "cg",
-            Termination.INFEASIBLE,
-            SolutionStatus.NONE,
+
+    def finish(
+        routes: Any, levels: list[LevelRecord], infeasible: bool = False, message: str = ""
+    ) -> RoutingSolution:
+        details["columns"] = len(pool)
+        return finish_levels(
+            instance,
+            routes or [],
+            levels,
+            method="cg",
+            started=start,
+            deadline=deadline,
+            time_limit_s=options.time_limit_s,
             details=details,
+            infeasible=infeasible,
+            message=message,
+        )
+
+    pool: dict[tuple[int, ...], float] = {}
+    if instance.objective == "cost" and unreachable:
+        return finish(
+            [],
+            [],
+            infeasible=True,
             message=f"infeasible because customers {sorted(unreachable)[:10]} cannot be "
             "served by any vehicle",
-            runtime_s=time.perf_counter() - start,
         )
-        return RoutingSolution.of(instance, [], info)
     if not customers:
         return nothing_to_route(instance, "cg", start, details)
     ng = ng_neighbourhoods(instance, customers, options.ng_size) if options.ng_size else None
-    pool: dict[tuple[int, ...], float] = {(j,): _route_cost(instance, (j,)) for j in customers}
+    alone = served_alone(instance)
+    pool.update({(j,): _route_cost(instance, (j,)) for j in customers if j in alone})
     incumbent: list[tuple[int, ...]] | None = None
-    if (
-        warm_start is not None
-        and warm_start.value.feasible
-        and warm_start.value.served == len(customers)
-    ):
+    if warm_start is not None and warm_start.value.feasible:
         incumbent = [tuple(r) for r in warm_start.routes]
         for r in incumbent:
             pool[r] = _route_cost(instance, r)
+    n = len(customers)
+    cap = instance.max_vehicles
     levels: list[LevelRecord] = []
-    if instance.objective == "lexicographic":
-        levels.append(LevelRecord("served", float(len(customers)), float(len(customers)), None))
-        fleet = _level(
-            instance, customers, pool, ng, options, deadline, "fleet", None, incumbent, details
-        )
-        levels.append(fleet.record)
-        incumbent = fleet.routes or incumbent
-        fleet_target = (
-            round(fleet.record.value) if fleet.record.value is not None else len(customers)
-        )
-        cost = _level(
-            instance,
-            customers,
-            pool,
-            ng,
-            options,
-            deadline,
-            "cost",
-            fleet_target,
-            incumbent,
-            details,
-        )
+    if instance.objective == "cost":
+        specs = [LevelSpec("cost", partition=True, vehicle_cap=cap)]
+    elif (cap is None or cap >= n) and set(customers) <= alone:
+        levels.append(LevelRecord("served", float(n), float(n), None, True))
+        specs = [LevelSpec("fleet", partition=True, vehicle_cap=cap)]
     else:
-        cost = _level(
-            instance, customers, pool, ng, options, deadline, "cost", None, incumbent, details
+        specs = [LevelSpec("served", partition=False, vehicle_cap=cap)]
+    while specs:
+        spec = specs.pop(0)
+        share = 1.0 / (1 + _levels_after(spec.name))
+        level_deadline = time.perf_counter() + share * max(time_left(deadline), 0.0)
+        outcome = _level(
+            instance, customers, spec, pool, ng, options, level_deadline, incumbent, details
         )
-    levels.append(cost.record)
-    routes = cost.routes or incumbent or []
-    solution = RoutingSolution.of(
-        instance, routes, SolveInfo("cg", Termination.COMPLETED, SolutionStatus.NONE)
-    )
-    open_level = next(
-        (
-            lv
-            for lv in levels
-            if lv.bound is None
-            or lv.value is None
-            or (lv.value - lv.bound > 1e-6 * max(1.0, abs(lv.value)))
-        ),
-        None,
-    )
-    proven = open_level is None
-    gap = relative_gap(open_level.value, open_level.bound) if open_level else 0.0
-    info = SolveInfo(
-        method="cg",
-        termination=Termination.OPTIMAL
-        if proven
-        else (Termination.TIME_LIMIT if time.perf_counter() >= deadline else Termination.COMPLETED),
-        status=SolutionStatus.OPTIMAL
-        if proven
-        else (SolutionStatus.FEASIBLE if solution.routes else SolutionStatus.NONE),
-        objective=solution.value.cost if solution.routes else None,
-        best_bound=cost.record.bound if (open_level is None or open_level.name == "cost") else None,
-        gap=gap,
-        runtime_s=time.perf_counter() - start,
-        time_limit_s=options.time_limit_s,
-        message="" if proven else "bound and solution differ: optimality not proven",
-        details={
-            **details,
-            "levels": {lv.name: lv.to_dict() for lv in levels},
-            "gap_level": None if proven else open_level.name if open_level else None,
-            "served": solution.value.served,
-            "vehicles": solution.value.vehicles,
-            "columns": len(pool),
-        },
-    )
-    return RoutingSolution(solution.routes, solution.value, info)
+        if outcome.infeasible:
+            return finish([], [*levels, outcome.record], infeasible=True)
+        proven_before = all(lv.proven for lv in levels)
+        record = outcome.record
+        levels.append(
+            LevelRecord(
+                record.name,
+                record.value,
+                record.bound,
+                record.info,
+                proven_before and record.proven,
+            )
+        )
+        if outcome.routes is None:
+            break
+        incumbent = outcome.routes
+        value = evaluate_routes(instance, incumbent)
+        if spec.name == "served":
+            everyone = value.served == n
+            specs.append(LevelSpec("fleet", everyone, None if everyone else value.served, cap))
+        elif spec.name == "fleet":
+            vehicles = value.vehicles if cap is None else min(value.vehicles, cap)
+            specs.append(LevelSpec("cost", spec.partition, spec.min_served, vehicles))
+    return finish(incumbent, levels)
+
+
+def _levels_after(name: str) -> int:
+    return {"served": 2, "fleet": 1, "cost": 0}[name]
 
 
 @dataclass
 class _LevelOutcome:
     record: LevelRecord
     routes: list[tuple[int, ...]] | None
+    infeasible: bool = False
 
 
 def _level(
     instance: RoutingInstance,
     customers: list[int],
+    spec: LevelSpec,
     pool: dict[tuple[int, ...], float],
     ng: dict[int, int] | None,
     options: ColumnGenerationOptions,
     deadline: float,
-    name: str,
-    fleet_limit: int | None,
     incumbent: list[tuple[int, ...]] | None,
     details: dict[str, Any],
 ) -> _LevelOutcome:
     """Price one level's master LP to a bound, then solve its integer master."""
     start = time.perf_counter()
-    row_of = {j: k for k, j in enumerate(customers)}
-    lower = [1.0] * len(customers)
-    upper = [1.0] * len(customers)
-    if fleet_limit is not None:
-        lower.append(-math.inf)
-        upper.append(float(fleet_limit))
-    master = LpMaster(lower, upper, log=options.log)
-    columns: list[tuple[int, ...]] = []
-
-    def add(route: tuple[int, ...]) -> None:
-        counts: dict[int, int] = {}
-        for j in route:
-            counts[j] = counts.get(j, 0) + 1
-        rows = [row_of[j] for j in counts]
-        values = [float(c) for c in counts.values()]
-        if fleet_limit is not None:
-            rows.append(len(customers))
-            values.append(1.0)
-        objective = 1.0 if name == "fleet" else pool.get(route, _route_cost(instance, route))
-        master.add_column(objective, rows, values)
-        columns.append(route)
-
-    for route in pool:
-        add(route)
-    in_master = set(columns)
-    bound: float | None = None
-    iterations = 0
-    lp_value: float | None = None
-    integer_reserve = options.integer_master_share * max(deadline - time.perf_counter(), 0.0)
-    converged = False
-    while time.perf_counter() < deadline - integer_reserve:
-        iterations += 1
-        _status, z, _, duals = master.solve(deadline - time.perf_counter())
-        if z is None:
-            break
-        lp_value = z
-        pi = {j: float(duals[row_of[j]]) for j in customers}
-        mu = float(duals[len(customers)]) if fleet_limit is not None else 0.0
-        vehicle_cost = (1.0 if name == "fleet" else instance.fixed_vehicle_cost) - mu
-        priced = price(
-            instance,
-            customers,
-            pi,
-            vehicle_cost=vehicle_cost,
-            arc_costs=name == "cost",
-            ng=ng,
-            max_labels=options.max_labels,
-            keep=options.columns_per_iteration,
-            deadline=deadline - integer_reserve,
-        )
-        if priced.min_reduced_cost is not None:
-            rc = min(priced.min_reduced_cost, 0.0)
-            if name == "fleet":
-                candidate = z / (1.0 - rc) if rc < 0 else z  # Farley
-            else:
-                kappa = fleet_limit if fleet_limit is not None else len(customers)
-                candidate = z + kappa * rc  # Lasdon
-            bound = candidate if bound is None else max(bound, candidate)
-        new = [r for r, _ in priced.routes if r not in in_master]
-        if not new:
-            converged = priced.min_reduced_cost is not None
-            break
-        for route in new:
-            pool.setdefault(route, _route_cost(instance, route))
-            add(route)
-            in_master.add(route)
-    if converged and lp_value is not None:
-        bound = lp_value if bound is None else max(bound, lp_value)
-    details[f"cg_{name}"] = {
-        "iterations": iterations,
-        "lp_value": lp_value,
-        "lp_bound": bound,
-        "converged": converged,
-        "columns": len(columns),
+    reserve = options.integer_master_share * max(time_left(deadline), 0.0)
+    lp = price_level(instance, customers, spec, pool, ng, options, deadline - reserve)
+    details[f"cg_{spec.name}"] = {
+        "iterations": lp.iterations,
+        "lp_value": lp.lp_value,
+        "lp_bound": lp.bound,
+        "converged": lp.converged,
+        "columns": len(lp.columns),
         "seconds": round(time.perf_counter() - start, 3),
     }
-    # integer master over the elementary columns
-    elementary = list(dict.fromkeys([*(r for r in columns if _elementary(r)), *(incumbent or [])]))
-    for r in elementary:
-        pool.setdefault(r, _route_cost(instance, r))
-    costs = [pool[r] for r in elementary]
-    model = build_p4_sp_model(
-        elementary,
-        costs,
-        partition=True,
-        objective="fleet" if name == "fleet" else "total_cost",
-        max_vehicles=fleet_limit,
-        name=instance.name,
+    name = spec.record_name
+    if lp.infeasible:
+        info = SolveInfo(f"cg-{spec.name}", Termination.INFEASIBLE, SolutionStatus.NONE)
+        return _LevelOutcome(LevelRecord(name, None, None, info), None, infeasible=True)
+    routes, value, info = _integer_master(
+        instance, spec, pool, lp.columns, incumbent, deadline, len(customers)
     )
-    ws = start_from_routes(model, incumbent) if incumbent else None
-    remaining = max(deadline - time.perf_counter(), 1.0)
-    info = solve(
-        model,
-        SolverOptions(time_limit_s=remaining, threads=options.threads, log=options.log),
-        warm_start=ws,
-        method=f"cg-{name}-integer-master",
-    )
-    routes = chosen_routes(model) if info.has_solution else None
-    value = info.objective if info.has_solution else None
-    if incumbent is not None:
-        theirs = evaluate_routes(instance, incumbent)
-        fits = theirs.feasible and (fleet_limit is None or theirs.vehicles <= fleet_limit)
-        key = (lambda v: float(v.vehicles)) if name == "fleet" else (lambda v: float(v.cost))
-        mine = evaluate_routes(instance, routes) if routes is not None else None
-        if fits and (mine is None or not mine.feasible or key(theirs) < key(mine)):
-            routes, value = list(incumbent), key(theirs)
-    if name == "fleet":
-        bound = float(math.ceil(bound - 1e-6)) if bound is not None else None
-        value = float(round(value)) if value is not None else None
-    record = LevelRecord(
-        "vehicles" if name == "fleet" else "cost",
+    bound = lp.bound
+    if spec.name == "served" and bound is not None:
+        bound = float(math.floor(bound + 1e-6))
+    elif spec.name == "fleet" and bound is not None:
+        bound = float(math.ceil(bound - 1e-6))
+    gap = level_gap(LevelRecord(name, value, bound, info))
+    proven = value is not None and gap is not None and gap <= PROOF_REL_GAP
+    if proven:
+        termination = Termination.OPTIMAL
+    elif lp.timed_out or info.termination is Termination.TIME_LIMIT:
+        termination = Termination.TIME_LIMIT
+    else:
+        termination = Termination.COMPLETED  # converged with an integrality gap, or a budget
+    level_info = SolveInfo(
+        f"cg-{spec.name}",
+        termination,
+        info.status if value is not None else SolutionStatus.NONE,
         value,
         bound,
-        SolveInfo(
-            f"cg-{name}",
-            Termination.COMPLETED,
-            info.status,
-            value,
-            bound,
-            relative_gap(value, bound),
-            time.perf_counter() - start,
-        ),
+        gap,
+        time.perf_counter() - start,
     )
-    return _LevelOutcome(record, routes)
+    return _LevelOutcome(LevelRecord(name, value, bound, level_info, proven), routes)
+
+
+def _integer_master(
+    instance: RoutingInstance,
+    spec: LevelSpec,
+    pool: dict[tuple[int, ...], float],
+    columns: list[tuple[int, ...]],
+    incumbent: list[tuple[int, ...]] | None,
+    deadline: float,
+    n_customers: int,
+) -> tuple[list[tuple[int, ...]] | None, float | None, SolveInfo]:
+    """The level's MILP over the elementary columns (and the incumbent's routes)."""
+    elementary = list(dict.fromkeys([*(r for r in columns if _elementary(r)), *(incumbent or [])]))
+    costs = [pool.setdefault(r, _route_cost(instance, r)) for r in elementary]
+    objective = {"served": "served", "fleet": "fleet", "cost": "total_cost"}[spec.name]
+    compiled = sp_matrices(
+        elementary,
+        costs,
+        partition=spec.partition,
+        objective=objective,
+        min_served=spec.min_served,
+        fleet_limit=spec.vehicle_cap,
+    )
+    index = {r: k for k, r in enumerate(elementary)}
+    ws = None
+    if incumbent:
+        cols = np.array(sorted(index[r] for r in incumbent), dtype=np.int32)
+        ws = (cols, np.ones(len(cols)))
+    info, values = solve_compiled(
+        compiled,
+        SolverOptions(time_limit_s=max(time_left(deadline), 0.1)),
+        warm_start=ws,
+        method=f"cg-{spec.name}-integer-master",
+    )
+    routes = [elementary[k] for k in np.flatnonzero(values > 0.5)] if values is not None else None
+    key = _level_key(spec.name)
+    best = None
+    for candidate in (routes, incumbent):
+        if candidate is None:
+            continue
+        value = evaluate_routes(instance, candidate)
+        fits = (
+            value.feasible
+            and (spec.vehicle_cap is None or value.vehicles <= spec.vehicle_cap)
+            and (spec.min_served is None or value.served >= spec.min_served)
+            and (not spec.partition or value.served == n_customers)
+        )
+        if fits and (best is None or key(value) < key(best[1])):
+            best = (list(candidate), value)
+    if best is None:
+        return None, None, info
+    value = best[1]
+    level_value = (
+        float(value.served)
+        if spec.name == "served"
+        else float(value.vehicles)
+        if spec.name == "fleet"
+        else float(value.cost)
+    )
+    return best[0], level_value, info
+
+
+def _level_key(name: str) -> Any:
+    if name == "served":
+        return lambda v: -v.served
+    if name == "fleet":
+        return lambda v: v.vehicles
+    return lambda v: v.cost

@@ -5,15 +5,17 @@ start at the last, resource used, cost so far). Labels are extended one customer
 time (breadth first, by route length) and pruned:
 
 - by the time windows: the next service must start by the customer's latest start,
-  which leaves time to fly back to the depot directly before the horizon;
+  which leaves time for the quickest way back to the depot (a shortest path: the
+  matrices need not satisfy the triangle inequality) before the horizon;
 - by the capacity: the resource used, plus the arc, plus the least resource back to the
-  depot, must fit;
+  depot (again a shortest path), must fit;
 - by dominance: among labels with the same customer set and the same last customer, one
   that starts its last service no later, has used no more resource and cost no more
   than another can do everything the other can, at no more cost; the other is dropped.
 
-Every label closes into a route back to the depot; per customer subset only the
-cheapest closed route is kept, with its order. This keeps an optimal order for every
+Every label closes into a route by the direct arc back to the depot, when that arc
+keeps the horizon and the capacity; per customer subset only the cheapest closed route
+is kept, with its order. This keeps an optimal order for every
 subset: dominance only drops labels whose every completion is matched by a completion
 of the dominating label at no more cost (times only grow along a route, the resource
 is additive and so is the cost).
@@ -94,7 +96,8 @@ def enumerate_routes(
     unreachable = unreachable_customers(instance)
     customers = [j for j in instance.customers if j not in unreachable]
     latest = instance.latest_start
-    back = instance.resource[:, 0]
+    back = instance.shortest_resources[:, 0]  # least resource back: a bound for pruning
+    horizon = instance.horizon + FEASIBILITY_TOL
     cap = instance.capacity + FEASIBILITY_TOL
     tt, svc, ready = instance.travel_time, instance.service, instance.ready
     res, cost = instance.resource, instance.cost
@@ -102,7 +105,7 @@ def enumerate_routes(
     paths: list[tuple[int, int]] = [(-1, 0)]  # id -> (parent id, node): path reconstruction
     best: dict[int, tuple[float, int, float, float]] = {}  # mask -> (cost, label id, res, back)
     level: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
-    t0 = float(ready[0])
+    t0 = float(ready[0] + svc[0])
     fixed = instance.fixed_vehicle_cost
     for j in customers:
         s = max(t0 + tt[0, j], ready[j])
@@ -117,13 +120,14 @@ def enumerate_routes(
         # close every label of this length into a route
         for (mask, last), front in level.items():
             for s, r, c, lid in front:
-                total_r = r + back[last]
-                if total_r > cap:
+                total_r = r + res[last, 0]
+                returned = s + svc[last] + tt[last, 0]
+                if total_r > cap or returned > horizon:
                     continue
                 total_c = c + cost[last, 0]
                 known = best.get(mask)
                 if known is None or total_c < known[0] - 1e-12:
-                    best[mask] = (total_c, lid, total_r, s + svc[last] + tt[last, 0])
+                    best[mask] = (total_c, lid, total_r, returned)
         if len(best) >= budget.max_routes:
             stop = f"route budget of {budget.max_routes} reached"
             break

@@ -24,7 +24,7 @@ from milp_uav.models.p4_arc import (
     start_values,
 )
 from milp_uav.objective import relative_gap
-from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.routing import RoutingInstance, served_alone
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import RoutingSolution, nothing_to_route
 from milp_uav.solve import SolverOptions, solve
@@ -51,30 +51,145 @@ class ArcMilpOptions:
 
 @dataclass(frozen=True)
 class LevelRecord:
-    """One lexicographic level: its name, value, proven bound and solve record."""
+    """One lexicographic level: its value, a valid bound, the solve record, and the proof.
+
+    ``proven``: the value is proven to be the lexicographic optimum's value at this level
+    (every earlier level proven too, and this level's bound meets its value). ``bound`` is
+    valid for the instance given the earlier levels' values (None when there is none).
+    """
 
     name: str
     value: float | None
     bound: float | None
     info: SolveInfo | None  # None when the level was settled without a solve
+    proven: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "value": self.value,
             "bound": self.bound,
+            "proven": self.proven,
             "termination": self.info.termination.value if self.info else "trivial",
             "runtime_s": self.info.runtime_s if self.info else 0.0,
         }
+
+
+LEXICOGRAPHIC_LEVELS = ("served", "vehicles", "cost")
+
+
+def required_levels(instance: RoutingInstance) -> tuple[str, ...]:
+    """The levels whose proof makes a result optimal: all three, or the cost alone."""
+    return LEXICOGRAPHIC_LEVELS if instance.objective == "lexicographic" else ("cost",)
+
+
+def level_gap(level: LevelRecord) -> float | None:
+    """The relative gap of one level (the served level is a maximisation)."""
+    return relative_gap(level.value, level.bound, maximise=level.name == "served")
+
+
+def finish_levels(
+    instance: RoutingInstance,
+    routes: list[tuple[int, ...]] | tuple[tuple[int, ...], ...],
+    levels: list[LevelRecord],
+    *,
+    method: str,
+    started: float,
+    deadline: float,
+    time_limit_s: float,
+    details: dict[str, Any],
+    infeasible: bool = False,
+    message: str = "",
+) -> RoutingSolution:
+    """One record for the levels of an exact router (the same rules for every one of them).
+
+    Optimal only when every level the objective needs is proven; otherwise the first
+    level that is not proven is the open one, and the gap is that level's (its name in
+    ``details.gap_level``, each level's value, bound and proof in ``details.levels``).
+    ``best_bound`` is in the units of the objective (the cost): it is given when the
+    cost level is the open one or every level is proven. ``infeasible``: the caller
+    proved that the instance has no solution.
+    """
+    solution = RoutingSolution.of(
+        instance, routes, SolveInfo(method, Termination.COMPLETED, SolutionStatus.NONE)
+    )
+    by_name = {lv.name: lv for lv in levels}
+    open_name = next(
+        (n for n in required_levels(instance) if n not in by_name or not by_name[n].proven), None
+    )
+    open_level = by_name.get(open_name) if open_name else None
+    if infeasible:
+        termination = Termination.INFEASIBLE
+    elif open_name is None:
+        termination = Termination.OPTIMAL
+    else:
+        stops = [lv.info.termination for lv in levels if lv.info is not None]
+        if Termination.INTERRUPTED in stops:
+            termination = Termination.INTERRUPTED
+        elif Termination.TIME_LIMIT in stops or time.perf_counter() >= deadline:
+            termination = Termination.TIME_LIMIT
+        else:
+            termination = Termination.COMPLETED  # stopped by a budget: nothing more proven
+    has = solution.value.feasible and not infeasible and (bool(solution.routes) or bool(levels))
+    objective = float(solution.value.cost) if has else None
+    cost_level = by_name.get("cost")
+    bound = None
+    if cost_level is not None and open_name in (None, "cost"):
+        bound = cost_level.bound
+    if open_name is None:
+        gap: float | None = relative_gap(objective, bound)
+    else:
+        gap = level_gap(open_level) if open_level is not None else None
+    status = (
+        SolutionStatus.OPTIMAL
+        if termination is Termination.OPTIMAL
+        else (SolutionStatus.FEASIBLE if has else SolutionStatus.NONE)
+    )
+    notes = [message] if message else []
+    if open_name is not None and not infeasible:
+        notes.append(f"not proven: the '{open_name}' level is open")
+    info = SolveInfo(
+        method=method,
+        termination=termination,
+        status=status,
+        objective=objective,
+        best_bound=bound,
+        gap=gap,
+        runtime_s=time.perf_counter() - started,
+        time_limit_s=time_limit_s,
+        message="; ".join(notes),
+        details={
+            **details,
+            "levels": {lv.name: lv.to_dict() for lv in levels},
+            "gap_level": open_name,
+            "served": solution.value.served,
+            "vehicles": solution.value.vehicles,
+        },
+    )
+    return RoutingSolution(solution.routes, solution.value, info)
+
+
+def time_left(deadline: float) -> float:
+    """Seconds to the deadline (negative once it has passed)."""
+    return deadline - time.perf_counter()
+
+
+# A level that would get less than this is not started: its result could not count.
+MIN_LEVEL_S = 0.05
 
 
 def solve_arc_milp(
     instance: RoutingInstance,
     options: ArcMilpOptions | None = None,
     warm_start: RoutingSolution | None = None,
+    *,
+    started: float | None = None,
 ) -> RoutingSolution:
-    """Solve the instance with the arc MILP; never raises on limits or infeasibility."""
+    """Solve the instance with the arc MILP; never raises on limits or infeasibility.
+
+    ``started``: when the caller's clock started (its warm start counts against the limit).
+    """
     options = options or ArcMilpOptions()
-    start = time.perf_counter()
+    start = time.perf_counter() if started is None else started
     deadline = start + options.time_limit_s
     data = arc_model_data(instance)
     base_details: dict[str, Any] = {
@@ -84,18 +199,31 @@ def solve_arc_milp(
         "arcs_removed_resource": data.arcs_removed_resource,
         "unreachable": {str(j): r for j, r in data.unreachable.items()},
     }
+
+    def finish(
+        routes: Any, levels: list[LevelRecord], infeasible: bool = False, message: str = ""
+    ) -> RoutingSolution:
+        return finish_levels(
+            instance,
+            routes or [],
+            levels,
+            method="highs-arc",
+            started=start,
+            deadline=deadline,
+            time_limit_s=options.time_limit_s,
+            details=base_details,
+            infeasible=infeasible,
+            message=message,
+        )
+
     if instance.objective == "cost" and data.unreachable:
-        info = SolveInfo(
-            "highs-arc",
-            Termination.INFEASIBLE,
-            SolutionStatus.NONE,
-            runtime_s=time.perf_counter() - start,
+        return finish(
+            [],
+            [],
+            infeasible=True,
             message=f"infeasible because customers {sorted(data.unreachable)[:10]} "
             "cannot be served by any vehicle",
-            details=base_details,
         )
-        return RoutingSolution.of(instance, [], info)
-
     if not data.customers:
         return nothing_to_route(instance, "highs-arc", start, base_details)
 
@@ -113,12 +241,11 @@ def solve_arc_milp(
         )
 
     def run(model: Any, routes: Any, method: str) -> SolveInfo:
-        remaining = max(deadline - time.perf_counter(), 0.5)
         ws = start_values(model, instance, routes) if routes is not None else None
         return solve(
             model,
             SolverOptions(
-                time_limit_s=remaining,
+                time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
                 mip_rel_gap=options.mip_rel_gap,
                 threads=options.threads,
                 log=options.log,
@@ -134,117 +261,66 @@ def solve_arc_milp(
     levels: list[LevelRecord] = []
     reachable = len(data.customers)
     if instance.objective == "lexicographic":
-        # level 1: most customers served
-        if instance.max_vehicles is None or instance.max_vehicles >= reachable:
-            levels.append(LevelRecord("served", float(reachable), float(reachable), None))
+        # level 1: most customers served; trivially all of them when each can have a
+        # vehicle of its own (no binding fleet limit, every route j alone feasible)
+        fleet_free = instance.max_vehicles is None or instance.max_vehicles >= reachable
+        if fleet_free and set(data.customers) <= served_alone(instance):
+            levels.append(LevelRecord("served", float(reachable), float(reachable), None, True))
             if incumbent is not None and sum(len(r) for r in incumbent) < reachable:
                 incumbent = None  # it does not reach level 1's optimum: no use as a start below
             served_target = reachable
         else:
+            if time_left(deadline) < MIN_LEVEL_S:
+                return finish(incumbent, levels)
             model = build("served")
             info = run(model, incumbent, "highs-arc-served")
             if not info.has_solution:
-                return _finish(
-                    instance,
-                    [],
-                    [*levels, LevelRecord("served", None, info.best_bound, info)],
-                    start,
-                    base_details,
-                    options,
-                )
+                bound = _floor(info.best_bound)
+                return finish(incumbent, [LevelRecord("served", None, bound, info)])
             incumbent = routes_from_model(model)
             served_target = round(info.objective or 0)
-            bound = math.floor(info.best_bound + 1e-6) if info.best_bound is not None else None
-            levels.append(LevelRecord("served", float(served_target), bound, info))
+            levels.append(
+                LevelRecord(
+                    "served",
+                    float(served_target),
+                    _floor(info.best_bound),
+                    info,
+                    info.proven_optimal,
+                )
+            )
         # level 2: fewest vehicles
+        if time_left(deadline) < MIN_LEVEL_S:
+            return finish(incumbent, levels)
         model = build("fleet", min_served=served_target)
         info = run(model, incumbent, "highs-arc-fleet")
         if not info.has_solution:
-            return _finish(
-                instance,
-                incumbent or [],
-                [*levels, LevelRecord("vehicles", None, info.best_bound, info)],
-                start,
-                base_details,
-                options,
-            )
+            levels.append(LevelRecord("vehicles", None, _ceil(info.best_bound), info))
+            return finish(incumbent, levels)
         incumbent = routes_from_model(model)
         fleet_target = round(info.objective or 0)
-        bound = math.ceil(info.best_bound - 1e-6) if info.best_bound is not None else None
-        levels.append(LevelRecord("vehicles", float(fleet_target), bound, info))
+        proven = levels[-1].proven and info.proven_optimal
+        levels.append(
+            LevelRecord("vehicles", float(fleet_target), _ceil(info.best_bound), info, proven)
+        )
+        if time_left(deadline) < MIN_LEVEL_S:
+            return finish(incumbent, levels)
         model = build("total_cost", min_served=served_target, max_vehicles=fleet_target)
     else:
         model = build("total_cost")
     info = run(model, incumbent, "highs-arc-cost")
+    if instance.objective == "cost" and info.termination is Termination.INFEASIBLE:
+        # every customer must be served and the model (all of P4, nothing restricted) says no
+        return finish([], [LevelRecord("cost", None, None, info)], infeasible=True)
     if info.has_solution:
         incumbent = routes_from_model(model)
-    levels.append(LevelRecord("cost", info.objective, info.best_bound, info))
-    return _finish(instance, incumbent or [], levels, start, base_details, options)
+    proven = all(lv.proven for lv in levels) and info.proven_optimal
+    levels.append(LevelRecord("cost", info.objective, info.best_bound, info, proven))
+    return finish(incumbent, levels)
 
 
-def _finish(
-    instance: RoutingInstance,
-    routes: list[tuple[int, ...]],
-    levels: list[LevelRecord],
-    start: float,
-    details: dict[str, Any],
-    options: ArcMilpOptions,
-) -> RoutingSolution:
-    """Combine the levels into one record: the gap is that of the first level left open."""
-    proven = all(lv.info is None or lv.info.proven_optimal for lv in levels)
-    open_level = next(
-        (lv for lv in levels if lv.info is not None and not lv.info.proven_optimal), None
-    )
-    terminations = [lv.info.termination for lv in levels if lv.info is not None]
-    if proven and routes is not None:
-        termination = Termination.OPTIMAL
-    elif Termination.INFEASIBLE in terminations:
-        termination = Termination.INFEASIBLE
-    elif Termination.INTERRUPTED in terminations:
-        termination = Termination.INTERRUPTED
-    elif Termination.TIME_LIMIT in terminations:
-        termination = Termination.TIME_LIMIT
-    else:
-        termination = terminations[-1] if terminations else Termination.OPTIMAL
-    solution = RoutingSolution.of(
-        instance, routes, SolveInfo("highs-arc", termination, SolutionStatus.NONE)
-    )
-    has = bool(solution.routes) or (levels and levels[-1].value is not None)
-    cost_level = levels[-1] if levels and levels[-1].name == "cost" else None
-    objective = solution.value.cost if has else None
-    cost_bound = (
-        cost_level.bound if cost_level is not None and open_level in (None, cost_level) else None
-    )
-    if open_level is None:
-        gap, gap_level = relative_gap(objective, cost_bound), None
-    else:
-        gap_level = open_level.name
-        maximise = open_level.name == "served"
-        gap = relative_gap(open_level.value, open_level.bound, maximise=maximise)
-    status = (
-        SolutionStatus.OPTIMAL
-        if termination is Termination.OPTIMAL
-        else SolutionStatus.FEASIBLE
-        if has
-        else SolutionStatus.NONE
-    )
-    info = SolveInfo(
-        method="highs-arc",
-        termination=termination,
-        status=status,
-        objective=objective,
-        best_bound=cost_bound
-        if termination is Termination.OPTIMAL or open_level is cost_level
-        else None,
-        gap=gap,
-        runtime_s=time.perf_counter() - start,
-        time_limit_s=options.time_limit_s,
-        details={
-            **details,
-            "levels": {lv.name: lv.to_dict() for lv in levels},
-            "gap_level": gap_level,
-            "served": solution.value.served,
-            "vehicles": solution.value.vehicles,
-        },
-    )
-    return RoutingSolution(solution.routes, solution.value, info)
+def _floor(bound: float | None) -> float | None:
+    return float(math.floor(bound + 1e-6)) if bound is not None else None
+
+
+def _ceil(bound: float | None) -> float | None:
+    return float(math.ceil(bound - 1e-6)) if bound is not None else None

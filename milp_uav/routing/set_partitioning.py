@@ -4,9 +4,16 @@ With the paper's deadlines and mission time a UAV route holds only a handful of 
 so every feasible route can be listed (:mod:`milp_uav.routing.enumerate`) and P4 solved
 as a set-partitioning MILP over them, lexicographically by successive solves (most CHs
 served, then fewest UAVs, then least energy). When the enumeration is complete the
-result is a proven optimum of P4; when it hits its budget the routes are only a subset,
-the MILP's solution is feasible but not proven, and the record says so (column
-generation, :mod:`milp_uav.routing.column_generation`, gives a bound in that case).
+result is a proven optimum of P4. When it hits its budget the routes are only a subset:
+the MILP's solution is feasible, its bounds are those of the subset and prove nothing,
+so the time left goes to column generation's LP bounds
+(:mod:`milp_uav.routing.column_generation`), which are valid for all routes; a level is
+proven only if such a bound meets its value, and the record says which levels are.
+
+The time limit bounds everything: the enumeration gets at most half of it, then the
+levels share what is left. The model is built directly in matrix form
+(:func:`~milp_uav.models.p4_set_partitioning.sp_matrices`): a Pyomo model of a few
+hundred thousand routes takes longer to build than many time limits.
 """
 
 from __future__ import annotations
@@ -16,15 +23,17 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from milp_uav.errors import InputError
-from milp_uav.models.p4_set_partitioning import (
-    build_p4_sp_model,
-    chosen_routes,
-    start_from_routes,
-    start_is_feasible,
-)
+from milp_uav.models.p4_set_partitioning import sp_matrices
 from milp_uav.objective import relative_gap
-from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.routing import (
+    RoutingInstance,
+    evaluate_route,
+    evaluate_routes,
+    unreachable_customers,
+)
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import RoutingSolution, nothing_to_route
 from milp_uav.routing.enumerate import (
@@ -34,13 +43,23 @@ from milp_uav.routing.enumerate import (
     RouteSet,
     enumerate_routes,
 )
-from milp_uav.routing.exact import LevelRecord
-from milp_uav.solve import SolverOptions, solve, solve_lp
+from milp_uav.routing.exact import MIN_LEVEL_S, LevelRecord, finish_levels, time_left
+from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled, solve_lp_compiled
+
+# Share of the time limit the enumeration may use; the levels get the rest.
+ENUMERATION_SHARE = 0.5
+# HiGHS 1.16's MIP presolve does not check the time limit on wide set-partitioning
+# models (measured on C101, 25 customers: 86 s for a 10 s limit at 82,505 routes), nor
+# does its feasibility-jump heuristic on wider ones (210 s at 209,138 routes).
+# Share of the time after an incomplete enumeration kept for column generation's bounds.
+BOUND_SHARE = 1 / 3
+LARGE_MODEL_COLUMNS = 25_000
+HUGE_MODEL_COLUMNS = 100_000
 
 
 @dataclass(frozen=True)
 class SetPartitioningOptions:
-    """Budgets of the enumeration and limits of the MILP (``time_limit_s``: all levels)."""
+    """Budgets of the enumeration and limits of the MILP (``time_limit_s``: everything)."""
 
     time_limit_s: float = 60.0
     max_routes: int = DEFAULT_MAX_ROUTES
@@ -58,20 +77,64 @@ class SetPartitioningOptions:
         EnumerationBudget(self.max_routes, self.enumeration_seconds)  # validates the budget
 
 
+@dataclass
+class _Columns:
+    """The route list of the master, indexed by customer set."""
+
+    routes: list[tuple[int, ...]]
+    costs: list[float]
+
+    def __post_init__(self) -> None:
+        self.index = {frozenset(r): k for k, r in enumerate(self.routes)}
+
+    def add(self, instance: RoutingInstance, extra: Any) -> int:
+        """Add feasible routes of a customer set not listed, or cheaper orders of one that is."""
+        added = 0
+        for route in extra:
+            value = evaluate_route(instance, tuple(route))  # alone, not as a route set
+            if not value.feasible:
+                continue
+            k = self.index.get(frozenset(route))
+            if k is None:
+                self.index[frozenset(route)] = len(self.routes)
+                self.routes.append(tuple(route))
+                self.costs.append(float(value.cost))
+                added += 1
+            elif value.cost < self.costs[k] - 1e-9 * max(1.0, abs(self.costs[k])):
+                self.routes[k], self.costs[k] = tuple(route), float(value.cost)
+        return added
+
+    def vector(self, routes: Any) -> np.ndarray | None:
+        """The 0/1 column vector of a route set, None if one of its routes is not listed."""
+        x = np.zeros(len(self.routes))
+        for r in routes or []:
+            k = self.index.get(frozenset(r))
+            if k is None:
+                return None
+            x[k] = 1.0
+        return x
+
+
 def solve_set_partitioning(
     instance: RoutingInstance,
     options: SetPartitioningOptions | None = None,
     warm_start: RoutingSolution | None = None,
     route_set: RouteSet | None = None,
+    *,
+    started: float | None = None,
 ) -> RoutingSolution:
-    """Enumerate routes (unless given) and solve the set-partitioning MILP level by level."""
+    """Enumerate routes (unless given) and solve the set-partitioning MILP level by level.
+
+    ``started``: when the caller's clock started (its warm start counts against the limit).
+    """
     options = options or SetPartitioningOptions()
-    start = time.perf_counter()
+    start = time.perf_counter() if started is None else started
+    deadline = start + options.time_limit_s
     if route_set is None:
+        seconds = min(options.enumeration_seconds, ENUMERATION_SHARE * time_left(deadline))
         route_set = enumerate_routes(
-            instance, EnumerationBudget(options.max_routes, options.enumeration_seconds)
+            instance, EnumerationBudget(options.max_routes, max(seconds, 0.01))
         )
-    deadline = time.perf_counter() + options.time_limit_s
     details: dict[str, Any] = {
         "routes": len(route_set),
         "enumeration_complete": route_set.complete,
@@ -80,162 +143,204 @@ def solve_set_partitioning(
         "labels": route_set.labels_created,
         "unreachable": {str(j): r for j, r in route_set.unreachable.items()},
     }
-    routes, costs = list(route_set.routes), list(route_set.costs)
-    if warm_start is not None and warm_start.value.feasible:
+    columns = _Columns(list(route_set.routes), [float(c) for c in route_set.costs])
+    incumbent = (
+        [tuple(r) for r in warm_start.routes]
+        if warm_start is not None and warm_start.value.feasible
+        else None
+    )
+    if incumbent is not None:
         # an incomplete enumeration may miss the warm start's routes: list them, so the
         # result is never worse than the warm start and the start bounds every level
-        details["warm_start_routes_added"] = _add_routes(instance, routes, costs, warm_start.routes)
-    reachable = sorted({j for r in routes for j in r})
-    incumbent = (
-        list(warm_start.routes) if warm_start is not None and warm_start.value.feasible else None
+        details["warm_start_routes_added"] = columns.add(instance, incumbent)
+    complete = route_set.complete
+    message = (
+        ""
+        if complete
+        else f"route enumeration incomplete ({route_set.stop_reason}): the levels' bounds "
+        "come from column generation"
     )
 
-    def run(model: Any, start_routes: Any, method: str) -> SolveInfo:
-        solver_options = SolverOptions(
-            time_limit_s=max(deadline - time.perf_counter(), 0.5),
-            mip_rel_gap=options.mip_rel_gap,
-            threads=options.threads,
-            log=options.log,
-            highs_options=options.highs_options,
+    def finish(routes: Any, levels: list[LevelRecord], infeasible: bool = False) -> RoutingSolution:
+        return finish_levels(
+            instance,
+            routes or [],
+            levels,
+            method="highs-sp",
+            started=start,
+            deadline=deadline,
+            time_limit_s=options.time_limit_s,
+            details=details,
+            infeasible=infeasible,
+            message=message,
         )
-        if method.endswith("served") or not start_routes:
-            ws = start_from_routes(model, start_routes) if start_routes else None
-            return solve(model, solver_options, warm_start=ws, method=method)
-        return solve_with_column_elimination(model, start_routes, solver_options, method, details)
 
+    reachable = sorted({j for r in columns.routes for j in r})
     if instance.objective == "cost":
         missing = sorted(set(instance.customers) - set(reachable))
         if missing:
-            info = SolveInfo(
-                "highs-sp",
-                Termination.INFEASIBLE,
-                SolutionStatus.NONE,
-                runtime_s=time.perf_counter() - start,
-                details=details,
-                message=f"infeasible because customers {missing[:10]} are on no "
-                "feasible route" + ("" if route_set.complete else " found within the budget"),
+            message = f"infeasible because customers {missing[:10]} are on no feasible route" + (
+                "" if complete else " found within the budget (not proven)"
             )
-            return RoutingSolution.of(instance, [], info)
-    if not routes:
-        return nothing_to_route(instance, "highs-sp", start, details)
+            return finish([], [], infeasible=complete)
+    if not columns.routes:
+        if complete:
+            return nothing_to_route(instance, "highs-sp", start, details)
+        return finish(incumbent, [])
+    # an incomplete list needs column generation's bounds: keep a share of the time for them
+    levels_deadline = deadline if complete else deadline - BOUND_SHARE * time_left(deadline)
+    solver = _Solver(instance, columns, options, levels_deadline, details)
+    levels, incumbent = solver.levels(incumbent, reachable, complete)
+    if solver.infeasible:
+        message = "infeasible: no set of feasible routes serves every customer"
+        if instance.max_vehicles is not None:
+            message += f" within the fleet limit of {instance.max_vehicles}"
+        return finish([], levels, infeasible=True)
+    if not complete:
+        levels = _bounds_by_column_generation(instance, levels, incumbent, deadline, details)
+    return finish(incumbent, levels)
 
-    levels: list[LevelRecord] = []
-    if instance.objective == "cost":
-        model = build_p4_sp_model(
-            routes,
-            costs,
-            partition=True,
-            objective="total_cost",
-            name=instance.name,
-            fleet_limit=instance.max_vehicles,
+
+class _Solver:
+    """The successive MILPs of one route list."""
+
+    def __init__(
+        self,
+        instance: RoutingInstance,
+        columns: _Columns,
+        options: SetPartitioningOptions,
+        deadline: float,
+        details: dict[str, Any],
+    ) -> None:
+        self.instance = instance
+        self.columns = columns
+        self.options = options
+        self.deadline = deadline
+        self.details = details
+        self.infeasible = False  # proven: no feasible route set (a complete list only)
+
+    def model(self, objective: str, **rows: Any) -> CompiledModel:
+        return sp_matrices(
+            self.columns.routes,
+            self.columns.costs,
+            objective=objective,
+            fleet_limit=self.instance.max_vehicles,
+            **rows,
         )
-    else:
-        if instance.max_vehicles is None or instance.max_vehicles >= len(reachable):
-            served_target = len(reachable)
-            levels.append(LevelRecord("served", float(served_target), float(served_target), None))
-        else:
-            model = build_p4_sp_model(
-                routes,
-                costs,
-                objective="served",
-                name=instance.name,
-                fleet_limit=instance.max_vehicles,
+
+    def run(
+        self, compiled: CompiledModel, incumbent: Any, method: str
+    ) -> tuple[SolveInfo, list[tuple[int, ...]] | None]:
+        options = SolverOptions(
+            time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S),
+            mip_rel_gap=self.options.mip_rel_gap,
+            threads=self.options.threads,
+            log=self.options.log,
+            highs_options=self.options.highs_options,
+        )
+        x = self.columns.vector(incumbent) if incumbent else None
+        if method.endswith("served") or x is None:
+            info, values = solve_compiled(
+                compiled,
+                _wide_model_options(options, len(compiled.columns)),
+                warm_start=_start(x),
+                method=method,
             )
-            info = run(model, incumbent, "highs-sp-served")
-            if not info.has_solution:
-                return _finish(
-                    instance,
-                    [],
-                    [*levels, LevelRecord("served", None, None, info)],
-                    start,
-                    details,
-                    route_set.complete,
-                    options,
-                )
-            incumbent = chosen_routes(model)
+        else:
+            info, values = solve_with_column_elimination(compiled, x, options, method, self.details)
+        chosen = (
+            [self.columns.routes[k] for k in np.flatnonzero(values > 0.5)]
+            if values is not None
+            else None
+        )
+        return info, chosen
+
+    def levels(
+        self, incumbent: list[tuple[int, ...]] | None, reachable: list[int], complete: bool
+    ) -> tuple[list[LevelRecord], list[tuple[int, ...]] | None]:
+        """Solve the levels in turn; a level's bound counts only with a complete route list."""
+        inst = self.instance
+        levels: list[LevelRecord] = []
+
+        def record(name: str, value: float | None, info: SolveInfo, bound: float | None) -> None:
+            proven = complete and all(lv.proven for lv in levels) and info.proven_optimal
+            levels.append(LevelRecord(name, value, bound if complete else None, info, proven))
+
+        if inst.objective == "cost":
+            if time_left(self.deadline) < MIN_LEVEL_S:
+                return levels, incumbent
+            model = self.model("total_cost", partition=True)
+            info, chosen = self.run(model, incumbent, "highs-sp-cost")
+            if info.termination is Termination.INFEASIBLE and complete:
+                self.infeasible = True  # no partition of all customers into listed routes
+                return levels, None
+            record("cost", info.objective, info, info.best_bound)
+            return levels, chosen or incumbent
+        n_candidates = len(inst.customers) - len(unreachable_customers(inst))
+        cap = inst.max_vehicles
+        singles = all(frozenset((j,)) in self.columns.index for j in reachable)
+        if (cap is None or cap >= len(reachable)) and singles:
+            served_target = len(reachable)
+            # served <= customers not provably unreachable; with a complete list, = reachable
+            proven = complete or served_target == n_candidates
+            bound = float(served_target) if proven else None
+            levels.append(LevelRecord("served", float(served_target), bound, None, proven))
+        else:
+            if time_left(self.deadline) < MIN_LEVEL_S:
+                return levels, incumbent
+            info, chosen = self.run(self.model("served"), incumbent, "highs-sp-served")
+            if chosen is None:
+                return levels, incumbent
+            incumbent = chosen
             served_target = round(info.objective or 0)
             bound = math.floor(info.best_bound + 1e-6) if info.best_bound is not None else None
-            levels.append(LevelRecord("served", float(served_target), bound, info))
+            record("served", float(served_target), info, bound)
+            if not complete and served_target == n_candidates:
+                levels[-1] = replace(levels[-1], bound=float(n_candidates), proven=True)
         everyone = served_target == len(reachable)
-        model = build_p4_sp_model(
-            routes,
-            costs,
-            partition=everyone,
-            objective="fleet",
-            min_served=None if everyone else served_target,
-            name=instance.name,
-            fleet_limit=instance.max_vehicles,
-        )
-        info = run(model, incumbent, "highs-sp-fleet")
-        if not info.has_solution:
-            return _finish(
-                instance,
-                incumbent or [],
-                [*levels, LevelRecord("vehicles", None, None, info)],
-                start,
-                details,
-                route_set.complete,
-                options,
-            )
-        incumbent = chosen_routes(model)
+        rows: dict[str, Any] = {
+            "partition": everyone,
+            "min_served": None if everyone else served_target,
+        }
+        if time_left(self.deadline) < MIN_LEVEL_S:
+            return levels, incumbent
+        info, chosen = self.run(self.model("fleet", **rows), incumbent, "highs-sp-fleet")
+        if chosen is None:
+            return levels, incumbent
         fleet_target = round(info.objective or 0)
-        incumbent = _cheapest(
-            instance,
-            [incumbent, warm_start.routes if warm_start else None],
-            served_target,
-            fleet_target,
-        )
+        incumbent = _cheapest(inst, [chosen, incumbent], served_target, fleet_target)
         bound = math.ceil(info.best_bound - 1e-6) if info.best_bound is not None else None
-        levels.append(LevelRecord("vehicles", float(fleet_target), bound, info))
-        model = build_p4_sp_model(
-            routes,
-            costs,
-            partition=everyone,
-            objective="total_cost",
-            min_served=None if everyone else served_target,
-            max_vehicles=fleet_target,
-            name=instance.name,
-            fleet_limit=instance.max_vehicles,
-        )
-    info = run(model, incumbent, "highs-sp-cost")
-    if info.has_solution:
-        incumbent = chosen_routes(model)
-    levels.append(LevelRecord("cost", info.objective, info.best_bound, info))
-    return _finish(instance, incumbent or [], levels, start, details, route_set.complete, options)
+        record("vehicles", float(fleet_target), info, bound)
+        if time_left(self.deadline) < MIN_LEVEL_S:
+            return levels, incumbent
+        model = self.model("total_cost", max_vehicles=fleet_target, **rows)
+        info, chosen = self.run(model, incumbent, "highs-sp-cost")
+        record("cost", info.objective, info, info.best_bound)
+        return levels, chosen or incumbent
 
 
-def _add_routes(
-    instance: RoutingInstance,
-    routes: list[tuple[int, ...]],
-    costs: list[float],
-    extra: Any,
-) -> int:
-    """Add feasible routes whose customer set is not listed, or cheaper orders of one that is."""
-    from milp_uav.problems.routing import evaluate_routes
+def _start(x: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    if x is None:
+        return None
+    return np.arange(len(x), dtype=np.int32), x
 
-    index = {frozenset(r): k for k, r in enumerate(routes)}
-    added = 0
-    for route in extra:
-        value = evaluate_routes(instance, [tuple(route)])
-        if not value.feasible:
-            continue
-        k = index.get(frozenset(route))
-        if k is None:
-            index[frozenset(route)] = len(routes)
-            routes.append(tuple(route))
-            costs.append(float(value.cost))
-            added += 1
-        elif value.cost < costs[k] - 1e-9 * max(1.0, abs(costs[k])):
-            routes[k], costs[k] = tuple(route), float(value.cost)
-    return added
+
+def _wide_model_options(options: SolverOptions, n_columns: int) -> SolverOptions:
+    """Switch off the parts of HiGHS that ignore the time limit on wide models."""
+    extra: dict[str, Any] = {}
+    if n_columns > LARGE_MODEL_COLUMNS:
+        extra["presolve"] = "off"
+    if n_columns > HUGE_MODEL_COLUMNS:
+        extra["mip_heuristic_run_feasibility_jump"] = False
+    if not extra:
+        return options
+    return replace(options, highs_options={**extra, **options.highs_options})
 
 
 def _cheapest(
     instance: RoutingInstance, candidates: list[Any], served: int, vehicles: int
 ) -> list[tuple[int, ...]]:
     """The cheapest candidate route set that serves ``served`` with at most ``vehicles``."""
-    from milp_uav.problems.routing import evaluate_routes
-
     best: tuple[float, list[tuple[int, ...]]] | None = None
     for routes in candidates:
         if not routes:
@@ -248,45 +353,57 @@ def _cheapest(
 
 
 def solve_with_column_elimination(
-    model: Any,
-    incumbent: list[tuple[int, ...]],
+    compiled: CompiledModel,
+    incumbent: np.ndarray,
     options: SolverOptions,
     method: str,
     details: dict[str, Any],
-) -> SolveInfo:
+) -> tuple[SolveInfo, np.ndarray | None]:
     """Solve a minimisation level, first removing routes that cannot beat the incumbent.
 
     With the LP optimum z and reduced costs d (duals y), any integer solution x costs at
     least z + d_k for every route k it flies with d_k >= 0 (c x >= y b + d x, and the
     routes at their upper bound only add). A route with z + d_k above the incumbent's
-    value U cannot be in any solution that is at least as good, so it is fixed to 0;
-    the optimum and the bound of what remains are the optimum and a bound of the whole
+    value U cannot be in any solution that is at least as good, so it is removed; the
+    optimum and the bound of what remains are the optimum and a bound of the whole
     model. If the objective is integral and ceil(z) reaches U, the incumbent is optimal
-    without any branching.
+    without any branching. All of this needs z to be the LP's optimum: an LP stopped
+    by its time limit (or any other non-optimal LP) proves and removes nothing.
     """
-    import pyomo.environ as pyo
-
     start = time.perf_counter()
-    ws = start_from_routes(model, incumbent)
-    objective = next(model.component_data_objects(pyo.Objective, active=True))
-    # a start that is not a feasible point (a route not listed, a CH left out of a
-    # partition) bounds nothing: its value must not prove or eliminate anything
-    upper = _value_of(model, objective, ws) if start_is_feasible(model, incumbent) else None
-    lp = solve_lp(model, options)
+    # a start that is not a feasible point (a CH left out of a partition, a level row
+    # broken) bounds nothing: its value must not prove or eliminate anything
+    feasible = compiled.is_feasible_point(incumbent)
+    upper = float(compiled.cost @ incumbent + compiled.offset) if feasible else None
     name = method.rsplit("-", 1)[-1]
-    record: dict[str, Any] = {"lp_bound": lp.info.objective, "incumbent": upper}
-    if not lp.info.has_solution or upper is None:
-        details[f"elimination_{name}"] = record
-        remaining = max(options.time_limit_s - (time.perf_counter() - start), 0.5)
-        return solve(model, replace(options, time_limit_s=remaining), warm_start=ws, method=method)
+    record: dict[str, Any] = {"incumbent": upper}
+    details[f"elimination_{name}"] = record
+
+    def left() -> float:
+        return max(options.time_limit_s - (time.perf_counter() - start), MIN_LEVEL_S)
+
+    def plain() -> tuple[SolveInfo, np.ndarray | None]:
+        return solve_compiled(
+            compiled,
+            _wide_model_options(replace(options, time_limit_s=left()), len(compiled.columns)),
+            warm_start=_start(incumbent),
+            method=method,
+        )
+
+    if upper is None:
+        return plain()
+    lp = solve_lp_compiled(compiled, options)
+    record["lp_bound"] = lp.info.objective
+    record["lp_termination"] = lp.info.termination.value
+    if lp.info.termination is not Termination.OPTIMAL or lp.col_duals is None:
+        record["lp_used"] = False
+        return plain()
     z = float(lp.info.objective or 0.0)
-    integral = all(abs(c - round(c)) < 1e-9 for c in _objective_coefficients(model, objective))
+    cost = compiled.cost
+    integral = bool(np.all(np.abs(cost - np.round(cost)) < 1e-9))
     if integral and math.ceil(z - 1e-6) >= round(upper):
         record["proven_by_lp"] = True
-        details[f"elimination_{name}"] = record
-        for var, value in ws:
-            var.set_value(value)
-        return SolveInfo(
+        info = SolveInfo(
             method,
             Termination.OPTIMAL,
             SolutionStatus.OPTIMAL,
@@ -297,128 +414,129 @@ def solve_with_column_elimination(
             time_limit_s=options.time_limit_s,
             details={"lp_bound": z, "proven_by": "ceil of the LP bound"},
         )
+        return info, incumbent
     slack = 1e-7 * max(1.0, abs(upper))
-    removed = 0
-    for k in model.ROUTES:
-        d = lp.reduced_costs.get(model.use[k], 0.0)
-        if d >= 0 and z + d > upper + slack:
-            model.use[k].fix(0)
-            removed += 1
-    record.update({"routes_removed": removed, "routes_kept": len(model.ROUTES) - removed})
-    details[f"elimination_{name}"] = record
+    d = lp.col_duals
+    removable = (d >= 0) & (z + d > upper + slack) & (incumbent < 0.5)
+    keep = np.flatnonzero(~removable)
+    record.update({"routes_removed": int(removable.sum()), "routes_kept": len(keep)})
+    reduced = compiled.subset(keep)
     # the LP and the elimination count against the same time limit as the MILP
-    remaining = max(options.time_limit_s - (time.perf_counter() - start), 0.5)
-    info = solve(model, replace(options, time_limit_s=remaining), warm_start=ws, method=method)
+    sub_options = _wide_model_options(replace(options, time_limit_s=left()), len(keep))
+    info, sub_values = solve_compiled(
+        reduced,
+        sub_options,
+        warm_start=(np.arange(len(keep), dtype=np.int32), incumbent[keep]),
+        method=method,
+    )
+    values = None
+    if sub_values is not None:
+        values = np.zeros(len(compiled.columns))
+        values[keep] = sub_values
     bound = info.best_bound
     if bound is not None:
         bound = max(bound, z)
-    return SolveInfo(
-        info.method,
-        info.termination,
-        info.status,
-        info.objective,
-        bound,
-        relative_gap(info.objective, bound),
-        time.perf_counter() - start,
-        info.time_limit_s,
-        info.message,
-        {**info.details, "lp_bound": z},
-    )
-
-
-def _objective_coefficients(model: Any, objective: Any) -> list[float]:
-    from pyomo.repn import generate_standard_repn
-
-    repn = generate_standard_repn(objective.expr, compute_values=True)
-    return [float(c) for c in repn.linear_coefs]
-
-
-def _value_of(model: Any, objective: Any, start: list[tuple[Any, float]]) -> float | None:
-    """The objective's value at a start (None without one)."""
-    import pyomo.environ as pyo
-
-    if not any(v > 0.5 for _, v in start):
-        return None
-    saved = [(var, var.value) for var, _ in start]
-    for var, value in start:
-        var.set_value(value)
-    try:
-        return float(pyo.value(objective.expr))
-    finally:
-        for var, value in saved:
-            var.set_value(value)
-
-
-def _finish(
-    instance: RoutingInstance,
-    routes: list[tuple[int, ...]],
-    levels: list[LevelRecord],
-    start: float,
-    details: dict[str, Any],
-    complete: bool,
-    options: SetPartitioningOptions,
-) -> RoutingSolution:
-    """One record for all levels; without a complete enumeration nothing is proven."""
-    solution = RoutingSolution.of(
-        instance, routes, SolveInfo("highs-sp", Termination.COMPLETED, SolutionStatus.NONE)
-    )
-    solved = [lv for lv in levels if lv.info is not None]
-    all_optimal = all(lv.info.proven_optimal for lv in solved if lv.info is not None)
-    open_level = next(
-        (lv for lv in solved if lv.info is not None and not lv.info.proven_optimal), None
-    )
-    has = bool(solution.routes) or bool(levels and levels[-1].value is not None)
-    terminations = [lv.info.termination for lv in solved if lv.info is not None]
-    if Termination.INFEASIBLE in terminations:
-        termination = Termination.INFEASIBLE
-    elif all_optimal and complete:
-        termination = Termination.OPTIMAL
-    elif Termination.INTERRUPTED in terminations:
-        termination = Termination.INTERRUPTED
-    elif Termination.TIME_LIMIT in terminations:
-        termination = Termination.TIME_LIMIT
-    else:
-        termination = Termination.COMPLETED  # optimal over an incomplete route set: not proven
-    proven = termination is Termination.OPTIMAL
-    objective = solution.value.cost if has else None
-    cost_level = levels[-1] if levels and levels[-1].name == "cost" else None
-    bound = cost_level.bound if proven and cost_level is not None else None
-    if not complete:
-        gap, gap_level = None, "enumeration"
-    elif open_level is None:
-        gap, gap_level = relative_gap(objective, bound), None
-    else:
-        gap_level = open_level.name
-        gap = relative_gap(open_level.value, open_level.bound, maximise=open_level.name == "served")
-        if open_level is cost_level:
-            bound = cost_level.bound
-    message = (
-        ""
-        if complete
-        else (
-            "route enumeration incomplete ("
-            + str(details["enumeration_stop"])
-            + "): the solution is feasible, optimality not proven"
-        )
-    )
-    info = SolveInfo(
-        method="highs-sp",
-        termination=termination,
-        status=SolutionStatus.OPTIMAL
-        if proven
-        else (SolutionStatus.FEASIBLE if has else SolutionStatus.NONE),
-        objective=objective,
+    info = replace(
+        info,
         best_bound=bound,
-        gap=gap,
+        gap=relative_gap(info.objective, bound),
         runtime_s=time.perf_counter() - start,
-        time_limit_s=options.time_limit_s,
-        message=message,
-        details={
-            **details,
-            "levels": {lv.name: lv.to_dict() for lv in levels},
-            "gap_level": gap_level,
-            "served": solution.value.served,
-            "vehicles": solution.value.vehicles,
-        },
+        details={**info.details, "lp_bound": z},
     )
-    return RoutingSolution(solution.routes, solution.value, info)
+    return info, values
+
+
+def _bounds_by_column_generation(
+    instance: RoutingInstance,
+    levels: list[LevelRecord],
+    incumbent: list[tuple[int, ...]] | None,
+    deadline: float,
+    details: dict[str, Any],
+) -> list[LevelRecord]:
+    """Valid bounds for the levels of an incomplete enumeration, in the time left.
+
+    Column generation prices over all routes, so its bound (from a complete pricing
+    only) holds for P4, where the MILP's bound over the listed routes does not. Levels
+    are bounded in order until one stays open (its gap is the one reported).
+    """
+    from milp_uav.routing.column_generation import (
+        ColumnGenerationOptions,
+        ng_neighbourhoods,
+        price_level,
+    )
+
+    unreachable = unreachable_customers(instance)
+    customers = [j for j in instance.customers if j not in unreachable]
+    if not customers or time_left(deadline) < MIN_LEVEL_S:
+        return levels
+    options = ColumnGenerationOptions(time_limit_s=max(time_left(deadline), 0.1))
+    ng = ng_neighbourhoods(instance, customers, options.ng_size or len(customers))
+    pool: dict[tuple[int, ...], float] = {}
+    for r in incumbent or []:
+        pool[tuple(r)] = float(evaluate_route(instance, tuple(r)).cost)
+    for j in customers:
+        value = evaluate_route(instance, (j,))
+        if value.feasible:
+            pool[(j,)] = float(value.cost)
+    cap = instance.max_vehicles
+    out: list[LevelRecord] = []
+    served = vehicles = None
+    for level in levels:
+        proven_before = all(lv.proven for lv in out)
+        if level.proven or level.value is None or not proven_before:
+            out.append(level)
+            if level.name == "served":
+                served = level.value
+            elif level.name == "vehicles":
+                vehicles = level.value
+            continue
+        spec = _spec_for(instance, level.name, len(customers), cap, served, vehicles)
+        lp = price_level(instance, customers, spec, pool, ng, options, deadline)
+        bound = lp.bound
+        if bound is not None and level.name == "served":
+            bound = float(math.floor(bound + 1e-6))
+        elif bound is not None and level.name == "vehicles":
+            bound = float(math.ceil(bound - 1e-6))
+        proven = bound is not None and _meets(level.name, level.value, bound)
+        out.append(replace(level, bound=bound, proven=proven))
+        details[f"cg_bound_{level.name}"] = {"bound": bound, "converged": lp.converged}
+        if level.name == "served":
+            served = level.value
+        elif level.name == "vehicles":
+            vehicles = level.value
+        if not proven or time_left(deadline) < MIN_LEVEL_S:
+            out += levels[len(out) :]
+            break
+    return out
+
+
+def _spec_for(
+    instance: RoutingInstance,
+    name: str,
+    n: int,
+    cap: int | None,
+    served: float | None,
+    vehicles: float | None,
+) -> Any:
+    from milp_uav.routing.column_generation import LevelSpec
+
+    if instance.objective == "cost":
+        return LevelSpec("cost", partition=True, vehicle_cap=cap)
+    if name == "served":
+        return LevelSpec("served", partition=False, vehicle_cap=cap)
+    everyone = served is not None and round(served) == n
+    min_served = None if everyone or served is None else round(served)
+    if name == "vehicles":
+        return LevelSpec("fleet", everyone, min_served, cap)
+    limit = round(vehicles) if vehicles is not None else cap
+    if cap is not None and limit is not None:
+        limit = min(limit, cap)
+    return LevelSpec("cost", everyone, min_served, limit)
+
+
+def _meets(name: str, value: float | None, bound: float) -> bool:
+    from milp_uav.routing.column_generation import PROOF_REL_GAP
+    from milp_uav.routing.exact import level_gap
+
+    gap = level_gap(LevelRecord(name, value, bound, None))
+    return gap is not None and gap <= PROOF_REL_GAP
