@@ -57,15 +57,21 @@ def random_generic_instance(seed: int) -> RoutingInstance:
     ready[0] = 0.0
     due = ready + rng.uniform(20, 200, size=n + 1)
     horizon = float(rng.uniform(120, 400))
-    due[0] = horizon
     objective = "cost" if rng.random() < 0.35 else "lexicographic"
     max_vehicles = int(rng.integers(1, n + 1)) if rng.random() < 0.4 else None
+    capacity = float(rng.uniform(20, 90))
+    if objective == "cost":  # every customer must be served: mostly feasible, some not
+        due += 100.0
+        horizon += 100.0
+        capacity *= 2.0
+        max_vehicles = None if max_vehicles is None else max_vehicles + 1
+    due[0] = horizon
     return RoutingInstance(
         name=f"generic-{seed}",
         travel_time=travel,
         cost=cost,
         resource=resource,
-        capacity=float(rng.uniform(20, 90)),
+        capacity=capacity,
         ready=ready,
         due=due,
         service=service,
@@ -93,7 +99,7 @@ def random_instance(seed: int) -> RoutingInstance:
         seed, int(rng.integers(3, 8)), **UAV_REGIMES[int(rng.integers(len(UAV_REGIMES)))]
     )
     if rng.random() < 0.3:
-        inst = dataclasses.replace(inst, objective="cost")
+        inst = dataclasses.replace(inst, objective="cost", max_vehicles=None)
     return inst
 
 
@@ -173,14 +179,35 @@ def test_exact_routers_agree_with_exhaustive_search(seed: int) -> None:
     assert disagreements(inst) == []
 
 
-if __name__ == "__main__":
-    count = int(sys.argv[1]) if len(sys.argv) > 1 else 200
-    first = int(sys.argv[2]) if len(sys.argv) > 2 else 0
-    bad = 0
+def _tally(count: int, first: int) -> None:
+    """Solve seeds first.. first + count - 1; print each disagreement and the tally."""
+    from collections import Counter
+
+    tally: Counter[str] = Counter()
     for seed in range(first, first + count):
         inst = random_instance(seed)
+        tally["generic" if inst.name.startswith("generic") else "uav"] += 1
+        tally[f"objective {inst.objective}"] += 1
+        tally["fleet limit" if inst.max_vehicles is not None else "no fleet limit"] += 1
+        try:
+            optimum(inst)
+        except ValueError:
+            tally["infeasible"] += 1
+        cg = solve_column_generation(inst, ColumnGenerationOptions(time_limit_s=TIME_LIMIT_S))
+        tally["cg proven"] += cg.info.proven_optimal
         problems = disagreements(inst)
-        bad += bool(problems)
-        for p in problems:
-            print(f"seed {seed} ({inst.name}, {inst.objective}, fleet {inst.max_vehicles}): {p}")
-    print(f"{count} instances (seeds {first}..{first + count - 1}): {bad} with a disagreement")
+        tally["with a disagreement"] += bool(problems)
+        for problem in problems:
+            print(
+                f"seed {seed} ({inst.name}, {inst.objective}, fleet {inst.max_vehicles}): {problem}"
+            )
+    print(
+        f"{count} instances (seeds {first}..{first + count - 1}): "
+        + ", ".join(f"{k} {v}" for k, v in sorted(tally.items()))
+    )
+
+
+if __name__ == "__main__":
+    _tally(
+        int(sys.argv[1]) if len(sys.argv) > 1 else 200, int(sys.argv[2]) if len(sys.argv) > 2 else 0
+    )

@@ -79,6 +79,34 @@ class PricingResult:
     labels: int
 
 
+_Label = tuple[float, float, float, int, int, int]  # time, resource, cost, memory, node, parent
+_EPS = 1e-9
+
+
+def _enter_front(
+    labels: list[_Label], alive: list[bool], fronts: dict[int, list[int]], label: _Label
+) -> bool:
+    """Add a label unless one at its node dominates it; retire those it dominates."""
+    sj, rj, cj, mj, j, _ = label
+    front = fronts[j]
+    for o in front:
+        lo = labels[o]
+        if lo[0] <= sj + _EPS and lo[1] <= rj + _EPS and lo[2] <= cj + _EPS and lo[3] & ~mj == 0:
+            return False
+    keep = []
+    for o in front:
+        lo = labels[o]
+        if sj <= lo[0] + _EPS and rj <= lo[1] + _EPS and cj <= lo[2] + _EPS and mj & ~lo[3] == 0:
+            alive[o] = False
+        else:
+            keep.append(o)
+    labels.append(label)
+    alive.append(True)
+    keep.append(len(labels) - 1)
+    fronts[j] = keep
+    return True
+
+
 def price(
     instance: RoutingInstance,
     customers: list[int],
@@ -110,11 +138,8 @@ def price(
     back = instance.shortest_resources[:, 0]
     cap = instance.capacity + FEASIBILITY_TOL
     horizon = instance.horizon + FEASIBILITY_TOL
-    eps = 1e-9
     # label: (time, resource, reduced cost, memory, node, parent)
-    labels: list[tuple[float, float, float, int, int, int]] = [
-        (float(ready[0]), 0.0, vehicle_cost, 0, 0, -1)
-    ]
+    labels: list[_Label] = [(float(ready[0]), 0.0, vehicle_cost, 0, 0, -1)]
     alive = [True]
     fronts: dict[int, list[int]] = {j: [] for j in customers}
     queue = [0]
@@ -141,32 +166,10 @@ def price(
                     continue
                 cj = c - duals.get(j, 0.0) + (cost[node, j] if arc_costs else 0.0)
                 mj = ((mem & ng[j]) if ng is not None else mem) | (1 << j)
-                front = fronts[j]
-                if any(
-                    labels[o][0] <= sj + eps
-                    and labels[o][1] <= rj + eps
-                    and labels[o][2] <= cj + eps
-                    and labels[o][3] & ~mj == 0
-                    for o in front
-                ):
+                label = (sj, rj, cj, mj, j, lid)
+                if not _enter_front(labels, alive, fronts, label):
                     continue
-                keep_front = []
-                for o in front:
-                    lo = labels[o]
-                    if (
-                        sj <= lo[0] + eps
-                        and rj <= lo[1] + eps
-                        and cj <= lo[2] + eps
-                        and mj & ~lo[3] == 0
-                    ):
-                        alive[o] = False
-                    else:
-                        keep_front.append(o)
-                labels.append((sj, rj, cj, mj, j, lid))
-                alive.append(True)
                 new = len(labels) - 1
-                keep_front.append(new)
-                fronts[j] = keep_front
                 nxt.append(new)
                 if rj + res[j, 0] <= cap and sj + svc[j] + tt[j, 0] <= horizon:
                     closed.append((cj + (cost[j, 0] if arc_costs else 0.0), new))
@@ -556,8 +559,11 @@ def _level(
     if lp.infeasible:
         info = SolveInfo(f"cg-{spec.name}", Termination.INFEASIBLE, SolutionStatus.NONE)
         return _LevelOutcome(LevelRecord(name, None, None, info), None, infeasible=True)
+    solver = SolverOptions(
+        time_limit_s=max(time_left(deadline), 0.1), threads=options.threads, log=options.log
+    )
     routes, value, info = _integer_master(
-        instance, spec, pool, lp.columns, incumbent, deadline, len(customers)
+        instance, spec, pool, lp.columns, incumbent, solver, len(customers)
     )
     bound = lp.bound
     if spec.name == "served" and bound is not None:
@@ -590,7 +596,7 @@ def _integer_master(
     pool: dict[tuple[int, ...], float],
     columns: list[tuple[int, ...]],
     incumbent: list[tuple[int, ...]] | None,
-    deadline: float,
+    solver: SolverOptions,
     n_customers: int,
 ) -> tuple[list[tuple[int, ...]] | None, float | None, SolveInfo]:
     """The level's MILP over the elementary columns (and the incumbent's routes)."""
@@ -612,7 +618,7 @@ def _integer_master(
         ws = (cols, np.ones(len(cols)))
     info, values = solve_compiled(
         compiled,
-        SolverOptions(time_limit_s=max(time_left(deadline), 0.1)),
+        solver,
         warm_start=ws,
         method=f"cg-{spec.name}-integer-master",
     )

@@ -177,6 +177,18 @@ def enumerate_routes(
         created += sum(len(f) for f in nxt.values())
         level = nxt
         length += 1
+    return _route_set(best, paths, stop, created, time.perf_counter() - start, unreachable)
+
+
+def _route_set(
+    best: dict[int, tuple[float, int, float, float]],
+    paths: list[tuple[int, int]],
+    stop: str,
+    created: int,
+    seconds: float,
+    unreachable: dict[int, str],
+) -> RouteSet:
+    """The kept route of each customer set, its order read back through the label parents."""
     routes = []
     costs = []
     resources = []
@@ -199,7 +211,7 @@ def enumerate_routes(
         return_times=np.array(returns),
         complete=stop == "complete",
         labels_created=created,
-        seconds=time.perf_counter() - start,
+        seconds=seconds,
         stop_reason=stop,
         unreachable=unreachable,
     )

@@ -192,7 +192,7 @@ def solve_arc_milp(
     start = time.perf_counter() if started is None else started
     deadline = start + options.time_limit_s
     data = arc_model_data(instance)
-    base_details: dict[str, Any] = {
+    details: dict[str, Any] = {
         "arcs": len(data.arcs),
         "arcs_total": data.arcs_total,
         "arcs_removed_time": data.arcs_removed_time,
@@ -211,7 +211,7 @@ def solve_arc_milp(
             started=start,
             deadline=deadline,
             time_limit_s=options.time_limit_s,
-            details=base_details,
+            details=details,
             infeasible=infeasible,
             message=message,
         )
@@ -225,97 +225,120 @@ def solve_arc_milp(
             "cannot be served by any vehicle",
         )
     if not data.customers:
-        return nothing_to_route(instance, "highs-arc", start, base_details)
+        return nothing_to_route(instance, "highs-arc", start, details)
+    incumbent = (
+        list(warm_start.routes) if warm_start is not None and warm_start.value.feasible else None
+    )
+    solver = _ArcLevels(instance, options, data, deadline)
+    routes, levels = solver.solve(incumbent)
+    return finish(routes, levels, infeasible=solver.infeasible)
+
+
+class _ArcLevels:
+    """The successive solves of the arc model, each warm-started from the last."""
+
+    def __init__(
+        self, instance: RoutingInstance, options: ArcMilpOptions, data: Any, deadline: float
+    ) -> None:
+        self.instance = instance
+        self.options = options
+        self.data = data
+        self.deadline = deadline
+        self.infeasible = False  # proven: a 'cost' instance with no feasible route set
 
     def build(
-        objective: str, min_served: int | None = None, max_vehicles: int | None = None
+        self, objective: str, min_served: int | None = None, max_vehicles: int | None = None
     ) -> Any:
         return build_p4_arc_model(
-            instance,
+            self.instance,
             objective=objective,
             min_served=min_served,
             max_vehicles=max_vehicles,
-            fleet_rows=options.fleet_rows,
-            two_cycle_rows=options.two_cycle_rows,
-            data=data,
+            fleet_rows=self.options.fleet_rows,
+            two_cycle_rows=self.options.two_cycle_rows,
+            data=self.data,
         )
 
-    def run(model: Any, routes: Any, method: str) -> SolveInfo:
-        ws = start_values(model, instance, routes) if routes is not None else None
+    def run(self, model: Any, routes: Any, method: str) -> SolveInfo:
+        ws = start_values(model, self.instance, routes) if routes is not None else None
         return solve(
             model,
             SolverOptions(
-                time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
-                mip_rel_gap=options.mip_rel_gap,
-                threads=options.threads,
-                log=options.log,
-                highs_options=options.highs_options,
+                time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S),
+                mip_rel_gap=self.options.mip_rel_gap,
+                threads=self.options.threads,
+                log=self.options.log,
+                highs_options=self.options.highs_options,
             ),
             warm_start=ws,
             method=method,
         )
 
-    incumbent = (
-        list(warm_start.routes) if warm_start is not None and warm_start.value.feasible else None
-    )
-    levels: list[LevelRecord] = []
-    reachable = len(data.customers)
-    if instance.objective == "lexicographic":
-        # level 1: most customers served; trivially all of them when each can have a
-        # vehicle of its own (no binding fleet limit, every route j alone feasible)
-        fleet_free = instance.max_vehicles is None or instance.max_vehicles >= reachable
-        if fleet_free and set(data.customers) <= served_alone(instance):
+    def out_of_time(self) -> bool:
+        return time_left(self.deadline) < MIN_LEVEL_S
+
+    def solve(self, incumbent: Any) -> tuple[Any, list[LevelRecord]]:
+        """(routes, level records) of the levels solved before the deadline."""
+        inst = self.instance
+        levels: list[LevelRecord] = []
+        if inst.objective == "cost":
+            model = self.build("total_cost")
+        else:
+            served_target, incumbent = self.served_level(incumbent, levels)
+            if served_target is None or self.out_of_time():
+                return incumbent, levels
+            # level 2: fewest vehicles
+            model = self.build("fleet", min_served=served_target)
+            info = self.run(model, incumbent, "highs-arc-fleet")
+            if not info.has_solution:
+                levels.append(LevelRecord("vehicles", None, _ceil(info.best_bound), info))
+                return incumbent, levels
+            incumbent = routes_from_model(model)
+            fleet_target = round(info.objective or 0)
+            proven = levels[-1].proven and info.proven_optimal
+            levels.append(
+                LevelRecord("vehicles", float(fleet_target), _ceil(info.best_bound), info, proven)
+            )
+            if self.out_of_time():
+                return incumbent, levels
+            model = self.build("total_cost", min_served=served_target, max_vehicles=fleet_target)
+        info = self.run(model, incumbent, "highs-arc-cost")
+        if inst.objective == "cost" and info.termination is Termination.INFEASIBLE:
+            # every customer must be served and the model (all of P4, nothing restricted) says no
+            self.infeasible = True
+            return [], [LevelRecord("cost", None, None, info)]
+        if info.has_solution:
+            incumbent = routes_from_model(model)
+        proven = all(lv.proven for lv in levels) and info.proven_optimal
+        levels.append(LevelRecord("cost", info.objective, info.best_bound, info, proven))
+        return incumbent, levels
+
+    def served_level(self, incumbent: Any, levels: list[LevelRecord]) -> tuple[int | None, Any]:
+        """Level 1, most customers served: (its value, the incumbent), None if not solved.
+
+        Trivially all of them when each can have a vehicle of its own (no binding fleet
+        limit, every customer's own route feasible).
+        """
+        reachable = len(self.data.customers)
+        limit = self.instance.max_vehicles
+        if (limit is None or limit >= reachable) and set(self.data.customers) <= served_alone(
+            self.instance
+        ):
             levels.append(LevelRecord("served", float(reachable), float(reachable), None, True))
             if incumbent is not None and sum(len(r) for r in incumbent) < reachable:
                 incumbent = None  # it does not reach level 1's optimum: no use as a start below
-            served_target = reachable
-        else:
-            if time_left(deadline) < MIN_LEVEL_S:
-                return finish(incumbent, levels)
-            model = build("served")
-            info = run(model, incumbent, "highs-arc-served")
-            if not info.has_solution:
-                bound = _floor(info.best_bound)
-                return finish(incumbent, [LevelRecord("served", None, bound, info)])
-            incumbent = routes_from_model(model)
-            served_target = round(info.objective or 0)
-            levels.append(
-                LevelRecord(
-                    "served",
-                    float(served_target),
-                    _floor(info.best_bound),
-                    info,
-                    info.proven_optimal,
-                )
-            )
-        # level 2: fewest vehicles
-        if time_left(deadline) < MIN_LEVEL_S:
-            return finish(incumbent, levels)
-        model = build("fleet", min_served=served_target)
-        info = run(model, incumbent, "highs-arc-fleet")
+            return reachable, incumbent
+        if self.out_of_time():
+            return None, incumbent
+        model = self.build("served")
+        info = self.run(model, incumbent, "highs-arc-served")
         if not info.has_solution:
-            levels.append(LevelRecord("vehicles", None, _ceil(info.best_bound), info))
-            return finish(incumbent, levels)
-        incumbent = routes_from_model(model)
-        fleet_target = round(info.objective or 0)
-        proven = levels[-1].proven and info.proven_optimal
-        levels.append(
-            LevelRecord("vehicles", float(fleet_target), _ceil(info.best_bound), info, proven)
-        )
-        if time_left(deadline) < MIN_LEVEL_S:
-            return finish(incumbent, levels)
-        model = build("total_cost", min_served=served_target, max_vehicles=fleet_target)
-    else:
-        model = build("total_cost")
-    info = run(model, incumbent, "highs-arc-cost")
-    if instance.objective == "cost" and info.termination is Termination.INFEASIBLE:
-        # every customer must be served and the model (all of P4, nothing restricted) says no
-        return finish([], [LevelRecord("cost", None, None, info)], infeasible=True)
-    if info.has_solution:
-        incumbent = routes_from_model(model)
-    proven = all(lv.proven for lv in levels) and info.proven_optimal
-    levels.append(LevelRecord("cost", info.objective, info.best_bound, info, proven))
-    return finish(incumbent, levels)
+            levels.append(LevelRecord("served", None, _floor(info.best_bound), info))
+            return None, incumbent
+        served = round(info.objective or 0)
+        bound = _floor(info.best_bound)
+        levels.append(LevelRecord("served", float(served), bound, info, info.proven_optimal))
+        return served, routes_from_model(model)
 
 
 def _floor(bound: float | None) -> float | None:
