@@ -78,3 +78,25 @@ def test_an_incomplete_enumeration_proves_only_what_its_bounds_prove() -> None:
     for name, optimal in (("served", served), ("vehicles", vehicles), ("cost", cost)):
         if levels[name]["proven"]:
             assert levels[name]["value"] == pytest.approx(optimal, rel=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.data
+@pytest.mark.solver
+def test_solomon_c101_by_set_partitioning_within_its_limit(data_dir) -> None:  # type: ignore[no-untyped-def]
+    """'milp-uav route --instance C101.txt --customers 25 --router sp --time-limit 40' ran
+    415 s: the route budget stopped the enumeration, and HiGHS's presolve on 209,138
+    routes ignored the limit. Now it stays within the limit, and column generation's
+    bound (valid for all routes) can prove the optimum the listed routes contain."""
+    from milp_uav.problems.solomon import read_solomon
+
+    inst = read_solomon(data_dir / "solomon" / "C101.txt", customers=25)
+    limit = 15.0
+    started = time.perf_counter()
+    sol = route(inst, "sp", time_limit_s=limit)
+    assert time.perf_counter() - started <= limit + SLACK_S + 5.0  # freeing 200k routes
+    assert not sol.info.details["enumeration_complete"]
+    assert_honest(inst, sol)
+    assert sol.value.cost >= 191.3 - 1e-6  # the published optimum
+    if sol.info.proven_optimal:
+        assert sol.value.cost == pytest.approx(191.3, abs=1e-6)

@@ -110,6 +110,9 @@ def arc_model_data(instance: RoutingInstance) -> ArcModelData:
     used_ub = instance.capacity - sp_res[:, 0]
     earliest[0] = latest[0] = instance.ready[0]
     used_lb[0] = used_ub[0] = 0.0
+    # a customer kept can miss these by at most FEASIBILITY_TOL: no empty interval
+    latest = np.maximum(latest, earliest)
+    used_ub = np.maximum(used_ub, used_lb)
     nodes = (0, *customers)
     arcs = []
     total = removed_time = removed_res = 0
