@@ -66,8 +66,9 @@ def test_ng_neighbourhoods_hold_the_nearest_customers() -> None:
 def test_the_fleet_limit_holds_for_a_cost_objective(router: str) -> None:
     """Two customers, one vehicle: one route serving both, although two cost less. Column
     generation's integer master dropped the fleet limit of 'cost' instances and returned
-    the two routes as optimal."""
-    from milp_uav.routing import route
+    the two routes as optimal (no warm start here: one would have hidden it)."""
+    from milp_uav.routing.exact import solve_arc_milp
+    from milp_uav.routing.set_partitioning import solve_set_partitioning
 
     t = np.array([[0.0, 10.0, 10.0], [10.0, 0.0, 25.0], [10.0, 25.0, 0.0]])
     inst = RoutingInstance(
@@ -83,7 +84,12 @@ def test_the_fleet_limit_holds_for_a_cost_objective(router: str) -> None:
         objective="cost",
         max_vehicles=1,
     )
-    sol = route(inst, router, time_limit_s=20)
+    solver = {
+        "milp": solve_arc_milp,
+        "sp": solve_set_partitioning,
+        "cg": solve_column_generation,
+    }[router]
+    sol = solver(inst)
     assert sol.value.vehicles == 1 and sol.value.feasible
     assert sol.info.proven_optimal and sol.value.cost == pytest.approx(45.0)
 
