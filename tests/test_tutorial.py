@@ -167,7 +167,7 @@ def _edited(replacements: dict[str, str]) -> str:
 def test_stored_output_is_its_own_match() -> None:
     text = STORED.read_text()
     assert differences(text, text) == []
-    assert _model_size(sections(text)[3]) == (29, 26)
+    assert _model_size(sections(text)[3]) == (25, 26)
 
 
 def test_what_a_dependency_decides_may_change() -> None:
