@@ -291,3 +291,25 @@ def test_differential_subset() -> None:
     assert (total["crashes"], total["invalid"], total["disagreements"]) == (0, 0, 0), "\n".join(
         failures
     )
+
+
+def test_shrink_keeps_what_the_failure_needs_and_prints_runnable_code() -> None:
+    """A "failure" that needs customers at 10 and 20 (by travel time) shrinks to those two."""
+    from milp_uav.testing.shrink import instance_code, shrink
+
+    inst = make_case("routing", 2).routing  # 7 customers
+    assert inst is not None and inst.n_nodes == 8
+    marks = {float(inst.travel_time[0, 3]), float(inst.travel_time[0, 5])}
+
+    def fails(candidate: RoutingInstance) -> bool:
+        return marks <= {float(t) for t in candidate.travel_time[0, 1:]}
+
+    small = shrink(inst, fails)
+    assert small.n_nodes == 3 and fails(small)
+    assert small.max_vehicles is None
+    namespace: dict[str, object] = {}
+    exec(instance_code(small), namespace)
+    rebuilt = namespace["instance"]
+    assert isinstance(rebuilt, RoutingInstance)
+    assert np.array_equal(rebuilt.travel_time, small.travel_time)
+    assert rebuilt.capacity == small.capacity and rebuilt.objective == small.objective

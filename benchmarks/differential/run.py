@@ -170,7 +170,7 @@ def main() -> int:
     broken = interrupted = False
     previous = read_meta(args.out / "run.json") if done else {}
     with (
-        concurrent.futures.ProcessPoolExecutor(args.jobs, max_tasks_per_child=25) as pool,
+        concurrent.futures.ProcessPoolExecutor(args.jobs) as pool,
         journal.open("a", encoding="utf-8") as log,
         tqdm(total=len(wanted), initial=len(reports), unit="case", dynamic_ncols=True) as bar,
     ):

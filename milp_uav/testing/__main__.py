@@ -1,7 +1,9 @@
 """Rerun one case of the differential harness: ``python -m milp_uav.testing --kind K --seed S``.
 
 Prints the case, the oracle's optimum, every run and every failure; exit status 1 when
-anything failed. ``--method`` (repeatable) runs only those methods.
+anything failed. ``--method`` (repeatable) runs only those methods. ``--shrink`` (routing
+kinds, one method) then drops customers and limits while the same failures persist and
+prints the smallest instance as Python code.
 """
 
 from __future__ import annotations
@@ -10,8 +12,29 @@ import argparse
 import json
 import sys
 
-from milp_uav.testing.harness import Limits, run_case
-from milp_uav.testing.instances import KINDS
+from milp_uav.testing.harness import CaseReport, Limits, run_case, run_routing_case
+from milp_uav.testing.instances import KINDS, Case, make_case
+from milp_uav.testing.shrink import instance_code, shrink
+
+
+def shrink_case(report: CaseReport, method: str, limits: Limits) -> int:
+    """Shrink a failing routing case while ``method`` fails the same checks; print it."""
+    case = make_case(report.kind, report.seed)
+    checks = {(f.category, f.check) for f in report.failures if f.method == method}
+    if case.routing is None or not checks:
+        print(f"nothing to shrink: {method} has no failure on a routing instance here")
+        return 2
+
+    def fails(instance: object) -> bool:
+        trial = Case(case.kind, case.seed, "shrunk", routing=instance)  # type: ignore[arg-type]
+        found = run_routing_case(trial, limits, (method,)).failures
+        return checks <= {(f.category, f.check) for f in found if f.method == method}
+
+    smallest = shrink(case.routing, fails)
+    print(f"# {method} fails {sorted(checks)} on this instance:")
+    print(instance_code(smallest))
+    print(f"# from milp_uav.routing import route; route(instance, {method!r})")
+    return 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -21,6 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--method", action="append", help="only this method (repeatable)")
     parser.add_argument("--time-limit", type=float, default=Limits.time_limit_s)
     parser.add_argument("--json", action="store_true", help="print the whole report as JSON")
+    parser.add_argument(
+        "--shrink", action="store_true", help="reduce the instance to a minimal reproducer"
+    )
     args = parser.parse_args(argv)
     limits = Limits(time_limit_s=args.time_limit)
     report = run_case(args.kind, args.seed, limits, tuple(args.method) if args.method else None)
@@ -41,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     for failure in report.failures:
         print(f"FAIL [{failure.category}/{failure.check}] {failure.method}: {failure.message}")
     print(f"{len(report.failures)} failures, {report.seconds:.1f} s")
+    if args.shrink:
+        if not args.method or len(args.method) != 1:
+            parser.error("--shrink needs exactly one --method")
+        return shrink_case(report, args.method[0], limits)
     return 1 if report.failures else 0
 
 

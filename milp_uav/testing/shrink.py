@@ -1,0 +1,84 @@
+"""Shrink a failing routing instance to a minimal reproducer, and print it as Python code.
+
+:func:`shrink` drops customers one at a time (and then the fleet limit and the fixed
+vehicle cost) for as long as the failure persists, so that what remains is a reproducer
+in which every customer and every limit matters. :func:`instance_code` prints an instance
+as the Python that builds it, for a bug report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from milp_uav.problems.routing import RoutingInstance
+
+
+def sub_instance(instance: RoutingInstance, customers: list[int]) -> RoutingInstance:
+    """The instance restricted to the depot and the given customers (renumbered 1..k)."""
+    nodes = [0, *customers]
+    pick = np.ix_(nodes, nodes)
+    return dataclasses.replace(
+        instance,
+        travel_time=instance.travel_time[pick],
+        cost=instance.cost[pick],
+        resource=instance.resource[pick],
+        ready=instance.ready[nodes],
+        due=instance.due[nodes],
+        service=instance.service[nodes],
+        penalty=None if instance.penalty is None else instance.penalty[nodes],
+        coordinates=None if instance.coordinates is None else instance.coordinates[nodes],
+        labels=(),
+        details={},
+    )
+
+
+def shrink(instance: RoutingInstance, fails: Callable[[RoutingInstance], bool]) -> RoutingInstance:
+    """A smallest instance found by dropping customers and limits while ``fails`` holds."""
+    current = instance
+    shrunk = True
+    while shrunk and current.n_nodes > 2:
+        shrunk = False
+        for j in range(1, current.n_nodes):
+            keep = [c for c in range(1, current.n_nodes) if c != j]
+            candidate = sub_instance(current, keep)
+            if fails(candidate):
+                current, shrunk = candidate, True
+                break
+    for change in ({"max_vehicles": None}, {"fixed_vehicle_cost": 0.0}):
+        key, value = next(iter(change.items()))
+        if getattr(current, key) != value:
+            candidate = dataclasses.replace(current, **change)
+            if fails(candidate):
+                current = candidate
+    return current
+
+
+def instance_code(instance: RoutingInstance) -> str:
+    """Python source that builds the instance (arrays at full precision)."""
+
+    def arr(a: np.ndarray) -> str:
+        return "np.array(" + repr(np.asarray(a).tolist()) + ")"
+
+    return "\n".join(
+        [
+            "import numpy as np",
+            "from milp_uav.problems.routing import RoutingInstance",
+            "instance = RoutingInstance(",
+            f"    name={instance.name!r},",
+            f"    travel_time={arr(instance.travel_time)},",
+            f"    cost={arr(instance.cost)},",
+            f"    resource={arr(instance.resource)},",
+            f"    capacity={instance.capacity!r},",
+            f"    ready={arr(instance.ready)},",
+            f"    due={arr(instance.due)},",
+            f"    service={arr(instance.service)},",
+            f"    horizon={instance.horizon!r},",
+            f"    objective={instance.objective!r},",
+            f"    max_vehicles={instance.max_vehicles!r},",
+            f"    fixed_vehicle_cost={instance.fixed_vehicle_cost!r},",
+            ")",
+        ]
+    )
