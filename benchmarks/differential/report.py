@@ -25,6 +25,7 @@ TALLY_COLUMNS = [
     "crashes",
     "invalid",
     "disagreements",
+    "overtime",
     "seconds",
     "slowest_run_s",
 ]
@@ -57,7 +58,9 @@ assignment), `disagreement` (an "optimal" claim that is not the oracle's optimum
 vehicles and cost within 1e-6, an "infeasible" claim on a feasible instance, termination
 and status that contradict each other, a bound on the wrong side of the optimum, any result
 better than the optimum or than another method's proven optimum, proven optima that
-differ, fewer CHs than possible). Every failure is listed in `failures.json` with its
+differ, fewer CHs than possible). Not a wrong answer, but listed: `overtime`, a run (the
+routing stage of a pipeline, a P2 MILP) that took more than twice its time limit plus 5 s.
+Every failure is listed in `failures.json` with its
 reproducer, `python -m milp_uav.testing --kind K --seed S --method M`, which reruns that
 case and prints the runs and the verdict.
 

@@ -58,6 +58,7 @@ TALLY_FIELDS = [
     "crashes",
     "invalid",
     "disagreements",
+    "overtime",
     "seconds",
     "slowest_run_s",
 ]

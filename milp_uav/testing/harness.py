@@ -16,7 +16,9 @@ judges each result against the oracles of :mod:`milp_uav.testing.oracle`:
   vehicles, cost within a relative 1e-6), an "infeasible" claim on a feasible instance,
   termination and status that contradict each other, a bound on the wrong side of the
   optimum, any result better than the optimum (or than another method's proven one),
-  two proven optima that differ, a clustering with fewer CHs than the fewest possible.
+  two proven optima that differ, a clustering with fewer CHs than the fewest possible;
+- ``overtime`` (not a wrong answer, but recorded): a run that took more than twice its
+  time limit plus 5 s.
 
 Every failure carries a reproducer: ``python -m milp_uav.testing --kind K --seed S
 --method M`` reruns that case and method and prints the verdict.
@@ -42,6 +44,8 @@ from milp_uav.testing.oracle import (
 )
 
 CATEGORIES = ("crash", "invalid", "disagreement")
+# Not a wrong answer, but a broken promise: a run much longer than its time limit.
+OVERTIME = "overtime"
 # Relative tolerance on the cost level when comparing two values (the MILPs' gap is 1e-6).
 COST_REL_TOL = 1e-6
 # The largest gap an "optimal" claim may carry (HiGHS' relative gap tolerance is 1e-6).
@@ -165,8 +169,14 @@ class Judge:
         self.case = case
         self.failures: list[Failure] = []
 
+    def timed(self, method: str, seconds: float, limit_s: float) -> None:
+        """An overtime record when a run took more than twice its time limit plus 5 s."""
+        if seconds > 2 * limit_s + 5.0:
+            message = f"{seconds:.1f} s with a time limit of {limit_s:g} s"
+            self.fail(method, OVERTIME, "time limit", message)
+
     def fail(self, method: str, category: str, check: str, message: str) -> None:
-        assert category in CATEGORIES
+        assert category in (*CATEGORIES, OVERTIME)
         self.failures.append(
             Failure(self.case.kind, self.case.seed, method, category, check, message[:600])
         )
@@ -522,6 +532,7 @@ def run_routing_case(
             )
             continue
         seconds = time.perf_counter() - start
+        judge.timed(router, seconds, router_time_limit(router, limits))
         reported = (solution.value.served, solution.value.vehicles, solution.value.cost)
         value = judge_routing_run(
             judge, instance, router, solution.routes, reported, solution.info, oracle
@@ -566,7 +577,7 @@ def tally(reports: list[CaseReport]) -> list[dict[str, Any]]:
     """Per kind and in all: instances, skipped, runs, declined, crashes, invalid, disagreements.
 
     Each failure counts once (a run may have several); ``declined`` counts documented
-    refusals, which are not failures.
+    refusals and ``overtime`` runs far beyond their time limit, neither a wrong answer.
     """
     kinds = sorted({r.kind for r in reports})
     rows = []
@@ -583,6 +594,7 @@ def tally(reports: list[CaseReport]) -> list[dict[str, Any]]:
                 "crashes": sum(1 for f in failures if f.category == "crash"),
                 "invalid": sum(1 for f in failures if f.category == "invalid"),
                 "disagreements": sum(1 for f in failures if f.category == "disagreement"),
+                "overtime": sum(1 for f in failures if f.category == OVERTIME),
                 "seconds": round(sum(r.seconds for r in chosen), 1),
                 "slowest_run_s": max((run.seconds for r in chosen for run in r.runs), default=0.0),
             }

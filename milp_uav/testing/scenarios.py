@@ -196,6 +196,9 @@ def run_uav_case(case: Case, limits: Limits, methods: tuple[str, ...] | None = N
             state.first(result.instance)
         if wanted:
             state.judge_run(method, clustering == main, result, seconds)
+            # the routing stage, all its rounds with hover radii: the user gave one limit
+            routing_s = float(getattr(result, "timings_s", {}).get("routing", 0.0))
+            state.judge.timed(method, routing_s, router_time_limit(router, limits))
     if state.oracle is None and state.reference is not None and not state.range_mode:
         judge_against_each_other(state.judge, state.reference, state.results)
     state.report.failures = state.judge.failures
@@ -222,6 +225,8 @@ def _cluster_once(
         judge.fail(method, "crash", "exception", error_line(err))
         return None, RunRecord(method, round(time.perf_counter() - start, 3), error=error_line(err))
     seconds = time.perf_counter() - start
+    if method == "milp":
+        judge.timed(method, seconds, limits.clustering_time_limit_s)
     sensors = np.asarray(field.sensors, dtype=float)
     r, f = sc.cluster.range_m, sc.cluster.capacity
     area = (field.width_m, field.height_m)
