@@ -30,6 +30,7 @@ import math
 import time
 import traceback
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 from milp_uav.problems.routing import RoutingInstance
@@ -183,8 +184,9 @@ class Judge:
 
 
 def error_line(err: BaseException) -> str:
+    """The exception in one line: type, message, and the file and line that raised it."""
     where = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
-    at = f" at {where.filename.rsplit('/', 2)[-2:]}:{where.lineno}" if where else ""
+    at = f" at {'/'.join(Path(where.filename).parts[-2:])}:{where.lineno}" if where else ""
     return f"{type(err).__name__}: {err}{at}"[:600]
 
 
