@@ -49,8 +49,8 @@ suite (`tests/test_differential.py`).
 | `uav` | 2-29 sensors on a 200-2500 m area; dock at the centre, at random or in a corner; deadline 20-200 s, mission time 40-320 s, battery 150-3500 mAh, reserve S_min up to 60 %, speed 8-30 m/s, altitude 40-200 m, data 5,000-120,000 packets, hover radius 0 or 1-80 m, d_safe 0 or 1-300 m, a fleet limit or none | the whole pipeline with each of the 10 routers (one of algo1, algo1-short, kmeans, hca by seed), and with each other clustering method and GLS; every document through the checker after a JSON round trip |
 | `clustering` | 2-9 sensors, range 8-80 % of the side, capacity 1-6 | the 5 clustering methods |
 
-Judged per result: `crash` (an exception; a refusal the method documents, column
-generation with a fleet limit or PyVRP on a matrix it cannot express, is counted as
+Judged per result: `crash` (an exception; a refusal the method documents, PyVRP on an
+instance whose cost is not its resource, which it cannot express, is counted as
 `declined`), `invalid` (a claimed solution that breaks the instance by the oracle's
 evaluation, a reported value that differs from the recomputed one, checker violations, a
 document that does not read back as written, a clustering that breaks range, capacity or

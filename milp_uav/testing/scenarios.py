@@ -22,7 +22,8 @@ import numpy as np
 
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import Termination
-from milp_uav.testing.harness import (
+from milp_uav.testing.instances import Case
+from milp_uav.testing.judging import (
     CaseReport,
     Judge,
     Limits,
@@ -38,7 +39,6 @@ from milp_uav.testing.harness import (
     router_time_limit,
     run_record,
 )
-from milp_uav.testing.instances import Case
 from milp_uav.testing.oracle import (
     RouteSetCheck,
     RoutingOptimum,
