@@ -118,7 +118,7 @@ def route_timing(
     fly_w = phys.propulsion_power_w(speed, sc.rotor)
     hover_w = phys.hover_power_w(sc.rotor)
     here = doc.dock
-    t = 0.0
+    t = route.departure_s  # waiting on the ground before take-off uses no energy
     energy = 0.0
     stops = []
     for ch_id, hover in zip(route.chs, route.hover_points, strict=True):
@@ -651,8 +651,8 @@ def slot_positions(
     at the dock before take-off and after landing."""
     timing = route_timing(doc, route_index) if timing is None else timing
     route = doc.routes[route_index]
-    knots_t = [0.0]
-    knots_p = [doc.dock]
+    knots_t = [0.0, route.departure_s]
+    knots_p = [doc.dock, doc.dock]
     for stop, point in zip(timing.stops, route.hover_points, strict=True):
         knots_t += [stop.arrival_s, stop.completion_s]
         knots_p += [point, point]

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from milp_uav.clustering import cluster
+from milp_uav.departures import Departures, stagger_departures
 from milp_uav.field import SensorField, generate_field
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import RoutingInstance, unreachable_customers
@@ -124,6 +125,11 @@ def run_pipeline(
                 instance, router, time_limit_s=routing_time_limit_s, **(routing_options or {})
             )
             records = route_records(instance, solution.routes)
+    departures = stagger_departures(scenario, clustering.ch_positions, records)
+    records = [r for r in departures.routes if r.chs]
+    routing_info = _with_departures(solution.info, departures, records)
+    if departures.message:
+        notes.append(departures.message)
     timings["routing"] = time.perf_counter() - start
     solver = {
         "field": SolveInfo(
@@ -134,7 +140,7 @@ def run_pipeline(
             message=f"{sensor_field.n_sensors} sensors, seed {scenario.seed}",
         ),
         "clustering": clustering.info,
-        "routing": solution.info,
+        "routing": routing_info,
     }
     if not solution.value.feasible:
         notes.append(
@@ -146,12 +152,33 @@ def run_pipeline(
         sensor_field.sensors,
         cluster_heads=cluster_heads_of(clustering),
         routes=records,
-        unvisited=unvisited_records(instance, solution, router),
+        unvisited=unvisited_records(instance, solution, router)
+        + [Unvisited(ch, departures.reason) for ch in departures.dropped],
         solver=solver,
         notes=notes,
         field_source="generated",
     )
     return PipelineResult(scenario, sensor_field, clustering, doc, timings, instance, solution)
+
+
+def _with_departures(
+    info: SolveInfo, departures: Departures, records: list[RouteRecord]
+) -> SolveInfo:
+    """The routing record after staggering: unchanged when only departures moved (waiting
+    costs nothing, so the router's optimum of P4 without P1.d is one with it); when routes
+    lost CHs, a feasible plan whose objective is its energy and whose bound is unknown (the
+    router's bound was for its own routes' number of CHs and UAVs)."""
+    if not departures.reshaped:
+        return info
+    return dataclasses.replace(
+        info,
+        status=SolutionStatus.FEASIBLE,
+        objective=float(sum(r.energy_j for r in records)),
+        best_bound=None,
+        gap=None,
+        message=(info.message + "; " if info.message else "") + departures.message,
+        details={**info.details, "router_objective": info.objective},
+    )
 
 
 def clustering_document(

@@ -81,8 +81,9 @@ def print_run_summary(result: PipelineResult) -> None:
     )
     for r in doc.routes:
         chs = " ".join(str(c) for c in r.chs)
+        leaves = f"leaves at {r.departure_s:.1f} s, " if r.departure_s > 0 else ""
         print(
-            f"  UAV {r.uav}: CHs {chs}; {r.energy_j / 1e3:.2f} kJ, back at "
+            f"  UAV {r.uav}: CHs {chs}; {r.energy_j / 1e3:.2f} kJ, {leaves}back at "
             f"{r.return_time_s:.1f} s, last collection ends {max(r.completion_times_s):.1f} s"
         )
     for u in doc.unvisited:

@@ -29,10 +29,11 @@ from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
 FORMAT_NAME = "milp-uav-solution"
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 # Version 1 had no "field" record; every version-1 document's field was generated from
 # the scenario's seed, so it is read as such (and checked against the regeneration).
-SUPPORTED_VERSIONS = (1, 2)
+# Version 3 added a route's "departure_s"; older documents' UAVs all leave at time 0.
+SUPPORTED_VERSIONS = (1, 2, 3)
 FIELD_SOURCES = ("generated", "given")
 STAGES = ("field", "clustering", "routing")
 
@@ -74,7 +75,8 @@ class RouteRecord:
     ``hover_points[i]`` is where the UAV hovers (at altitude H) to collect ``chs[i]``;
     ``completion_times_s[i]`` is when that collection ends, counted from the mission
     start; ``return_time_s`` is the landing time at the dock; ``energy_j`` the energy
-    of the whole mission (eq. 17).
+    of the whole mission (eq. 17). ``departure_s`` is the take-off time: a UAV may wait on
+    the ground (no energy) to keep d_safe from the others (P1.d).
     """
 
     uav: int
@@ -83,6 +85,7 @@ class RouteRecord:
     completion_times_s: tuple[float, ...]
     return_time_s: float
     energy_j: float
+    departure_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -196,6 +199,7 @@ class SolutionDocument:
             "routes": [
                 {
                     "uav": r.uav,
+                    "departure_s": r.departure_s,
                     "chs": list(r.chs),
                     "hover_points": [list(p) for p in r.hover_points],
                     "completion_times_s": list(r.completion_times_s),
@@ -349,7 +353,10 @@ def _read_field_origin(raw: Any) -> FieldOrigin:
 
 def _read_route(raw: Any, where: str) -> RouteRecord:
     r = _Reader(raw, where)
-    r.only("uav", "chs", "hover_points", "completion_times_s", "return_time_s", "energy_j")
+    r.only(
+        "uav", "departure_s", "chs", "hover_points", "completion_times_s", "return_time_s",
+        "energy_j",
+    )  # fmt: skip
     chs = tuple(r.int_list("chs"))
     points = tuple(
         r.point(p, f"{where}.hover_points[{k}]") for k, p in enumerate(r.get("hover_points", list))
@@ -360,8 +367,17 @@ def _read_route(raw: Any, where: str) -> RouteRecord:
             f"{where}: chs, hover_points and completion_times_s must have one "
             f"entry per stop (got {len(chs)}, {len(points)}, {len(times)})"
         )
+    departure = r.number("departure_s") if "departure_s" in r.data else 0.0
+    if not departure >= 0:
+        raise DocumentError(f"{where}.departure_s: must be at least 0, got {departure!r}")
     return RouteRecord(
-        r.get("uav", int), chs, points, times, r.number("return_time_s"), r.number("energy_j")
+        r.get("uav", int),
+        chs,
+        points,
+        times,
+        r.number("return_time_s"),
+        r.number("energy_j"),
+        departure,
     )
 
 

@@ -279,17 +279,30 @@ def test_an_endless_mission_is_refused_not_sampled(tiny_document: SolutionDocume
     assert "trajectory" in kinds(doc)
 
 
-def test_run_exits_1_on_a_separation_violation(
+def test_run_keeps_d_safe_and_check_exits_1_without_the_departures(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """`run` and `check` exit 1 when UAVs come closer than d_safe (issue 13's reproducer)."""
-    from milp_uav.cli import EXIT_VIOLATIONS, main
+    """Issue 13's reproducer (d_safe = 1000 m): `run` staggers the departures (and gives up
+    the CHs no departure separates) and exits 0; the same routes all leaving at 0 make
+    `check` exit 1 on P1.d."""
+    import json
+
+    from milp_uav.cli import EXIT_OK, EXIT_VIOLATIONS, main
 
     out = tmp_path / "out.json"
     sets = ["--set", "uav.safety_distance_m=1000", "--set", "field.n_sensors=300"]
-    assert main(["run", *sets, "--json", str(out)]) == EXIT_VIOLATIONS
-    assert "[separation]" in capsys.readouterr().out
-    assert main(["check", str(out)]) == EXIT_VIOLATIONS
+    assert main(["run", *sets, "--json", str(out)]) == EXIT_OK
+    assert "independent check: valid" in capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert any(r["departure_s"] > 0 for r in data["routes"])
+    for r in data["routes"]:
+        wait = r["departure_s"]
+        r["departure_s"] = 0.0
+        r["completion_times_s"] = [t - wait for t in r["completion_times_s"]]
+        r["return_time_s"] -= wait
+    together = tmp_path / "together.json"
+    together.write_text(json.dumps(data))
+    assert main(["check", str(together)]) == EXIT_VIOLATIONS
     assert "(P1.d)" in capsys.readouterr().out
 
 

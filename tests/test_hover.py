@@ -86,3 +86,21 @@ def test_the_time_limit_bounds_every_round_together() -> None:
     result = run_pipeline(scenario, "hca", "sp", routing_time_limit_s=4.0)
     assert time.perf_counter() - began - result.timings_s["clustering"] < 4.0 + 3.0
     assert check_solution(result.document) == []
+
+
+@pytest.mark.solver
+def test_a_route_found_through_offset_points_keeps_a_feasible_plan_when_time_runs_out() -> None:
+    """A re-routing round routes through the previous round's hover points; when no time is
+    left to optimise, the plan must be the route's own (feasible), not the points above the
+    CHs, which here miss the mission time (a far CH, 100 m nearer the dock saves 6 s)."""
+    import time
+
+    chs = np.array([[4000.0, 2500.0]])
+    offset = chs - np.array([[100.0, 0.0]])
+    sc = RANGE.replace(mission_time_s=100.0)
+    assert not evaluate_hover(sc, chs, chs.copy()).feasible
+    assert evaluate_hover(sc, chs, offset).feasible
+    plan = optimise_route_hover(sc, chs, start=offset, deadline=time.perf_counter() - 1.0)
+    assert plan.feasible and np.array_equal(plan.points, offset)
+    searched = optimise_route_hover(sc, chs, start=offset)
+    assert searched.feasible and searched.energy_j <= plan.energy_j

@@ -159,20 +159,29 @@ def optimise_route_hover(
     chs: NDArray[np.float64],
     max_passes: int = 3,
     *,
+    start: NDArray[np.float64] | None = None,
     deadline: float | None = None,
 ) -> HoverPlan:
     """Hover points for one route (CHs in visiting order) within the scenario's radius.
 
-    ``deadline`` (a ``time.perf_counter()`` instant) stops the search with the best plan so
-    far; each cone program is limited to the time left.
+    ``start`` holds the hover points the route was found with (default: above the CHs);
+    the result is the best feasible plan among them, the points above the CHs and the
+    search's, so a route that was feasible through ``start`` stays feasible. ``deadline``
+    (a ``time.perf_counter()`` instant) stops the search with the best plan so far; each
+    cone program is limited to the time left.
     """
     chs = np.asarray(chs, dtype=float).reshape(-1, 2)
     above = evaluate_hover(scenario, chs, chs.copy())
+    given = above if start is None else evaluate_hover(scenario, chs, np.asarray(start, float))
+    # the plan to fall back on: the route's own, unless it is infeasible and above is not
+    fallback = given if given.feasible or not above.feasible else above
+    if above.feasible and given.feasible and above.energy_j < given.energy_j:
+        fallback = above
     if scenario.uav.hover_radius_m <= 0 or len(chs) == 0:
-        return above
+        return fallback
     levels = slot_radii(scenario)
     delta = scenario.data.slot_s
-    best = above
+    best = fallback
     program = _RouteSocp(scenario, chs)
     # start from the largest radius (fewest flight metres) and walk the levels down
     choice = [len(levels) - 1] * len(chs)
@@ -192,18 +201,18 @@ def optimise_route_hover(
                 trial[k] = candidate
                 left = math.inf if deadline is None else deadline - time.perf_counter()
                 if left <= 0:
-                    return best if best.feasible else above
+                    return best
                 radii = np.array([levels[c][1] for c in trial])
                 collect = np.array([levels[c][0] * delta for c in trial])
                 points = program.solve(radii, collect, time_limit_s=min(CONE_TIME_LIMIT_S, left))
                 if points is None:
                     continue
                 plan = evaluate_hover(scenario, chs, points)
-                if plan.feasible and plan.energy_j < best.energy_j - 1e-6:
+                if plan.feasible and (not best.feasible or plan.energy_j < best.energy_j - 1e-6):
                     best, choice, improved = plan, trial, True
         if not improved:
             break
-    return best if best.feasible else above
+    return best
 
 
 __all__ = ["HoverPlan", "evaluate_hover", "optimise_route_hover", "slot_radii"]
@@ -261,11 +270,14 @@ def route_with_hover_range(
         instance = uav_routing_instance(scenario, chs, hover_points=hover, name=scenario.name)
         solution = route(instance, router, time_limit_s=share, **route_options)
         plans = tuple(
-            optimise_route_hover(scenario, chs[np.array(r) - 1], deadline=deadline)
+            optimise_route_hover(
+                scenario, chs[np.array(r) - 1], start=hover[np.array(r) - 1], deadline=deadline
+            )
             for r in solution.routes
         )
         candidate = RangeResult(solution.routes, plans, solution, round_no)
-        if best is not None and not candidate.lex.better_than(best.lex):
+        feasible = all(p.feasible for p in plans)
+        if best is not None and not (feasible and candidate.lex.better_than(best.lex)):
             break
         best = candidate
         hover = chs.copy()
