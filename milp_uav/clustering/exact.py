@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
-from milp_uav.models.p2_assignment import LINKING_VARIANTS, build_p2_model
+from milp_uav.models import LINKING_VARIANTS
 from milp_uav.objective import relative_gap
 from milp_uav.problems.clustering import UNASSIGNED, Clustering, ClusteringInstance
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
@@ -232,6 +232,8 @@ def solve_assignment(
         )
 
     def build(objective: str, max_sites: int | None = None) -> Any:
+        from milp_uav.models.p2_assignment import build_p2_model
+
         return build_p2_model(
             instance,
             linking=options.linking,

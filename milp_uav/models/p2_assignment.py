@@ -32,9 +32,8 @@ from typing import Any
 import numpy as np
 import pyomo.environ as pyo
 
+from milp_uav.models import LINKING_VARIANTS
 from milp_uav.problems.clustering import ClusteringInstance
-
-LINKING_VARIANTS = ("strong", "aggregated")
 
 
 def build_p2_model(
