@@ -23,6 +23,7 @@ def formulations_dir() -> Path:
 
 
 TAG = re.compile(r"^P\d[\w.]*$")
+DEFAULT_TIME_LIMIT_S = 60.0  # of the LP and of the MILP
 
 
 @dataclass(frozen=True)
@@ -81,7 +82,7 @@ def explain_model(
     *,
     title: str,
     lp_and_mip: bool = True,
-    time_limit_s: float = 60.0,
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S,
     log: bool = False,
 ) -> str:
     """A plain-text description of the model (see the module docstring); ``log``: HiGHS's."""

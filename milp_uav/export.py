@@ -12,6 +12,7 @@ from milp_uav.problems.clustering import ClusteringInstance
 from milp_uav.scenario import Scenario
 
 PROBLEMS = ("p2", "p4")
+EXPORT_FORMATS = ("lp", "mps")
 P2_EXPORT_OBJECTIVES = ("count", "cost", "weighted")
 P4_EXPORT_OBJECTIVES = {
     "served": "served",
@@ -38,14 +39,14 @@ def export_path(out: str | Path, fmt: str | None) -> tuple[Path, str]:
     out = Path(out)
     suffix = out.suffix.lower().lstrip(".")
     if fmt is None:
-        if suffix not in ("lp", "mps"):
+        if suffix not in EXPORT_FORMATS:
             raise InputError(f"--out {out}: give --format lp|mps or a file ending in .lp or .mps")
         return out, suffix
-    if fmt not in ("lp", "mps"):
+    if fmt not in EXPORT_FORMATS:
         raise InputError(f"--format {fmt!r}: use lp or mps")
     if suffix == fmt:
         return out, fmt
-    if suffix in ("lp", "mps"):
+    if suffix in EXPORT_FORMATS:
         return out.with_suffix(f".{fmt}"), fmt
     return out.with_name(out.name + f".{fmt}"), fmt
 

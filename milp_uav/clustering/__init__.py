@@ -30,6 +30,7 @@ from milp_uav.problems.clustering import Clustering
 from milp_uav.scenario import Scenario
 
 CLUSTERING_METHODS = ("algo1", "algo1-short", "kmeans", "hca", "milp")
+DEFAULT_CLUSTERING = "algo1"  # the paper's
 # Largest side of the area, in metres: squared distances of larger ones overflow a double.
 MAX_EXTENT_M = 1e100
 # Share of the exact method's time limit its warm start (Algorithm 1) may use.
@@ -39,7 +40,7 @@ CONE_IMPORT_S = 2.0
 
 
 def cluster(
-    scenario: Scenario, field: SensorField, method: str = "algo1", **options: Any
+    scenario: Scenario, field: SensorField, method: str = DEFAULT_CLUSTERING, **options: Any
 ) -> Clustering:
     """Cluster the field with the named method (see ``CLUSTERING_METHODS``).
 
@@ -51,7 +52,7 @@ def cluster(
     from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
     from milp_uav.clustering.baselines import hca, kmeans_alfattani
     from milp_uav.clustering.exact import ExactClusteringOptions, exact_clustering
-    from milp_uav.clustering.relocation import move_towards_dock
+    from milp_uav.clustering.relocation import DEFAULT_RELOCATION, move_towards_dock
 
     began = time.perf_counter()
     if method not in CLUSTERING_METHODS:
@@ -70,7 +71,7 @@ def cluster(
         # nothing; beyond it, the MILP would have no time.
         start = _warm_start(scenario, field, WARM_START_SHARE * exact.time_limit_s)
         return exact_clustering(scenario, field, exact, start, started=began)
-    relocation = options.pop("relocation", "socp")
+    relocation = options.pop("relocation", DEFAULT_RELOCATION)
     step_m = options.pop("step_m", 1.0)
     short = algorithm1_short(scenario, field, Algorithm1Options(**options))
     if method == "algo1-short":

@@ -41,6 +41,7 @@ from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 
 HCA_LINKAGES = ("ward", "complete", "average", "single", "centroid")
+DEFAULT_LINKAGE = "complete"
 
 
 def lloyd_kmeans(
@@ -99,7 +100,7 @@ def kmeans_alfattani(
     )
 
 
-def hca(scenario: Scenario, field: SensorField, linkage: str = "complete") -> Clustering:
+def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) -> Clustering:
     """Hierarchical clustering cut at the fewest clusters that meet range and capacity."""
     from scipy.cluster.hierarchy import fcluster
     from scipy.cluster.hierarchy import linkage as build_linkage

@@ -30,6 +30,7 @@ from milp_uav.scenario import Scenario
 CONE_TIME_LIMIT_S = 30.0
 
 RELOCATION_METHODS = ("socp", "stepwise")
+DEFAULT_RELOCATION = "socp"
 
 
 def relocate_socp(
@@ -185,7 +186,7 @@ def move_towards_dock(
     scenario: Scenario,
     field: SensorField,
     clustering: Clustering,
-    method: str = "socp",
+    method: str = DEFAULT_RELOCATION,
     step_m: float = 1.0,
 ) -> Clustering:
     """Algorithm 1's last step applied to a clustering; members do not change."""
