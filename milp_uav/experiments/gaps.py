@@ -148,20 +148,14 @@ def build_instance(payload: dict[str, Any]) -> RoutingInstance:
 
         return read_routing_instance(payload["path"], payload.get("customers"))
     from milp_uav.experiments.fields import clustered_field
-    from milp_uav.problems.uav import uav_routing_instance
+    from milp_uav.problems.uav import ch_subset, subset_routing_instance
 
     base = Scenario.from_dict(payload["scenario"]).replace(seed=payload["seed"])
     _, clustering = clustered_field(base, payload["clustering"])
     scenario = base.replace(**payload["params"]) if payload["params"] else base
     k = min(int(payload["chs"]), clustering.n_chs)
-    rng = np.random.default_rng(20_000 + 97 * payload["seed"] + k)
-    chs = np.sort(rng.choice(clustering.n_chs, k, replace=False))
-    return uav_routing_instance(
-        scenario,
-        clustering.ch_positions[chs],
-        ch_ids=tuple(int(c) for c in chs),
-        name=payload["name"],
-    )
+    chs = ch_subset(clustering.n_chs, k, payload["seed"])
+    return subset_routing_instance(scenario, clustering, chs, payload["name"])
 
 
 def reference_solution(

@@ -7,6 +7,11 @@ A routing instance file holds exactly the fields of
 ([x, y] per node or null), per node ``ready``, ``due``, ``service``, and the matrices
 ``travel_time``, ``cost``, ``resource`` (node 0 is the depot). A Solomon file
 (``.txt``) is read with :func:`~milp_uav.problems.solomon.read_solomon`.
+
+A routing solution file (``format`` = "milp-uav-routing-solution", written by
+``milp-uav route --json``) holds the instance's name, the routes as lists of customer
+nodes, their evaluation (``served``, ``vehicles``, ``cost``, ``feasible``,
+``violations``) and the solver's record.
 """
 
 from __future__ import annotations
@@ -14,14 +19,28 @@ from __future__ import annotations
 import difflib
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from milp_uav.errors import InstanceError
 from milp_uav.io import parse_json, read_text_file, write_text_atomic
-from milp_uav.problems.routing import OBJECTIVES, RoutingInstance
+from milp_uav.problems.routing import OBJECTIVES, RouteSetValue, RoutingInstance
+from milp_uav.result import SolveInfo
 
 FORMAT_NAME = "milp-uav-routing-instance"
 FORMAT_VERSION = 1
+SOLUTION_FORMAT_NAME = "milp-uav-routing-solution"
+SOLUTION_FORMAT_VERSION = 1
+
+
+class SolvedRoutes(Protocol):
+    """What a router returns (:class:`~milp_uav.routing.base.RoutingSolution`)."""
+
+    @property
+    def routes(self) -> tuple[tuple[int, ...], ...]: ...
+    @property
+    def value(self) -> RouteSetValue: ...
+    @property
+    def info(self) -> SolveInfo: ...
 
 
 def instance_to_dict(inst: RoutingInstance) -> dict[str, Any]:
@@ -48,6 +67,30 @@ def instance_to_dict(inst: RoutingInstance) -> dict[str, Any]:
 def write_routing_instance(inst: RoutingInstance, path: str | Path) -> Path:
     """Write an instance as JSON, atomically."""
     return write_text_atomic(path, json.dumps(instance_to_dict(inst), allow_nan=False) + "\n")
+
+
+def routing_solution_to_dict(inst: RoutingInstance, solution: SolvedRoutes) -> dict[str, Any]:
+    """A routing solution file: the routes (customer nodes), their evaluation, the record."""
+    value = solution.value
+    return {
+        "format": SOLUTION_FORMAT_NAME,
+        "version": SOLUTION_FORMAT_VERSION,
+        "instance": inst.name,
+        "routes": [list(r) for r in solution.routes],
+        "served": value.served,
+        "vehicles": value.vehicles,
+        "cost": float(value.cost),
+        "feasible": value.feasible,
+        "violations": list(value.violations),
+        "solver": solution.info.to_dict(),
+    }
+
+
+def write_routing_solution(inst: RoutingInstance, solution: SolvedRoutes, path: str | Path) -> Path:
+    """Write a routing solution as JSON, atomically."""
+    return write_text_atomic(
+        path, json.dumps(routing_solution_to_dict(inst, solution), indent=1) + "\n"
+    )
 
 
 KEYS = (

@@ -86,6 +86,31 @@ def instance_from_clustering(scenario: Scenario, clustering: Clustering) -> Rout
     return uav_routing_instance(scenario, clustering.ch_positions, name=scenario.name)
 
 
+def ch_subset(n_chs: int, k: int, seed: int) -> NDArray[np.intp]:
+    """``k`` of the CH indices 0..n_chs-1 drawn at random, sorted.
+
+    The one seed rule of every random CH subset (``milp-uav instance --chs``, the gap
+    study's instances): the same seed and size always draw the same CHs, and different
+    sizes draw independently.
+    """
+    if not 0 <= k <= n_chs:
+        raise ValueError(f"cannot draw {k} of {n_chs} CHs")
+    rng = np.random.default_rng(20_000 + 97 * seed + k)
+    return np.sort(rng.choice(n_chs, k, replace=False))
+
+
+def subset_routing_instance(
+    scenario: Scenario, clustering: Clustering, chs: NDArray[np.intp], name: str
+) -> RoutingInstance:
+    """The routing instance over the clustering's CHs ``chs``, labelled with their CH ids."""
+    return uav_routing_instance(
+        scenario,
+        clustering.ch_positions[chs],
+        ch_ids=tuple(int(c) for c in chs),
+        name=name,
+    )
+
+
 def route_records(
     instance: RoutingInstance, routes: list[tuple[int, ...]] | tuple[tuple[int, ...], ...]
 ) -> list[RouteRecord]:
