@@ -1,0 +1,128 @@
+"""``milp-uav cluster``: solve P2 with one method and print what it found."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from milp_uav.cli import options as opt
+from milp_uav.cli.exits import EXIT_OK
+from milp_uav.cli.outputs import file_outputs
+
+
+def add_parser(sub: Any) -> None:
+    from milp_uav.clustering.baselines import DEFAULT_LINKAGE, HCA_LINKAGES
+    from milp_uav.clustering.exact import ExactClusteringOptions
+    from milp_uav.clustering.relocation import DEFAULT_RELOCATION, RELOCATION_METHODS
+
+    p = sub.add_parser(
+        "cluster",
+        help="solve P2: place cluster heads, assign sensors",
+        description="Cluster the scenario's sensor field with one method and print the "
+        "number of CHs, the largest cluster, the largest sensor-CH distance and, for the "
+        "MILP, its bound and gap.",
+    )
+    opt.add_scenario_options(p)
+    opt.add_clustering_option(
+        p, "clustering method (default: {default}, the paper's Algorithm 1)", flag="--method"
+    )
+    opt.add_p2_model_options(p)
+    opt.add_solver_options(
+        p,
+        time_limit_default=ExactClusteringOptions.time_limit_s,
+        time_limit_help="time limit of the MILP in seconds, both levels together "
+        f"(default {ExactClusteringOptions.time_limit_s:g})",
+        with_threads=True,
+    )
+    p.add_argument(
+        "--linkage",
+        choices=HCA_LINKAGES,
+        default=DEFAULT_LINKAGE,
+        help=f"HCA linkage (default {DEFAULT_LINKAGE})",
+    )
+    p.add_argument(
+        "--relocation",
+        choices=RELOCATION_METHODS,
+        default=DEFAULT_RELOCATION,
+        help="algo1's move towards the dock: exact SOCP (socp) or the paper's stepwise loop "
+        f"(stepwise); default {DEFAULT_RELOCATION}",
+    )
+    opt.add_output_options(
+        p, "write the solution document (JSON) here", "draw sensors, CHs, range discs and dock"
+    )
+    opt.add_verbose(p, "HiGHS")
+    p.set_defaults(handler=run, outputs=file_outputs("json", "plot"))
+
+
+def method_options(args: argparse.Namespace) -> dict[str, object]:
+    """The options of the chosen method that the command line sets."""
+    if args.method == "milp":
+        opts: dict[str, object] = {
+            "time_limit_s": args.time_limit,
+            "grid_step_m": args.grid_step,
+            "linking": args.linking,
+            "log": args.verbose,
+        }
+        if args.threads is not None:
+            opts["threads"] = args.threads
+        return opts
+    if args.method == "hca":
+        return {"linkage": args.linkage}
+    if args.method == "algo1":
+        return {"relocation": args.relocation}
+    return {}
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from milp_uav.clustering import cluster
+    from milp_uav.export import check_p2_grid
+    from milp_uav.field import generate_field
+    from milp_uav.pipeline import clustering_document
+    from milp_uav.progress import spinner
+
+    scenario = opt.load_scenario(args)
+    if args.method == "milp":
+        check_p2_grid(scenario, args.grid_step)
+    field = generate_field(scenario)
+    with spinner(f"clustering {field.n_sensors} sensors with {args.method}"):
+        clustering = cluster(scenario, field, args.method, **method_options(args))
+    info = clustering.info
+    sizes = clustering.sizes()
+    far = float(np.nanmax(clustering.distances(field.sensors)))
+    print(
+        f"{args.method}: {clustering.n_chs} CHs, largest cluster {int(sizes.max())} sensors "
+        f"(F = {scenario.cluster.capacity}), largest sensor-CH distance {far:.1f} m "
+        f"(d_th = {scenario.cluster.range_m:g} m)"
+    )
+    if info is not None:
+        print(f"  {info.summary()}")
+        if args.method == "milp":
+            print_milp_levels(info)
+    doc = clustering_document(scenario, field, clustering)
+    if args.json:
+        print(f"solution written to {doc.write(args.json)}")
+    if args.plot:
+        from milp_uav.plots import plot_solution
+
+        print(f"plot written to {plot_solution(doc, args.plot)}")
+    return EXIT_OK
+
+
+def print_milp_levels(info: Any) -> None:
+    bound = "none" if info.best_bound is None else f"{info.best_bound:g}"
+    gap = "none" if info.gap is None else f"{100 * info.gap:.2f}%"
+    print(
+        f"  CHs: {info.objective:g}, proven lower bound {bound}, gap {gap}; "
+        f"{info.details.get('candidate_sites')} candidate sites, "
+        f"{info.details.get('pairs')} sensor-site pairs"
+    )
+    for name in ("level1", "level2"):
+        level = info.details.get(name)
+        if isinstance(level, dict):
+            what = "number of CHs" if name == "level1" else "sum of squared distances"
+            print(
+                f"  {name} ({what}): {level.get('termination')}, objective "
+                f"{level.get('objective')}, bound {level.get('best_bound')}"
+            )
