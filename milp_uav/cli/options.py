@@ -1,9 +1,9 @@
 """Option types and the option groups the sub-commands share.
 
 Every default shown or used by a command is read from the library (an options class, or
-the named default of the function the option feeds), so that it has one home; choices
-of methods come from the registries of :mod:`milp_uav.clustering` and
-:mod:`milp_uav.routing`.
+the named default of the function the option feeds), so that it has one home; the one
+exception is the router, whose default :mod:`milp_uav.routing` does not name. Choices of
+methods come from the registries of :mod:`milp_uav.clustering` and :mod:`milp_uav.routing`.
 """
 
 from __future__ import annotations
@@ -157,7 +157,7 @@ def add_solver_options(
     time_limit_default: float | None = None,
     with_threads: bool = False,
 ) -> None:
-    """The limits of a command's solves (and the place of any other solver setting).
+    """The limits of a command's solves; other settings of its solver belong here too.
 
     ``time_limit_default`` None: the option is passed on only when given, so that each
     method's own default applies.
