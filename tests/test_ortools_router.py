@@ -161,6 +161,20 @@ def test_rounding_loss_is_reported() -> None:
     assert _served(sol) == {1, 2}
 
 
+def test_the_one_customer_left_after_rounding_is_the_one_served() -> None:
+    """Customer 1 is lost to rounding (its window is narrower than 1 ms), 2 is the one left."""
+    inst = _toy(
+        1.0,
+        travel_time=np.full((3, 3), 1e-5),
+        ready=np.array([0, 1e-4, 0]),
+        due=np.array([10, 2e-4, 10]),
+    )
+    sol = solve_ortools(inst, "tabu", FAST)
+    assert set(sol.info.details["lost_to_rounding"]) == {1}
+    assert sol.routes == ((2,),)
+    assert sol.value.feasible
+
+
 def test_no_solution_is_reported_not_raised() -> None:
     # One vehicle, two mandatory customers that each fit alone but not together.
     inst = _toy(

@@ -499,7 +499,7 @@ def solve_ortools(
         # One customer, feasible alone: the answer. (A local search would find no move
         # and run to its time limit.)
         return finish(
-            [(data.nodes[1],)], Termination.COMPLETED, message="one customer, served alone"
+            [(data.nodes[keep[1]],)], Termination.COMPLETED, message="one customer, served alone"
         )
     return _search(
         data.restricted(keep), n_vehicles, metaheuristic, opts, instance, details, finish
