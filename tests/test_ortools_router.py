@@ -24,12 +24,8 @@ from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon
 from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.result import SolutionStatus, Termination
-from milp_uav.routing.ortools_router import (
-    METAHEURISTICS,
-    OrToolsOptions,
-    auto_resource_scale,
-    solve_ortools,
-)
+from milp_uav.routing.ortools_router import METAHEURISTICS, OrToolsOptions, solve_ortools
+from milp_uav.routing.scaling import auto_resource_scale
 from milp_uav.scenario import Scenario
 
 pytestmark = pytest.mark.solver

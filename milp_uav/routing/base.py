@@ -39,54 +39,6 @@ class RoutingSolution:
         return LexValue.of(self.value.served, self.value.vehicles, self.value.cost)
 
 
-def heuristic_solution(
-    instance: RoutingInstance,
-    routes: list[tuple[int, ...]],
-    *,
-    method: str,
-    solver_name: str,
-    termination: Termination,
-    started: float,
-    time_limit_s: float,
-    details: dict[str, Any],
-    lost_to_rounding: dict[int, str] | list[int],
-    message: str = "",
-    found: bool = True,
-    extra_notes: list[str] | None = None,
-) -> RoutingSolution:
-    """The result of an integer-scaled heuristic, re-checked on the exact (float) instance.
-
-    Routes that break the exact instance are never hidden: the status is NONE and the
-    message lists the violations. Customers that integer rounding alone made unreachable
-    are named with the remedy.
-    """
-    value = evaluate_routes(instance, routes)
-    status = SolutionStatus.FEASIBLE if found and value.feasible else SolutionStatus.NONE
-    notes = [message] if message else []
-    if found and not value.feasible:
-        notes.append(
-            f"{solver_name}'s routes violate the exact instance: " + "; ".join(value.violations[:5])
-        )
-    if lost_to_rounding:
-        notes.append(
-            f"customers {sorted(lost_to_rounding)} lost to integer rounding; "
-            "raise time_scale or resource_scale"
-        )
-    notes += extra_notes or []
-    details.update(served=value.served, vehicles=value.vehicles)
-    info = SolveInfo(
-        method=method,
-        termination=termination,
-        status=status,
-        objective=float(value.cost) if status is SolutionStatus.FEASIBLE else None,
-        runtime_s=time.perf_counter() - started,
-        time_limit_s=time_limit_s,
-        message="; ".join(notes),
-        details=details,
-    )
-    return RoutingSolution.of(instance, routes, info)
-
-
 def nothing_to_route(
     instance: RoutingInstance, method: str, started: float, details: dict[str, Any]
 ) -> RoutingSolution:

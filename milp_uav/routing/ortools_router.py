@@ -5,44 +5,18 @@ OR-Tools (``pywrapcp.RoutingModel``) with one of its local-search metaheuristics
 (:data:`METAHEURISTICS`), then re-evaluates the routes it returns on the exact (float)
 instance with :meth:`RoutingSolution.of`.
 
-Integer scaling and rounding
-----------------------------
-OR-Tools works on 64-bit integers only. Every quantity is multiplied by a scale
-(:class:`OrToolsOptions`: ``time_scale`` units per second, ``resource_scale`` units per
-resource unit, ``cost_scale`` units per cost unit) and rounded *conservatively*, with
-the helpers of :mod:`milp_uav.routing.scaling`:
-
-- what a route consumes is rounded up (``ceil``): arc transit times (service at the
-  tail plus travel), ready times, arc resources, arc costs, the fixed vehicle cost;
-- what a route may spend is rounded down (``floor``): due times, the horizon, the
-  capacity.
-
-So every integer-feasible route is feasible on the float instance: by induction along
-the route the integer service start (divided by the scale) is never earlier than the
-float one, which is the earliest possible, and the integer budgets are never larger
-than the float ones. A value within 1e-6 units of an integer (less at coarse scales)
-is first snapped to it, so that 0.1 * 1000 counts as 100 and not 101; the error this
-admits stays far below the checker's tolerance
-(:data:`~milp_uav.problems.routing.FEASIBILITY_TOL`). The routes are checked on the
-float instance anyway; should they fail there, the result says so (status ``NONE`` and
-the violations in the message), it is never hidden.
-
-Only the depot and the customers that can be served (see below) are scaled. A transit
-time beyond the time budget (the horizon, or the latest any route over these nodes can
-end) counts as one unit more than the budget, an arc resource beyond the capacity as
-one unit more than the capacity: such arcs stay unusable and every integer stays
-small. The cost of an unusable arc is capped at the largest cost of a usable one.
-
-``time_scale`` and ``cost_scale`` default to 1000 units; ``resource_scale`` to the
-largest power of ten that maps the capacity to at most 1e7 units (10 units per J for
-the paper's 1.4e5 J battery, 1e4 units per unit of demand for Solomon's capacity of
-200). Left to their defaults (``None``), the scales are lowered by powers of ten until
-the budgets and the largest possible objective fit (see Objectives), and the message
-says which were lowered; a scale set in the options is kept, and a model that does
-not fit it raises :class:`~milp_uav.errors.InputError` naming it. Rounding loses at
-most one unit per arc. A customer that rounding alone makes unreachable on its own (a
-time window narrower than the time resolution, say) is left out and reported under
-``lost_to_rounding``.
+Integer scaling
+---------------
+OR-Tools works on 64-bit integers only: the instance is scaled and rounded
+conservatively by :mod:`milp_uav.routing.scaling` (``time_scale``, ``resource_scale``,
+``cost_scale`` in :class:`OrToolsOptions`; every integer-feasible route is feasible on
+the float instance, customers lost to rounding are reported under
+``details["lost_to_rounding"]``, the lexicographic objective is one integer objective
+whose weights order the levels). Here a transit (service at the tail plus travel) is
+rounded as one term, so rounding loses at most one time unit per arc; the cost of an
+arc that no route can use is capped at the largest cost of a usable one; the largest
+possible objective stays below 2**62, as OR-Tools adds penalties of its own in guided
+local search.
 
 Dimensions
 ----------
@@ -54,27 +28,11 @@ Dimensions
 
 Objectives
 ----------
-``'cost'`` (Solomon): every customer is mandatory (no disjunction), the fixed cost of
-a vehicle is ``instance.fixed_vehicle_cost``, and OR-Tools minimises the total cost.
-
-``'lexicographic'`` (P4: most customers served, then fewest vehicles, then least cost)
-is one integer objective ``P * unserved + Fv * vehicles + arc cost``. Let ``C`` bound
-any route set's total arc cost: each served customer is the tail of one arc and the
-depot of at most ``V`` arcs (one per vehicle), so ``C = V * max_j c[0, j] +
-sum_i max_j c[i, j]`` over the scaled costs of the modelled nodes. With
-``Fv = C + 1 + f`` (``f`` the scaled ``instance.fixed_vehicle_cost``, the same for
-every vehicle) two route sets that serve as many customers and differ by at least
-one vehicle differ by at least ``Fv`` in the vehicle term, more than any difference
-``C`` in arc cost, so the one with fewer vehicles is cheaper. With
-``P = V * Fv + C + 1`` serving one more customer saves ``P``, more than any change of
-the other two terms together (at most ``V * Fv + C``). So the integer objective orders
-route sets exactly as P4 does, the last level up to the rounding of the costs (at most
-one unit, ``1 / cost_scale``, per arc). ``instance.penalty`` is not used: this order
-fixes the penalty. The largest possible objective must fit in int64 with a margin
-(below 2**62, as OR-Tools adds penalties of its own in guided local search); an
-automatic ``cost_scale`` is lowered until it does.
-Customers that :func:`~milp_uav.problems.routing.unreachable_customers` rules out
-(none can be served, even alone) are left out of the model and reported unserved.
+``'cost'`` (Solomon): every customer is mandatory (no disjunction), each vehicle used
+costs ``instance.fixed_vehicle_cost``, and OR-Tools minimises the total cost.
+``'lexicographic'`` (P4): each customer is a disjunction with the penalty ``P`` of
+:func:`~milp_uav.routing.scaling.objective_weights` and each vehicle used costs
+``Fv``; ``instance.penalty`` is not used.
 
 Termination
 -----------
@@ -112,7 +70,7 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -121,19 +79,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import InputError
-from milp_uav.problems.routing import RoutingInstance, unreachable_customers
+from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import Termination
-from milp_uav.routing.base import RoutingSolution, heuristic_solution
+from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.scaling import (
     MAX_UNITS,
+    HeuristicRun,
     ScaleOverflow,
-    auto_resource_scale,
     budget_units,
-    down,
-    effective_capacity,
-    fit_scales,
+    check_scale_options,
+    modelled_time_span,
+    objective_weights,
+    positive_finite,
     resource_span,
-    time_span,
+    scale_instance,
+    scaled_windows,
+    starting_scales,
     up,
 )
 
@@ -169,15 +130,6 @@ FIRST_SOLUTION_STRATEGIES: dict[str, str] = {
 
 # Bound on the largest possible objective, with room for OR-Tools' own additions.
 MAX_OBJECTIVE = 2**62
-# Default time and cost scales, in units per second and per cost unit.
-DEFAULT_SCALE = 1000.0
-
-
-def _positive_finite(name: str, value: Any) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"OrToolsOptions.{name}: expected a number, got {value!r}")
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"OrToolsOptions.{name}: must be positive and finite, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -201,7 +153,7 @@ class OrToolsOptions:
     log_search: bool = False
 
     def __post_init__(self) -> None:
-        _positive_finite("time_limit_s", self.time_limit_s)
+        positive_finite("OrToolsOptions", "time_limit_s", self.time_limit_s)
         if self.solution_limit is not None and (
             isinstance(self.solution_limit, bool)
             or not isinstance(self.solution_limit, int)
@@ -216,9 +168,7 @@ class OrToolsOptions:
                 f"OrToolsOptions.first_solution: {self.first_solution!r} not understood; use "
                 f"one of {', '.join(FIRST_SOLUTION_STRATEGIES)}"
             )
-        for name in ("time_scale", "resource_scale", "cost_scale"):
-            if getattr(self, name) is not None:
-                _positive_finite(name, getattr(self, name))
+        check_scale_options("OrToolsOptions", self)
         if not isinstance(self.log_search, bool):
             raise InputError(
                 f"OrToolsOptions.log_search: expected true or false, got {self.log_search!r}"
@@ -226,16 +176,7 @@ class OrToolsOptions:
 
     def scales(self, capacity: float) -> tuple[dict[str, float], set[str]]:
         """The starting scales for an instance of this capacity, and those set by the user."""
-        chosen = {
-            name
-            for name in ("time_scale", "resource_scale", "cost_scale")
-            if getattr(self, name) is not None
-        }
-        return {
-            "time_scale": self.time_scale or DEFAULT_SCALE,
-            "resource_scale": self.resource_scale or auto_resource_scale(capacity),
-            "cost_scale": self.cost_scale or DEFAULT_SCALE,
-        }, chosen
+        return starting_scales(self, capacity)
 
 
 @dataclass(frozen=True)
@@ -255,6 +196,10 @@ class IntegerData:
     capacity: int | None
     cost: NDArray[np.int64]
     fixed: int
+
+    @property
+    def arc_costs(self) -> NDArray[np.int64]:
+        return self.cost
 
     def lost_alone(self, k: int) -> bool:
         """Model customer k cannot be served alone in the integer model."""
@@ -281,22 +226,6 @@ class IntegerData:
         )
 
 
-def objective_weights(
-    cost: NDArray[np.int64], n_vehicles: int, fixed: int, lexicographic: bool
-) -> tuple[int, int, int]:
-    """Vehicle cost, penalty and a bound on the objective, as exact (Python) integers."""
-    rows = [int(v) for v in cost.max(axis=1)] if cost.size else [0]
-    arc_bound = n_vehicles * rows[0] + sum(rows[1:])
-    if lexicographic:
-        vehicle_cost = arc_bound + 1 + fixed
-        penalty = n_vehicles * vehicle_cost + arc_bound + 1
-        worst = (len(rows) - 1) * penalty + n_vehicles * vehicle_cost + arc_bound
-    else:
-        vehicle_cost, penalty = fixed, 0
-        worst = n_vehicles * fixed + arc_bound
-    return vehicle_cost, penalty, worst
-
-
 def integer_data(
     instance: RoutingInstance, nodes: list[int], n_vehicles: int, scales: dict[str, float]
 ) -> IntegerData:
@@ -308,15 +237,13 @@ def integer_data(
     limit = min(MAX_UNITS / 2, MAX_OBJECTIVE / (m + 1))
     off = ~np.eye(m, dtype=bool)
 
-    transit_s = instance.service[nodes][:, None] + instance.travel_time[sub]
-    span_s = time_span(instance.ready[nodes], transit_s * off)
+    span_s = modelled_time_span(instance, nodes)
     budget_s = min(instance.horizon, span_s)
     if budget_s * ts > limit:
         raise ScaleOverflow("time_scale", budget_s * ts / limit, "the time budget overflows")
-    horizon = budget_units(instance.horizon, span_s, ts, m)
+    horizon, ready, due = scaled_windows(instance, nodes, span_s, ts, m)
+    transit_s = instance.service[nodes][:, None] + instance.travel_time[sub]
     transit = up(transit_s, ts, cap=horizon + 1)
-    ready = up(instance.ready[nodes], ts, cap=horizon + 1)
-    due = np.array([min(down(float(d), ts), horizon) for d in instance.due[nodes]], np.int64)
     usable = off & (transit <= horizon)
 
     resource = capacity = None
@@ -345,7 +272,7 @@ def integer_data(
     if resource is not None:
         np.fill_diagonal(resource, 0)
     lexicographic = instance.objective == "lexicographic"
-    worst = objective_weights(cost, n_vehicles, fixed, lexicographic)[2]
+    worst = objective_weights(cost, n_vehicles, fixed, lexicographic).worst
     if worst >= MAX_OBJECTIVE:
         raise ScaleOverflow(
             "cost_scale",
@@ -423,104 +350,48 @@ def solve_ortools(
     _require_ortools(metaheuristic)
     opts = options if options is not None else OrToolsOptions()
     began = time.perf_counter()
-    method = f"ortools-{metaheuristic}"
-    lexicographic = instance.objective == "lexicographic"
-    unreachable = unreachable_customers(instance)
-    reachable = [j for j in instance.customers if j not in unreachable]
-    # More vehicles than customers would only be left idle.
-    fleet = instance.n_nodes if instance.max_vehicles is None else instance.max_vehicles
-    modelled = np.ix_([0, *reachable], [0, *reachable])
-    off = ~np.eye(len(reachable) + 1, dtype=bool)
-    start_scales, chosen = opts.scales(
-        effective_capacity(instance.capacity, instance.resource[modelled] * off)
-    )
-    data, scales, scale_notes = fit_scales(
-        lambda s: integer_data(instance, [0, *reachable], min(fleet, len(reachable)), s),
-        start_scales,
-        chosen,
+    scaled = scale_instance(
+        instance,
+        lambda nodes, n_vehicles, scales: integer_data(instance, nodes, n_vehicles, scales),
+        opts,
         "OrToolsOptions",
     )
-    lost = {
-        data.nodes[k]: "feasible alone on the exact instance, not after integer rounding"
-        for k in range(1, len(data.nodes))
-        if data.lost_alone(k)
-    }
     details: dict[str, Any] = {
         "served": 0,
         "vehicles": 0,
         "ortools_status": None,
         "scaled_objective": None,
-        "unreachable": unreachable,
-        "lost_to_rounding": lost,
-        "scales": {name.removesuffix("_scale"): value for name, value in scales.items()},
+        **scaled.record(),
         "first_solution": opts.first_solution,
         "solution_limit": opts.solution_limit,
         "deterministic": opts.solution_limit is not None,
     }
-
-    def finish(
-        routes: list[tuple[int, ...]],
-        termination: Termination,
-        message: str = "",
-        found: bool = True,
-    ) -> RoutingSolution:
-        return heuristic_solution(
-            instance,
-            routes,
-            method=method,
-            solver_name="OR-Tools",
-            termination=termination,
-            started=began,
-            time_limit_s=opts.time_limit_s,
-            details=details,
-            lost_to_rounding=lost,
-            message=message,
-            found=found,
-            extra_notes=scale_notes,
-        )
-
-    if not lexicographic and (unreachable or lost):
-        bad = sorted({*unreachable, *lost})
-        return finish(
-            [],
-            Termination.COMPLETED,
-            found=False,
-            message=f"every customer must be served, and {bad[:10]} cannot be",
-        )
-    keep = [k for k in range(len(data.nodes)) if k == 0 or data.nodes[k] not in lost]
-    if len(keep) == 1:
-        return finish([], Termination.COMPLETED, message="no customer to route")
-    n_vehicles = min(fleet, len(keep) - 1)
-    if n_vehicles < 1:
-        return finish(
-            [], Termination.COMPLETED, found=lexicographic, message="the fleet limit is 0 vehicles"
-        )
-    if len(keep) == 2:
+    run = HeuristicRun(
+        scaled, f"ortools-{metaheuristic}", "OR-Tools", began, opts.time_limit_s, details
+    )
+    done = run.early_exit()
+    if done is not None:
+        return done
+    if len(scaled.model.nodes) == 2:
         # One customer, feasible alone: the answer. (A local search would find no move
         # and run to its time limit.)
-        return finish(
-            [(data.nodes[keep[1]],)], Termination.COMPLETED, message="one customer, served alone"
+        return run.finish(
+            [(scaled.model.nodes[1],)], Termination.COMPLETED, message="one customer, served alone"
         )
-    return _search(
-        data.restricted(keep), n_vehicles, metaheuristic, opts, instance, details, finish
-    )
+    return _search(run, metaheuristic, opts)
 
 
 def _search(
-    data: IntegerData,
-    n_vehicles: int,
-    metaheuristic: str,
-    opts: OrToolsOptions,
-    instance: RoutingInstance,
-    details: dict[str, Any],
-    finish: Callable[..., RoutingSolution],
+    run: HeuristicRun[IntegerData], metaheuristic: str, opts: OrToolsOptions
 ) -> RoutingSolution:
-    """Build the OR-Tools model of ``data``, search it, and hand the routes to ``finish``."""
+    """Build the OR-Tools model of the scaled instance, search it, hand the routes to ``run``."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-    lexicographic = instance.objective == "lexicographic"
+    scaled = run.scaled
+    data, n_vehicles, lexicographic = scaled.model, scaled.n_vehicles, scaled.lexicographic
     nodes, m = data.nodes, len(data.nodes)
-    vehicle_cost, penalty, _ = objective_weights(data.cost, n_vehicles, data.fixed, lexicographic)
+    vehicle_cost, penalty, _ = scaled.weights()
+    details = run.details
     details.update(
         vehicle_cost_scaled=vehicle_cost, penalty_scaled=penalty, model_vehicles=n_vehicles
     )
@@ -573,7 +444,7 @@ def _search(
     details.update(ortools_status=status_name, solutions=solutions[0], search_s=search_s)
 
     if assignment is None:
-        return finish(
+        return run.finish(
             [],
             _termination_from(status_name),
             found=False,
@@ -599,4 +470,4 @@ def _search(
         termination = Termination.TIME_LIMIT
     else:
         termination = Termination.COMPLETED
-    return finish(routes, termination)
+    return run.finish(routes, termination)

@@ -2,115 +2,52 @@
 
 :func:`solve_pyvrp` hands a :class:`~milp_uav.problems.routing.RoutingInstance` to
 PyVRP (``pyvrp.Model``), runs its iterated local search with a seed, then re-evaluates
-the routes it returns on the exact (float) instance with :meth:`RoutingSolution.of`.
-PyVRP is optional: without it :func:`solve_pyvrp` raises
-:class:`~milp_uav.errors.InputError` saying how to install it.
+the routes it returns on the exact (float) instance. PyVRP is optional: without it
+:func:`solve_pyvrp` raises :class:`~milp_uav.errors.InputError` saying how to install
+it.
 
-Mapping
--------
-PyVRP's capacity is a *node* quantity (a client's delivery), while the UAV battery is
-consumed per *arc* (the flight i -> j plus the hover at j). PyVRP's route *distance*
-is an arc quantity with a per-vehicle bound (``max_distance``), so the instance is
-mapped in one of two exact ways, chosen from the data:
+Which instances
+---------------
+PyVRP's capacity is a *node* quantity, while the UAV battery is consumed per *arc*;
+the instance is mapped in one of two exact ways (:func:`choose_mapping`, over the
+depot and the reachable customers):
 
-- ``"distance"``, when ``cost`` equals ``resource`` off the diagonal
-  (``np.allclose``; the UAV: both are the energy): edge distance i -> j is the scaled
-  ``resource[i, j]``, the vehicle's ``max_distance`` the scaled capacity, and with
-  ``unit_distance_cost = 1`` PyVRP minimises the energy. ``cost_scale`` is not used:
-  the cost is the resource, on ``resource_scale``.
-- ``"load"``, when each column of ``resource`` is constant off the diagonal, so that
-  ``resource[i, j]`` is a demand of j whatever i (Solomon: the demand of j): client j
-  delivers that demand, the vehicle's capacity is the scaled capacity, and edge
-  distance i -> j is the scaled ``cost[i, j]``. A constant resource ``d0`` into the
-  depot (0 for Solomon) is used once per route and taken off the capacity.
+- ``"distance"``, when ``cost`` equals ``resource`` off the diagonal (the UAV: both are
+  the energy): the resource is PyVRP's edge distance, the capacity its ``max_distance``,
+  and PyVRP minimises the energy (on ``resource_scale``; ``cost_scale`` is not used);
+- ``"load"``, when each column of ``resource`` is constant off the diagonal, a demand of
+  the arc's head (Solomon): the capacity is a load, the cost the edge distance. A
+  constant resource into the depot is used once per route and taken off the capacity.
 
-Any other instance (cost neither the resource nor priced on top of a node demand)
-cannot be expressed in PyVRP: :class:`~milp_uav.errors.InputError` says so. The
-columns are checked over the modelled nodes (the depot and the reachable customers).
+Any other instance raises :class:`~milp_uav.errors.InputError`. Each vehicle leaves the
+depot at its ready time (after its service) and must be back by the horizon.
 
-Time: edge duration i -> j is the scaled ``travel_time[i, j]`` (plus ``service[0]``
-on the edges out of the depot, as the vehicle serves the depot before it leaves);
-client j has ``service_duration`` = scaled ``service[j]`` and the time window
-[scaled ``ready[j]``, scaled ``due[j]``] on its service start; the vehicle type's shift
-starts at the scaled ``ready[0]`` (``tw_early`` = ``start_late``: every vehicle leaves
-then, as on the exact instance; waiting is free, so this loses nothing) and ends, back
-at the depot, by the scaled horizon (``tw_late``).
-
-Integer scaling and rounding
-----------------------------
-PyVRP works on 64-bit integers, so every quantity is scaled (``time_scale`` units per
-second, ``resource_scale`` units per resource unit, ``cost_scale`` units per cost
-unit) and rounded *conservatively*, with the helpers of :mod:`milp_uav.routing.scaling`
-(shared with the OR-Tools router): what a route consumes (durations, service, ready
-times, distances, demands, the fixed vehicle cost) is rounded up, what it may spend
-(due times, the horizon, the capacity) rounded down, each after snapping a value
-within 1e-6 units of an integer to it. So every integer-feasible route is feasible on
-the float instance; the routes are re-checked there anyway, and should they fail, the
-result says so (status ``NONE`` and the violations in the message). Service and travel
-are rounded separately here (OR-Tools rounds their sum): at most two time units per
-arc instead of one. Only the depot and the customers that can be served are scaled; a
-duration beyond the time budget (the horizon, or the latest any route can end) counts
-as one unit more than the budget, and so does, in the ``"distance"`` mapping, an arc
-resource beyond the capacity: such arcs stay unusable and every integer small.
-
-The scales default (``None``) to 1000 units per second and per cost unit, and, for the
-resource, as for OR-Tools, to the largest power of ten that maps the capacity to at
-most 1e7 units; left to their defaults they are lowered by powers of ten until every
-scaled value stays below PyVRP's ``MAX_VALUE`` (2**44) and the objective and penalty
-bounds below hold, and the message says which were lowered. A scale set in the
-options is kept, and a model that does not fit it raises
-:class:`~milp_uav.errors.InputError` naming it. A customer that rounding alone makes
-unreachable on its own is left out and reported under
-``details["lost_to_rounding"]``; customers that
-:func:`~milp_uav.problems.routing.unreachable_customers` rules out are left out and
-reported under ``details["unreachable"]``.
-
-Objectives
-----------
-``'cost'`` (Solomon): every client is required, the vehicle's fixed cost is the
-scaled ``instance.fixed_vehicle_cost``, the fleet is ``max_vehicles`` or unlimited
-(one vehicle per customer).
-
-``'lexicographic'`` (P4: most customers served, then fewest vehicles, then least
-cost): clients are optional (``required=False``) with a prize ``P``, and each vehicle
-used costs ``Fv``; PyVRP minimises arc cost + ``Fv`` * vehicles + uncollected prizes,
-the weights of the OR-Tools router: with ``C = V * max_j c[0, j] + sum_i max_j c[i, j]``
-bounding the scaled arc cost of any route set (``V`` vehicles), ``Fv = C + 1 + f`` and
-``P = V * Fv + C + 1``, so that one more customer served outweighs any change in
-vehicles and cost, and one vehicle fewer any change in cost. The largest possible
-objective must stay below 2**52.
-
-PyVRP's search parameters are its defaults (``SolveParams()``). Its penalties on
-infeasible intermediate solutions are absolute: at most 1e5 (starting at 5e4) per
-unit of time warp, excess distance or excess load, whatever the unit. At the default
-scales (1 ms; 0.1 J for the paper's battery; 1e-4 of Solomon's demand) this suits the
-search: on ten random 30-CH missions (1000 iterations each), penalties scaled up to
-the prize served fewer customers (269 against 271 in all). With much finer scales
-(``resource_scale=1e6``, a microjoule, say) a violation costs next to nothing against
-the prize, the search lingers among infeasible solutions and returns poor route sets:
-keep the default scales. In the lexicographic case the search starts from the empty
-route set, which is feasible (every client is optional), so the best solution PyVRP
-keeps is always feasible, at worst serving nobody. PyVRP's warnings (a penalty at its
-bound, say) are passed on, in the message and in ``details["pyvrp_warnings"]``. Every
-penalty term must fit in int64 with a margin.
+Integer scaling
+---------------
+PyVRP works on integers: the instance is scaled and rounded conservatively by
+:mod:`milp_uav.routing.scaling` (every integer-feasible route is feasible on the float
+instance; customers lost to rounding are reported under
+``details["lost_to_rounding"]``, unreachable ones under ``details["unreachable"]``;
+the lexicographic objective is a prize per customer served and a fixed cost per
+vehicle whose weights order the levels). Service and travel are rounded separately
+(at most two time units lost per arc); every scaled value stays below PyVRP's
+``MAX_VALUE`` (2**44), the objective below 2**52 and PyVRP's penalty terms within
+int64. PyVRP's penalties on infeasible intermediate solutions are absolute (at most
+1e5 per unit of violation), so much finer scales than the defaults
+(``resource_scale=1e6``, say) make violations nearly free and the search poor: keep the
+default scales. PyVRP's warnings are passed on, in the message and in
+``details["pyvrp_warnings"]``.
 
 Termination and determinism
 ---------------------------
-The search stops at ``max_iterations`` iterations of the iterated local search
-(``ITERATION_LIMIT``) or after ``time_limit_s`` seconds of it (``TIME_LIMIT``),
-whichever comes first. For the ``'cost'`` objective PyVRP builds its initial solution
-(a local search of a random one) before the clock starts, so the run may take a
-little longer than ``time_limit_s``. PyVRP draws every random choice from one generator
-seeded with ``seed``: a run bounded by ``max_iterations`` is deterministic (same
-instance, options and PyVRP version give the same routes on any machine) as long as
-the iteration limit is reached before the time cap. A run bounded only by
-``time_limit_s`` (``max_iterations=None``, the default) depends on the machine's speed
-and load: the search performs as many iterations as it has time for.
-``details["deterministic"]`` says whether the iteration limit stopped the run. PyVRP's
-search loop is Python, so Ctrl-C stops it between two iterations with
-:class:`KeyboardInterrupt`. No
-search proves optimality: the status is ``FEASIBLE`` or, without a feasible route set,
-``NONE``; ``best_bound`` is ``None``.
+The search stops at ``max_iterations`` (``ITERATION_LIMIT``) or after ``time_limit_s``
+seconds (``TIME_LIMIT``), whichever comes first; for the ``'cost'`` objective PyVRP
+builds its initial solution before the clock starts. The lexicographic search starts
+from the empty route set, so its best solution is always feasible. A run bounded by
+``max_iterations`` is deterministic for a given ``seed`` and PyVRP version
+(``details["deterministic"]``); one bounded by time depends on the machine. Ctrl-C stops
+the search between two iterations with :class:`KeyboardInterrupt`. No search proves
+optimality: the status is ``FEASIBLE`` or, without a feasible route set, ``NONE``.
 """
 
 from __future__ import annotations
@@ -118,7 +55,6 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -126,18 +62,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import InputError
-from milp_uav.problems.routing import RoutingInstance, unreachable_customers
+from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import Termination
-from milp_uav.routing.base import RoutingSolution, heuristic_solution
+from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.scaling import (
+    HeuristicRun,
     ScaleOverflow,
-    auto_resource_scale,
     budget_units,
-    down,
-    effective_capacity,
-    fit_scales,
+    check_scale_options,
+    modelled_time_span,
+    objective_weights,
+    positive_finite,
     resource_span,
-    time_span,
+    scale_instance,
+    scaled_windows,
+    starting_scales,
     up,
 )
 
@@ -154,20 +93,12 @@ MAX_OBJECTIVE = 2**52
 MAX_PENALISED = 2**61
 # PyVRP's seed is a 32-bit unsigned integer.
 MAX_SEED = 2**32
-# PyVRP's largest penalty per unit of violation (``PenaltyParams().max_penalty``).
+# PyVRP's largest penalty per unit of violation (``PenaltyParams().max_penalty``). At the
+# default scales it suits the search: on ten random 30-CH missions (1000 iterations
+# each) penalties scaled up to the prize served fewer customers (269 against 271).
 MAX_PENALTY = 1e5
-# Default time and cost scales, in units per second and per cost unit.
-DEFAULT_SCALE = 1000.0
 
 INSTALL_MESSAGE = "the 'pyvrp' router needs PyVRP: pip install 'milp-uav[pyvrp]'"
-
-
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"PyvrpOptions.{name}: expected a number, got {value!r}")
-    if not math.isfinite(value) or value <= 0:
-        raise InputError(f"PyvrpOptions.{name}: must be positive and finite, got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -192,7 +123,7 @@ class PyvrpOptions:
     log: bool = False  # PyVRP's progress display
 
     def __post_init__(self) -> None:
-        _number("time_limit_s", self.time_limit_s)
+        positive_finite("PyvrpOptions", "time_limit_s", self.time_limit_s)
         if self.max_iterations is not None and (
             isinstance(self.max_iterations, bool)
             or not isinstance(self.max_iterations, int)
@@ -210,22 +141,11 @@ class PyvrpOptions:
             raise InputError(
                 f"PyvrpOptions.seed: expected an integer in [0, 2**32), got {self.seed!r}"
             )
-        for name in ("time_scale", "resource_scale", "cost_scale"):
-            if getattr(self, name) is not None:
-                _number(name, getattr(self, name))
+        check_scale_options("PyvrpOptions", self)
 
     def scales(self, capacity: float) -> tuple[dict[str, float], set[str]]:
         """The starting scales for an instance of this capacity, and those set by the user."""
-        chosen = {
-            name
-            for name in ("time_scale", "resource_scale", "cost_scale")
-            if getattr(self, name) is not None
-        }
-        return {
-            "time_scale": self.time_scale or DEFAULT_SCALE,
-            "resource_scale": self.resource_scale or auto_resource_scale(capacity),
-            "cost_scale": self.cost_scale or DEFAULT_SCALE,
-        }, chosen
+        return starting_scales(self, capacity)
 
 
 def _import_pyvrp() -> Any:
@@ -292,6 +212,10 @@ class PyvrpData:
     capacity: int | None
     fixed: int
 
+    @property
+    def arc_costs(self) -> NDArray[np.int64]:
+        return self.distance
+
     def lost_alone(self, k: int) -> bool:
         """Model customer k cannot be served alone in the integer model."""
         start = max(int(self.ready[0]) + int(self.duration[0, k]), int(self.ready[k]))
@@ -321,22 +245,6 @@ class PyvrpData:
         )
 
 
-def objective_weights(
-    distance: NDArray[np.int64], n_vehicles: int, fixed: int, lexicographic: bool
-) -> tuple[int, int, int]:
-    """Vehicle cost, prize and a bound on the objective, as exact (Python) integers."""
-    rows = [int(v) for v in distance.max(axis=1)] if distance.size else [0]
-    arc_bound = n_vehicles * rows[0] + sum(rows[1:])
-    if lexicographic:
-        vehicle_cost = arc_bound + 1 + fixed
-        prize = n_vehicles * vehicle_cost + arc_bound + 1
-        worst = (len(rows) - 1) * prize + n_vehicles * vehicle_cost + arc_bound
-    else:
-        vehicle_cost, prize = fixed, 0
-        worst = n_vehicles * fixed + arc_bound
-    return vehicle_cost, prize, worst
-
-
 def _fits(option: str, value: float, limit: float, what: str) -> None:
     if not value < limit:
         raise ScaleOverflow(
@@ -361,16 +269,12 @@ def pyvrp_data(
 
     travel = instance.travel_time[sub].copy()
     travel[0, :] += instance.service[0]  # the vehicle serves the depot before it leaves
-    service_s = instance.service[nodes]
-    span_s = time_span(
-        instance.ready[nodes], (service_s[:, None] + instance.travel_time[sub]) * off
-    )
+    span_s = modelled_time_span(instance, nodes)
     _fits("time_scale", min(instance.horizon, span_s) * ts, MAX_EDGE_VALUE, "the time budget")
-    horizon = budget_units(instance.horizon, span_s, ts, 2 * m)
+    # service and travel are rounded apart: two rounded terms per arc
+    horizon, ready, due = scaled_windows(instance, nodes, span_s, ts, 2 * m)
     duration = up(travel, ts, cap=horizon + 1)
-    service = up(service_s, ts, cap=horizon + 1)
-    ready = up(instance.ready[nodes], ts, cap=horizon + 1)
-    due = np.array([min(down(float(d), ts), horizon) for d in instance.due[nodes]], np.int64)
+    service = up(instance.service[nodes], ts, cap=horizon + 1)
     usable = off & (duration <= horizon)
 
     if mapping == "distance":
@@ -423,7 +327,7 @@ def _check_objective(
     most ``MAX_PENALTY``. Any time in a schedule is at most the latest ready time plus
     every arc and service at once; time warp accrues at most once per visit.
     """
-    worst = objective_weights(data.distance, n_vehicles, data.fixed, lexicographic)[2]
+    worst = objective_weights(data.distance, n_vehicles, data.fixed, lexicographic).worst
     if worst >= MAX_OBJECTIVE:
         raise ScaleOverflow(
             cost_field,
@@ -457,101 +361,40 @@ def solve_pyvrp(instance: RoutingInstance, options: PyvrpOptions | None = None) 
     """
     opts = options if options is not None else PyvrpOptions()
     pyvrp_module = _import_pyvrp()
-
     began = time.perf_counter()
-    lexicographic = instance.objective == "lexicographic"
-    unreachable = unreachable_customers(instance)
-    reachable = [j for j in instance.customers if j not in unreachable]
-    mapping = choose_mapping(instance, [0, *reachable])
-    # More vehicles than customers would only be left idle.
-    fleet = instance.n_nodes if instance.max_vehicles is None else instance.max_vehicles
-    modelled = np.ix_([0, *reachable], [0, *reachable])
-    off = ~np.eye(len(reachable) + 1, dtype=bool)
-    start_scales, chosen = opts.scales(
-        effective_capacity(instance.capacity, instance.resource[modelled] * off)
-    )
-    data, scales, scale_notes = fit_scales(
-        lambda s: pyvrp_data(instance, [0, *reachable], mapping, min(fleet, len(reachable)), s),
-        start_scales,
-        chosen,
+    scaled = scale_instance(
+        instance,
+        lambda nodes, n_vehicles, scales: pyvrp_data(
+            instance, nodes, choose_mapping(instance, nodes), n_vehicles, scales
+        ),
+        opts,
         "PyvrpOptions",
     )
-    lost = {
-        data.nodes[k]: "feasible alone on the exact instance, not after integer rounding"
-        for k in range(1, len(data.nodes))
-        if data.lost_alone(k)
-    }
-    cost_scale = scales["resource_scale" if mapping == "distance" else "cost_scale"]
-    used = {"time": scales["time_scale"], "resource": scales["resource_scale"], "cost": cost_scale}
+    mapping = scaled.model.mapping
     details: dict[str, Any] = {
         "served": 0,
         "vehicles": 0,
         "mapping": mapping,
         "scaled_objective": None,
         "iterations": 0,
-        "unreachable": unreachable,
-        "lost_to_rounding": lost,
-        "scales": used,
+        **scaled.record("resource_scale" if mapping == "distance" else "cost_scale"),
         "seed": opts.seed,
         "max_iterations": opts.max_iterations,
         "deterministic": False,
         "pyvrp_warnings": [],
     }
-
-    def finish(
-        routes: list[tuple[int, ...]],
-        termination: Termination,
-        message: str = "",
-        found: bool = True,
-    ) -> RoutingSolution:
-        warned = details["pyvrp_warnings"]
-        notes = [*scale_notes, *(["PyVRP warned: " + "; ".join(warned)] if warned else [])]
-        return heuristic_solution(
-            instance,
-            routes,
-            method="pyvrp",
-            solver_name="PyVRP",
-            termination=termination,
-            started=began,
-            time_limit_s=opts.time_limit_s,
-            details=details,
-            lost_to_rounding=lost,
-            message=message,
-            found=found,
-            extra_notes=notes,
-        )
-
-    if not lexicographic and (unreachable or lost):
-        bad = sorted({*unreachable, *lost})
-        return finish(
-            [],
-            Termination.COMPLETED,
-            found=False,
-            message=f"every customer must be served, and {bad[:10]} cannot be",
-        )
-    keep = [k for k in range(len(data.nodes)) if k == 0 or data.nodes[k] not in lost]
-    if len(keep) == 1:
-        return finish([], Termination.COMPLETED, message="no customer to route")
-    n_vehicles = min(fleet, len(keep) - 1)
-    if n_vehicles < 1:
-        return finish(
-            [], Termination.COMPLETED, found=lexicographic, message="the fleet limit is 0 vehicles"
-        )
-    return _search(pyvrp_module, instance, data.restricted(keep), n_vehicles, opts, details, finish)
+    run = HeuristicRun(scaled, "pyvrp", "PyVRP", began, opts.time_limit_s, details)
+    done = run.early_exit()
+    if done is not None:
+        return done
+    return _search(pyvrp_module, run, opts)
 
 
-def _search(
-    pyvrp_module: Any,
-    instance: RoutingInstance,
-    data: PyvrpData,
-    n_vehicles: int,
-    opts: PyvrpOptions,
-    details: dict[str, Any],
-    finish: Callable[..., RoutingSolution],
-) -> RoutingSolution:
-    """Build the PyVRP model of ``data``, run it, hand the routes (instance nodes) to ``finish``."""
-    lexicographic = instance.objective == "lexicographic"
-    vehicle_cost, prize, _ = objective_weights(data.distance, n_vehicles, data.fixed, lexicographic)
+def _search(pyvrp_module: Any, run: HeuristicRun[PyvrpData], opts: PyvrpOptions) -> RoutingSolution:
+    """Build the PyVRP model of the scaled instance, run it, hand the routes to ``run``."""
+    scaled, details = run.scaled, run.details
+    data, n_vehicles, lexicographic = scaled.model, scaled.n_vehicles, scaled.lexicographic
+    vehicle_cost, prize, _ = scaled.weights()
     details.update(
         vehicle_cost_scaled=vehicle_cost,
         prize_scaled=prize,
@@ -559,7 +402,7 @@ def _search(
         capacity_scaled=data.capacity,
     )
     model = _build_model(
-        pyvrp_module, instance, data, n_vehicles, vehicle_cost, prize, lexicographic
+        pyvrp_module, scaled.instance, data, n_vehicles, vehicle_cost, prize, lexicographic
     )
     stop = pyvrp_module.stop
     criteria: list[Any] = [stop.MaxRuntime(opts.time_limit_s)]
@@ -583,25 +426,29 @@ def _search(
     search_s = time.perf_counter() - search_began
     iterations = int(result.num_iterations)
     hit_iterations = opts.max_iterations is not None and iterations >= opts.max_iterations
+    warned = sorted({str(w.message).split(".")[0].strip() for w in caught})
     details.update(
         iterations=iterations,
         search_s=search_s,
         pyvrp_runtime_s=float(result.runtime),
         deterministic=hit_iterations,
-        pyvrp_warnings=sorted({str(w.message).split(".")[0].strip() for w in caught}),
+        pyvrp_warnings=warned,
     )
     termination = Termination.ITERATION_LIMIT if hit_iterations else Termination.TIME_LIMIT
+    notes = ["PyVRP warned: " + "; ".join(warned)] if warned else []
 
     best = result.best
     if not best.is_feasible():
-        return finish([], termination, found=False, message="PyVRP found no feasible solution")
+        return run.finish(
+            [], termination, found=False, message="PyVRP found no feasible solution", notes=notes
+        )
     details["scaled_objective"] = int(result.cost())
     routes = []
     for r in best.routes():
         route = tuple(data.nodes[a.idx + 1] for a in r if a.is_client())
         if route:
             routes.append(route)
-    return finish(routes, termination)
+    return run.finish(routes, termination, notes=notes)
 
 
 def _build_model(

@@ -1,32 +1,107 @@
-"""Integer scales for the routers that work on 64-bit integers (OR-Tools, PyVRP).
+"""Integer scaling for the heuristic routers that work on 64-bit integers (OR-Tools, PyVRP).
 
-Every quantity is multiplied by a scale (units per second, per resource unit, per cost
-unit) and rounded *conservatively*: what a route consumes is rounded up (:func:`up`),
-what it may spend rounded down (:func:`down`). A value within ``snap(scale)`` units of
+Each back-end builds its own integer model (see ``ortools_router`` and ``pyvrp_router``);
+this module holds what they share, so that a back-end is only "scaled instance ->
+back-end model -> routes": the rounding helpers, the choice of scales, the customers
+lost to rounding, the objective's weights, the early exits and the assembly of the
+result (:class:`ScaledInstance`, :func:`scale_instance`, :class:`HeuristicRun`).
+
+Rounding
+--------
+Every quantity is multiplied by a scale (the options' ``time_scale`` units per second,
+``resource_scale`` units per resource unit, ``cost_scale`` units per cost unit) and
+rounded *conservatively*: what a route consumes (transit or travel and service times,
+ready times, arc resources or node demands, arc costs, the fixed vehicle cost) is
+rounded up (:func:`up`), what it may spend (due times, the horizon, the capacity)
+rounded down (:func:`down`). So every integer-feasible route is feasible on the float
+instance: by induction along the route the integer service start (divided by the scale)
+is never earlier than the float one, which is the earliest possible, and the integer
+budgets are never larger than the float ones. A value within ``snap(scale)`` units of
 an integer is first taken for it, so that 0.1 * 1000 counts as 100 and not 101; the
 snap is at most 1e-6 units and at most 1e-3 of the checker's tolerance
 (:data:`~milp_uav.problems.routing.FEASIBILITY_TOL`) in the instance's own units, so
-the error it admits stays far below that tolerance at any scale.
+the error it admits stays far below that tolerance at any scale. The routes are
+re-checked on the float instance anyway; should they fail there, the result says so
+(status ``NONE`` and the violations in the message, :func:`heuristic_solution`): it
+is never hidden.
 
-A scale left to the router (``None`` in its options) starts at a default and is lowered
-by powers of ten until the integer model fits the library's limits (:func:`fit_scales`);
-a scale the user set is kept, and a model that does not fit it is an
-:class:`~milp_uav.errors.InputError` naming the option. A lowered scale is coarser: more
-customers may be lost to rounding, the cost level is approximate to one unit per arc;
-the result's message says so.
+Only the depot and the customers that can be served are scaled: customers that
+:func:`~milp_uav.problems.routing.unreachable_customers` rules out (none can be
+served, even alone) are left out of the model and reported under
+``details["unreachable"]``. A time beyond the time budget (the horizon, or the latest
+any route over the modelled nodes can end, :func:`time_span`) counts as one unit more
+than the budget, an arc resource beyond the capacity as one unit more than the
+capacity: such arcs stay unusable and every integer stays small.
+
+Scales
+------
+``time_scale`` and ``cost_scale`` default to 1000 units (:data:`DEFAULT_SCALE`);
+``resource_scale`` to the largest power of ten that maps the capacity to at most 1e7
+units (:func:`auto_resource_scale`: 10 units per J for the paper's 1.4e5 J battery,
+1e4 units per unit of demand for Solomon's capacity of 200). A scale left to the router
+(``None`` in its options) is lowered by powers of ten until the integer model fits the
+back-end's limits (:func:`fit_scales`); a scale the user set is kept, and a model that
+does not fit it is an :class:`~milp_uav.errors.InputError` naming the option. A
+lowered scale is coarser: more customers may be lost to rounding, the cost level is
+approximate to one unit per arc; the result's message says so.
+
+Lost to rounding
+----------------
+Rounding loses at most one unit per rounded term of an arc. A customer that is
+feasible alone on the exact instance but that rounding alone makes unreachable on its
+own (a time window narrower than the time resolution, say) is left out of the model
+and reported under ``details["lost_to_rounding"]``, with the remedy (a finer scale)
+in the message.
+
+Objective weights
+-----------------
+``'cost'`` (Solomon): every customer is mandatory, the fixed cost of a vehicle is the
+scaled ``instance.fixed_vehicle_cost``, and the back-end minimises the total cost.
+
+``'lexicographic'`` (P4: most customers served, then fewest vehicles, then least cost)
+is one integer objective ``P * unserved + Fv * vehicles + arc cost``
+(:func:`objective_weights`). Let ``C`` bound any route set's total arc cost: each
+served customer is the tail of one arc and the depot of at most ``V`` arcs (one per
+vehicle), so ``C = V * max_j c[0, j] + sum_i max_j c[i, j]`` over the scaled costs of
+the modelled nodes. With ``Fv = C + 1 + f`` (``f`` the scaled fixed vehicle cost) two
+route sets that serve as many customers and differ by at least one vehicle differ by
+at least ``Fv`` in the vehicle term, more than any difference ``C`` in arc cost, so
+the one with fewer vehicles is cheaper. With ``P = V * Fv + C + 1`` serving one more
+customer saves ``P``, more than any change of the other two terms together (at most
+``V * Fv + C``). So the integer objective orders route sets exactly as P4 does, the
+last level up to the rounding of the costs (at most one unit, ``1 / cost_scale``, per
+arc). ``instance.penalty`` is not used: this order fixes the penalty. The largest
+possible objective (``worst``) must fit the back-end's integers with a margin; an
+automatic ``cost_scale`` is lowered until it does.
+
+Early exits
+-----------
+Without a search (:func:`early_exit`): a ``'cost'`` instance with a customer that is
+unreachable or lost to rounding has no solution; no customer left to route gives the
+empty route set; a fleet limit of 0 vehicles the empty route set (feasible only for
+the lexicographic objective).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import TypeVar
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any, Generic, NamedTuple, Protocol, Self, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import InputError
-from milp_uav.problems.routing import FEASIBILITY_TOL
+from milp_uav.problems.routing import (
+    FEASIBILITY_TOL,
+    RoutingInstance,
+    evaluate_routes,
+    unreachable_customers,
+)
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing.base import RoutingSolution
 
 # Largest scaled budget (a double holds every integer up to 2**53).
 MAX_UNITS = 2**53
@@ -34,6 +109,11 @@ MAX_UNITS = 2**53
 SNAP = 1e-6
 # The capacity's target size in resource units when the resource scale is automatic.
 RESOURCE_UNITS = 1e7
+# Default time and cost scales, in units per second and per cost unit.
+DEFAULT_SCALE = 1000.0
+# The scale options every integer back-end takes, in this order.
+SCALE_OPTIONS = ("time_scale", "resource_scale", "cost_scale")
+LOST_TO_ROUNDING = "feasible alone on the exact instance, not after integer rounding"
 
 Data = TypeVar("Data")
 
@@ -165,3 +245,273 @@ def fit_scales(
         ]
         return data, scales, notes
     raise RuntimeError(f"{owner}: no integer scales fit the instance")  # pragma: no cover
+
+
+# -- options ---------------------------------------------------------------------------
+
+
+class ScaleOptions(Protocol):
+    """What the layer reads of a back-end's options (``OrToolsOptions``, ``PyvrpOptions``)."""
+
+    @property
+    def time_scale(self) -> float | None: ...
+    @property
+    def resource_scale(self) -> float | None: ...
+    @property
+    def cost_scale(self) -> float | None: ...
+
+
+def positive_finite(owner: str, name: str, value: Any) -> float:
+    """``value`` as a float, or InputError naming ``owner.name`` unless positive and finite."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{owner}.{name}: expected a number, got {value!r}")
+    if not math.isfinite(value) or value <= 0:
+        raise InputError(f"{owner}.{name}: must be positive and finite, got {value!r}")
+    return float(value)
+
+
+def check_scale_options(owner: str, options: ScaleOptions) -> None:
+    """InputError naming the field for a scale set to anything but a positive finite number."""
+    for name in SCALE_OPTIONS:
+        if getattr(options, name) is not None:
+            positive_finite(owner, name, getattr(options, name))
+
+
+def starting_scales(options: ScaleOptions, capacity: float) -> tuple[dict[str, float], set[str]]:
+    """The starting scales for an instance of this capacity, and those set by the user."""
+    chosen = {name for name in SCALE_OPTIONS if getattr(options, name) is not None}
+    return {
+        "time_scale": options.time_scale or DEFAULT_SCALE,
+        "resource_scale": options.resource_scale or auto_resource_scale(capacity),
+        "cost_scale": options.cost_scale or DEFAULT_SCALE,
+    }, chosen
+
+
+# -- the scaled instance ---------------------------------------------------------------
+
+
+class IntegerModel(Protocol):
+    """What the layer needs of a back-end's integer model over some instance nodes.
+
+    Model node k is instance node ``nodes[k]``, 0 the depot; ``arc_costs`` is the
+    scaled matrix the objective sums, ``fixed`` the scaled fixed vehicle cost.
+    """
+
+    @property
+    def nodes(self) -> list[int]: ...
+    @property
+    def fixed(self) -> int: ...
+    @property
+    def arc_costs(self) -> NDArray[np.int64]: ...
+    def lost_alone(self, k: int) -> bool: ...
+    def restricted(self, keep: list[int]) -> Self: ...
+
+
+Model = TypeVar("Model", bound=IntegerModel)
+
+
+class ObjectiveWeights(NamedTuple):
+    """The integer objective's weights (see the module docstring), as exact Python integers.
+
+    ``penalty`` is the price of a customer left unserved (PyVRP's prize of a client), 0
+    for the ``'cost'`` objective; ``worst`` bounds the objective of any route set.
+    """
+
+    vehicle_cost: int
+    penalty: int
+    worst: int
+
+
+def objective_weights(
+    arc_costs: NDArray[np.int64], n_vehicles: int, fixed: int, lexicographic: bool
+) -> ObjectiveWeights:
+    """The weights for ``n_vehicles`` over these scaled arc costs (model node 0 the depot)."""
+    rows = [int(v) for v in arc_costs.max(axis=1)] if arc_costs.size else [0]
+    arc_bound = n_vehicles * rows[0] + sum(rows[1:])
+    if not lexicographic:
+        return ObjectiveWeights(fixed, 0, n_vehicles * fixed + arc_bound)
+    vehicle_cost = arc_bound + 1 + fixed
+    penalty = n_vehicles * vehicle_cost + arc_bound + 1
+    worst = (len(rows) - 1) * penalty + n_vehicles * vehicle_cost + arc_bound
+    return ObjectiveWeights(vehicle_cost, penalty, worst)
+
+
+def modelled_time_span(instance: RoutingInstance, nodes: list[int]) -> float:
+    """:func:`time_span` of the routes over ``nodes`` (transit: service at the tail + travel)."""
+    off = ~np.eye(len(nodes), dtype=bool)
+    transit = instance.service[nodes][:, None] + instance.travel_time[np.ix_(nodes, nodes)]
+    return time_span(instance.ready[nodes], transit * off)
+
+
+def scaled_windows(
+    instance: RoutingInstance, nodes: list[int], span_s: float, scale: float, n_arcs: int
+) -> tuple[int, NDArray[np.int64], NDArray[np.int64]]:
+    """The integer horizon, ready and due times of ``nodes``; times beyond the budget capped.
+
+    ``span_s`` is :func:`modelled_time_span`; ``n_arcs`` the number of rounded-up terms
+    a route can add (:func:`budget_units`).
+    """
+    horizon = budget_units(instance.horizon, span_s, scale, n_arcs)
+    ready = up(instance.ready[nodes], scale, cap=horizon + 1)
+    due = np.array([min(down(float(d), scale), horizon) for d in instance.due[nodes]], np.int64)
+    return horizon, ready, due
+
+
+@dataclass(frozen=True)
+class ScaledInstance(Generic[Model]):
+    """An instance as a back-end's integer model, with what scaling left out.
+
+    ``model`` covers the depot and the customers kept: neither ``unreachable`` (with the
+    reason) nor ``lost`` to rounding. ``scales`` are those used, ``notes`` say which
+    were lowered; ``fleet`` is the vehicle limit (one per node when unlimited).
+    """
+
+    instance: RoutingInstance
+    model: Model
+    scales: dict[str, float]
+    notes: list[str]
+    unreachable: dict[int, str]
+    lost: dict[int, str]
+    fleet: int
+
+    @property
+    def lexicographic(self) -> bool:
+        return self.instance.objective == "lexicographic"
+
+    @property
+    def n_vehicles(self) -> int:
+        """The vehicles to model: more than the customers kept would only be left idle."""
+        return min(self.fleet, len(self.model.nodes) - 1)
+
+    def weights(self) -> ObjectiveWeights:
+        """The objective's weights over the model (see the module docstring)."""
+        model = self.model
+        return objective_weights(model.arc_costs, self.n_vehicles, model.fixed, self.lexicographic)
+
+    def record(self, cost_field: str = "cost_scale") -> dict[str, Any]:
+        """The entries of ``details`` every integer back-end reports.
+
+        ``cost_field`` is the scale the back-end's costs are on (PyVRP's distance
+        mapping prices the resource).
+        """
+        return {
+            "unreachable": self.unreachable,
+            "lost_to_rounding": self.lost,
+            "scales": {
+                "time": self.scales["time_scale"],
+                "resource": self.scales["resource_scale"],
+                "cost": self.scales[cost_field],
+            },
+        }
+
+
+def scale_instance(
+    instance: RoutingInstance,
+    build: Callable[[list[int], int, dict[str, float]], Model],
+    options: ScaleOptions,
+    owner: str,
+) -> ScaledInstance[Model]:
+    """The instance scaled for a back-end: ``build(nodes, n_vehicles, scales)`` its model.
+
+    ``build`` models the depot and the reachable customers ``nodes`` for at most
+    ``n_vehicles`` at ``scales``, raising :class:`ScaleOverflow` when they do not fit;
+    the scales start from ``options`` (:func:`starting_scales`), named ``owner`` in
+    errors. Customers lost to rounding are then left out of the model.
+    """
+    unreachable = unreachable_customers(instance)
+    nodes = [0, *(j for j in instance.customers if j not in unreachable)]
+    fleet = instance.n_nodes if instance.max_vehicles is None else instance.max_vehicles
+    off = ~np.eye(len(nodes), dtype=bool)
+    resource = instance.resource[np.ix_(nodes, nodes)] * off
+    start, chosen = starting_scales(options, effective_capacity(instance.capacity, resource))
+    model, scales, notes = fit_scales(
+        lambda s: build(nodes, min(fleet, len(nodes) - 1), s), start, chosen, owner
+    )
+    lost = {
+        model.nodes[k]: LOST_TO_ROUNDING for k in range(1, len(model.nodes)) if model.lost_alone(k)
+    }
+    keep = [k for k in range(len(model.nodes)) if k == 0 or model.nodes[k] not in lost]
+    return ScaledInstance(instance, model.restricted(keep), scales, notes, unreachable, lost, fleet)
+
+
+# -- the result ------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class HeuristicRun(Generic[Model]):
+    """One run of an integer back-end on a scaled instance: what its result is made of.
+
+    ``details`` is the back-end's record, updated as the run goes; ``solver_name``
+    names the back-end in messages.
+    """
+
+    scaled: ScaledInstance[Model]
+    method: str
+    solver_name: str
+    started: float
+    time_limit_s: float
+    details: dict[str, Any]
+
+    def early_exit(self) -> RoutingSolution | None:
+        """The result when no search is needed (see the module docstring), else None."""
+        scaled = self.scaled
+        if not scaled.lexicographic and (scaled.unreachable or scaled.lost):
+            bad = sorted({*scaled.unreachable, *scaled.lost})
+            return self.finish(
+                [],
+                Termination.COMPLETED,
+                found=False,
+                message=f"every customer must be served, and {bad[:10]} cannot be",
+            )
+        if len(scaled.model.nodes) == 1:
+            return self.finish([], Termination.COMPLETED, message="no customer to route")
+        if scaled.n_vehicles < 1:
+            return self.finish(
+                [],
+                Termination.COMPLETED,
+                found=scaled.lexicographic,
+                message="the fleet limit is 0 vehicles",
+            )
+        return None
+
+    def finish(
+        self,
+        routes: list[tuple[int, ...]],
+        termination: Termination,
+        message: str = "",
+        found: bool = True,
+        notes: Iterable[str] = (),
+    ) -> RoutingSolution:
+        """The result, the routes (instance nodes) re-checked on the exact (float) instance.
+
+        Routes that break the exact instance are never hidden: the status is NONE and
+        the message lists the violations. Customers lost to rounding are named with the
+        remedy; ``notes`` come last in the message.
+        """
+        instance, lost = self.scaled.instance, self.scaled.lost
+        value = evaluate_routes(instance, routes)
+        status = SolutionStatus.FEASIBLE if found and value.feasible else SolutionStatus.NONE
+        parts = [message] if message else []
+        if found and not value.feasible:
+            parts.append(
+                f"{self.solver_name}'s routes violate the exact instance: "
+                + "; ".join(value.violations[:5])
+            )
+        if lost:
+            parts.append(
+                f"customers {sorted(lost)} lost to integer rounding; "
+                "raise time_scale or resource_scale"
+            )
+        parts += [*self.scaled.notes, *notes]
+        self.details.update(served=value.served, vehicles=value.vehicles)
+        info = SolveInfo(
+            method=self.method,
+            termination=termination,
+            status=status,
+            objective=float(value.cost) if status is SolutionStatus.FEASIBLE else None,
+            runtime_s=time.perf_counter() - self.started,
+            time_limit_s=self.time_limit_s,
+            message="; ".join(parts),
+            details=self.details,
+        )
+        return RoutingSolution.of(instance, routes, info)
