@@ -85,6 +85,7 @@ from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.scaling import (
     MAX_UNITS,
     HeuristicRun,
+    ScaledInstance,
     ScaleOverflow,
     budget_units,
     check_scale_options,
@@ -384,42 +385,16 @@ def solve_ortools(
 def _search(
     run: HeuristicRun[IntegerData], metaheuristic: str, opts: OrToolsOptions
 ) -> RoutingSolution:
-    """Build the OR-Tools model of the scaled instance, search it, hand the routes to ``run``."""
+    """Search the OR-Tools model of the scaled instance and hand the routes to ``run``."""
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-    scaled = run.scaled
-    data, n_vehicles, lexicographic = scaled.model, scaled.n_vehicles, scaled.lexicographic
-    nodes, m = data.nodes, len(data.nodes)
+    scaled, details = run.scaled, run.details
+    n_vehicles, nodes = scaled.n_vehicles, scaled.model.nodes
     vehicle_cost, penalty, _ = scaled.weights()
-    details = run.details
     details.update(
         vehicle_cost_scaled=vehicle_cost, penalty_scaled=penalty, model_vehicles=n_vehicles
     )
-
-    manager = pywrapcp.RoutingIndexManager(m, n_vehicles, 0)
-    routing = pywrapcp.RoutingModel(manager)
-    cost_cb = routing.RegisterTransitMatrix(data.cost.tolist())
-    routing.SetArcCostEvaluatorOfAllVehicles(cost_cb)
-    if vehicle_cost:
-        routing.SetFixedCostOfAllVehicles(vehicle_cost)
-
-    time_cb = routing.RegisterTransitMatrix(data.transit.tolist())
-    # Slack is waiting; it can never usefully exceed the horizon.
-    routing.AddDimension(time_cb, data.horizon, data.horizon, False, "time")
-    time_dim = routing.GetDimensionOrDie("time")
-    for k in range(1, m):
-        time_dim.CumulVar(manager.NodeToIndex(k)).SetRange(int(data.ready[k]), int(data.due[k]))
-    for v in range(n_vehicles):
-        time_dim.CumulVar(routing.Start(v)).SetValue(int(data.ready[0]))
-        time_dim.CumulVar(routing.End(v)).SetMax(data.horizon)
-
-    if data.resource is not None and data.capacity is not None:
-        resource_cb = routing.RegisterTransitMatrix(data.resource.tolist())
-        routing.AddDimension(resource_cb, 0, data.capacity, True, "resource")
-
-    if lexicographic:
-        for k in range(1, m):
-            routing.AddDisjunction([manager.NodeToIndex(k)], penalty)
+    manager, routing = _routing_model(scaled, vehicle_cost, penalty)
 
     solutions = [0]
     routing.AddAtSolutionCallback(lambda: solutions.__setitem__(0, solutions[0] + 1))
@@ -471,3 +446,37 @@ def _search(
     else:
         termination = Termination.COMPLETED
     return run.finish(routes, termination)
+
+
+def _routing_model(
+    scaled: ScaledInstance[IntegerData], vehicle_cost: int, penalty: int
+) -> tuple[Any, Any]:
+    """OR-Tools' index manager and routing model of ``scaled`` (model node 0 the depot)."""
+    from ortools.constraint_solver import pywrapcp
+
+    data, n_vehicles, m = scaled.model, scaled.n_vehicles, len(scaled.model.nodes)
+    manager = pywrapcp.RoutingIndexManager(m, n_vehicles, 0)
+    routing = pywrapcp.RoutingModel(manager)
+    cost_cb = routing.RegisterTransitMatrix(data.cost.tolist())
+    routing.SetArcCostEvaluatorOfAllVehicles(cost_cb)
+    if vehicle_cost:
+        routing.SetFixedCostOfAllVehicles(vehicle_cost)
+
+    time_cb = routing.RegisterTransitMatrix(data.transit.tolist())
+    # Slack is waiting; it can never usefully exceed the horizon.
+    routing.AddDimension(time_cb, data.horizon, data.horizon, False, "time")
+    time_dim = routing.GetDimensionOrDie("time")
+    for k in range(1, m):
+        time_dim.CumulVar(manager.NodeToIndex(k)).SetRange(int(data.ready[k]), int(data.due[k]))
+    for v in range(n_vehicles):
+        time_dim.CumulVar(routing.Start(v)).SetValue(int(data.ready[0]))
+        time_dim.CumulVar(routing.End(v)).SetMax(data.horizon)
+
+    if data.resource is not None and data.capacity is not None:
+        resource_cb = routing.RegisterTransitMatrix(data.resource.tolist())
+        routing.AddDimension(resource_cb, 0, data.capacity, True, "resource")
+
+    if scaled.lexicographic:
+        for k in range(1, m):
+            routing.AddDisjunction([manager.NodeToIndex(k)], penalty)
+    return manager, routing
