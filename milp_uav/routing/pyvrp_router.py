@@ -52,6 +52,7 @@ optimality: the status is ``FEASIBLE`` or, without a feasible route set, ``NONE`
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import warnings
@@ -362,10 +363,12 @@ def solve_pyvrp(instance: RoutingInstance, options: PyvrpOptions | None = None) 
     opts = options if options is not None else PyvrpOptions()
     pyvrp_module = _import_pyvrp()
     began = time.perf_counter()
+    # the nodes are the same at every scale tried: their mapping is chosen once
+    mapping_of = functools.cache(lambda nodes: choose_mapping(instance, list(nodes)))
     scaled = scale_instance(
         instance,
         lambda nodes, n_vehicles, scales: pyvrp_data(
-            instance, nodes, choose_mapping(instance, nodes), n_vehicles, scales
+            instance, nodes, mapping_of(tuple(nodes)), n_vehicles, scales
         ),
         opts,
         "PyvrpOptions",
