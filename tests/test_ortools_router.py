@@ -24,12 +24,8 @@ from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon
 from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.result import SolutionStatus, Termination
-from milp_uav.routing.ortools_router import (
-    METAHEURISTICS,
-    OrToolsOptions,
-    auto_resource_scale,
-    solve_ortools,
-)
+from milp_uav.routing.ortools_router import METAHEURISTICS, OrToolsOptions, solve_ortools
+from milp_uav.routing.scaling import auto_resource_scale
 from milp_uav.scenario import Scenario
 
 pytestmark = pytest.mark.solver
@@ -159,6 +155,20 @@ def test_rounding_loss_is_reported() -> None:
     # A finer time scale keeps it.
     sol = solve_ortools(inst, "tabu", OrToolsOptions(time_scale=1e6, solution_limit=100))
     assert _served(sol) == {1, 2}
+
+
+def test_the_one_customer_left_after_rounding_is_the_one_served() -> None:
+    """Customer 1 is lost to rounding (its window is narrower than 1 ms), 2 is the one left."""
+    inst = _toy(
+        1.0,
+        travel_time=np.full((3, 3), 1e-5),
+        ready=np.array([0, 1e-4, 0]),
+        due=np.array([10, 2e-4, 10]),
+    )
+    sol = solve_ortools(inst, "tabu", FAST)
+    assert set(sol.info.details["lost_to_rounding"]) == {1}
+    assert sol.routes == ((2,),)
+    assert sol.value.feasible
 
 
 def test_no_solution_is_reported_not_raised() -> None:
