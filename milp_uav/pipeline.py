@@ -11,8 +11,8 @@ from milp_uav.clustering import cluster
 from milp_uav.departures import Departures, stagger_departures
 from milp_uav.field import SensorField, generate_field
 from milp_uav.problems.clustering import Clustering
-from milp_uav.problems.routing import RoutingInstance, unreachable_customers
-from milp_uav.problems.uav import instance_from_clustering, route_records
+from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
+from milp_uav.problems.uav import instance_from_clustering
 from milp_uav.progress import spinner
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import route
@@ -39,6 +39,29 @@ def cluster_heads_of(clustering: Clustering) -> tuple[ClusterHead, ...]:
         ClusterHead(c, float(x), float(y), tuple(int(s) for s in clustering.members(c)))
         for c, (x, y) in enumerate(clustering.ch_positions)
     )
+
+
+def route_records(
+    instance: RoutingInstance, routes: list[tuple[int, ...]] | tuple[tuple[int, ...], ...]
+) -> list[RouteRecord]:
+    """Route records for the solution document (CH ids, hover points, times, energy)."""
+    hover = instance.details["hover_points"]
+    records = []
+    for uav, nodes in enumerate(r for r in routes if r):
+        ev = evaluate_route(instance, nodes)
+        records.append(
+            RouteRecord(
+                uav=uav,
+                chs=tuple(int(instance.labels[j]) for j in nodes),
+                hover_points=tuple((float(hover[j - 1, 0]), float(hover[j - 1, 1])) for j in nodes),
+                completion_times_s=tuple(
+                    float(s + instance.service[j]) for s, j in zip(ev.starts, nodes, strict=True)
+                ),
+                return_time_s=float(ev.return_time),
+                energy_j=float(ev.resource_used),
+            )
+        )
+    return records
 
 
 def range_route_records(clustering: Clustering, ranged: RangeResult) -> list[RouteRecord]:

@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 
 from milp_uav.check import check_solution
 from milp_uav.models.p4_arc import build_p4_arc_model
-from milp_uav.problems.uav import route_records, uav_routing_instance
+from milp_uav.pipeline import route_records
+from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.routing import route
 from milp_uav.routing.exact import solve_arc_milp
 from milp_uav.routing.set_partitioning import solve_set_partitioning

@@ -17,9 +17,8 @@ from milp_uav.physics.collection import collection_time_s
 from milp_uav.physics.energy import hover_power_w, propulsion_power_w
 from milp_uav.physics.flight import flight_time_s
 from milp_uav.problems.clustering import Clustering
-from milp_uav.problems.routing import RoutingInstance, evaluate_route
+from milp_uav.problems.routing import RoutingInstance
 from milp_uav.scenario import Scenario
-from milp_uav.solution import RouteRecord
 
 
 def uav_routing_instance(
@@ -109,26 +108,3 @@ def subset_routing_instance(
         ch_ids=tuple(int(c) for c in chs),
         name=name,
     )
-
-
-def route_records(
-    instance: RoutingInstance, routes: list[tuple[int, ...]] | tuple[tuple[int, ...], ...]
-) -> list[RouteRecord]:
-    """Route records for the solution document (CH ids, hover points, times, energy)."""
-    hover = instance.details["hover_points"]
-    records = []
-    for uav, route in enumerate(r for r in routes if r):
-        ev = evaluate_route(instance, route)
-        records.append(
-            RouteRecord(
-                uav=uav,
-                chs=tuple(int(instance.labels[j]) for j in route),
-                hover_points=tuple((float(hover[j - 1, 0]), float(hover[j - 1, 1])) for j in route),
-                completion_times_s=tuple(
-                    float(s + instance.service[j]) for s, j in zip(ev.starts, route, strict=True)
-                ),
-                return_time_s=float(ev.return_time),
-                energy_j=float(ev.resource_used),
-            )
-        )
-    return records
