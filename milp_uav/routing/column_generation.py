@@ -23,7 +23,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -39,13 +39,19 @@ from milp_uav.problems.routing import (
 )
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import RoutingSolution, nothing_to_route
-from milp_uav.routing.exact import LevelRecord, finish_levels, level_gap, time_left
+from milp_uav.routing.lexicographic import (
+    LevelKind,
+    LevelOutcome,
+    LevelTargets,
+    Routes,
+    RunClock,
+    finish_levels,
+    solve_levels,
+    time_left,
+)
 from milp_uav.solve import LpMaster, SolverOptions, solve_compiled
 
 NEGATIVE = -1e-7
-# A cost level is proven when its integer value is within this relative gap of its bound
-# (HiGHS's own default optimality gap for the MILPs).
-PROOF_REL_GAP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -230,8 +236,8 @@ class LevelSpec:
     vehicle_cap: int | None = None
 
     @property
-    def record_name(self) -> str:
-        return "vehicles" if self.name == "fleet" else self.name
+    def kind(self) -> LevelKind:
+        return LevelKind.VEHICLES if self.name == "fleet" else LevelKind(self.name)
 
 
 @dataclass
@@ -433,103 +439,124 @@ def solve_column_generation(
     ``started``: when the caller's clock started (its warm start counts against the limit).
     """
     options = options or ColumnGenerationOptions()
-    start = time.perf_counter() if started is None else started
-    deadline = start + options.time_limit_s
+    clock = RunClock.start(options.time_limit_s, started)
     unreachable = unreachable_customers(instance)
     customers = [j for j in instance.customers if j not in unreachable]
     details: dict[str, Any] = {
         "unreachable": {str(j): r for j, r in unreachable.items()},
         "ng_size": options.ng_size,
     }
-
-    def finish(
-        routes: Any, levels: list[LevelRecord], infeasible: bool = False, message: str = ""
-    ) -> RoutingSolution:
-        details["columns"] = len(pool)
+    if instance.objective == "cost" and unreachable:
+        details["columns"] = 0
         return finish_levels(
             instance,
-            routes or [],
-            levels,
-            method="cg",
-            started=start,
-            deadline=deadline,
-            time_limit_s=options.time_limit_s,
+            [],
+            [],
+            method=METHOD,
+            clock=clock,
             details=details,
-            infeasible=infeasible,
-            message=message,
-        )
-
-    pool: dict[tuple[int, ...], float] = {}
-    if instance.objective == "cost" and unreachable:
-        return finish(
-            [],
-            [],
             infeasible=True,
             message=f"infeasible because customers {sorted(unreachable)[:10]} cannot be "
             "served by any vehicle",
         )
     if not customers:
-        return nothing_to_route(instance, "cg", start, details)
+        return nothing_to_route(instance, METHOD, clock.started, details)
     ng = ng_neighbourhoods(instance, customers, options.ng_size) if options.ng_size else None
-    alone = served_alone(instance)
-    pool.update({(j,): _route_cost(instance, (j,)) for j in customers if j in alone})
+    levels = _CgLevels(instance, customers, ng, options, details)
     incumbent: list[tuple[int, ...]] | None = None
     if warm_start is not None and warm_start.value.feasible:
         incumbent = [tuple(r) for r in warm_start.routes]
         for r in incumbent:
-            pool[r] = _route_cost(instance, r)
-    n = len(customers)
+            levels.pool[r] = _route_cost(instance, r)
+    details["columns"] = len(levels.pool)
+    return solve_levels(
+        instance,
+        levels,
+        incumbent,
+        method=METHOD,
+        clock=clock,
+        details=details,
+        min_level_s=None,
+        share_time=True,
+    )
+
+
+METHOD = "cg"
+
+
+def level_spec(
+    instance: RoutingInstance, kind: LevelKind, targets: LevelTargets, n_customers: int
+) -> LevelSpec:
+    """The master of a level given the earlier levels' targets (``n_customers`` reachable)."""
     cap = instance.max_vehicles
-    levels: list[LevelRecord] = []
     if instance.objective == "cost":
-        specs = [LevelSpec("cost", partition=True, vehicle_cap=cap)]
-    elif (cap is None or cap >= n) and set(customers) <= alone:
-        levels.append(LevelRecord("served", float(n), float(n), None, True))
-        specs = [LevelSpec("fleet", partition=True, vehicle_cap=cap)]
-    else:
-        specs = [LevelSpec("served", partition=False, vehicle_cap=cap)]
-    while specs:
-        spec = specs.pop(0)
-        share = 1.0 / (1 + _levels_after(spec.name))
-        level_deadline = time.perf_counter() + share * max(time_left(deadline), 0.0)
+        return LevelSpec("cost", partition=True, vehicle_cap=cap)
+    if kind is LevelKind.SERVED:
+        return LevelSpec("served", partition=False, vehicle_cap=cap)
+    everyone = targets.served == n_customers
+    min_served = None if everyone else targets.served
+    if kind is LevelKind.VEHICLES:
+        return LevelSpec("fleet", everyone, min_served, cap)
+    limit = targets.vehicles if targets.vehicles is not None else cap
+    if cap is not None and limit is not None:
+        limit = min(limit, cap)
+    return LevelSpec("cost", everyone, min_served, limit)
+
+
+class _CgLevels:
+    """One level priced to a bound, then its integer master (a :class:`LevelSolve`)."""
+
+    def __init__(
+        self,
+        instance: RoutingInstance,
+        customers: list[int],
+        ng: dict[int, int] | None,
+        options: ColumnGenerationOptions,
+        details: dict[str, Any],
+    ) -> None:
+        self.instance = instance
+        self.customers = customers
+        self.ng = ng
+        self.options = options
+        self.details = details
+        self.alone = served_alone(instance)
+        # every route generated or known, with its cost: each level's master starts from it
+        self.pool: dict[tuple[int, ...], float] = {
+            (j,): _route_cost(instance, (j,)) for j in customers if j in self.alone
+        }
+
+    def settled(
+        self, kind: LevelKind, targets: LevelTargets, incumbent: Routes | None
+    ) -> LevelOutcome | None:
+        """Most customers served is trivially all of them when each can have a vehicle of
+        its own and the fleet limit does not bind."""
+        n = len(self.customers)
+        cap = self.instance.max_vehicles
+        if kind is not LevelKind.SERVED or (cap is not None and cap < n):
+            return None
+        if not set(self.customers) <= self.alone:
+            return None
+        return LevelOutcome(float(n), float(n), incumbent, None, proven=True)
+
+    def solve(
+        self, kind: LevelKind, targets: LevelTargets, deadline: float, incumbent: Routes | None
+    ) -> LevelOutcome:
+        spec = level_spec(self.instance, kind, targets, len(self.customers))
         outcome = _level(
-            instance, customers, spec, pool, ng, options, level_deadline, incumbent, details
+            self.instance,
+            self.customers,
+            spec,
+            self.pool,
+            self.ng,
+            self.options,
+            deadline,
+            incumbent,
+            self.details,
         )
-        if outcome.infeasible:
-            return finish([], [*levels, outcome.record], infeasible=True)
-        proven_before = all(lv.proven for lv in levels)
-        record = outcome.record
-        levels.append(
-            LevelRecord(
-                record.name,
-                record.value,
-                record.bound,
-                record.info,
-                proven_before and record.proven,
-            )
-        )
-        if outcome.routes is None:
-            break
-        incumbent = outcome.routes
-        value = evaluate_routes(instance, incumbent)
-        if spec.name == "served":
-            everyone = value.served == n
-            specs.append(LevelSpec("fleet", everyone, None if everyone else value.served, cap))
-        elif spec.name == "fleet":
-            vehicles = value.vehicles if cap is None else min(value.vehicles, cap)
-            specs.append(LevelSpec("cost", spec.partition, spec.min_served, vehicles))
-    return finish(incumbent, levels)
-
-
-def _levels_after(name: str) -> int:
-    return {"served": 2, "fleet": 1, "cost": 0}[name]
-
-
-@dataclass
-class _LevelOutcome:
-    record: LevelRecord
-    routes: list[tuple[int, ...]] | None
-    infeasible: bool = False
+        self.details["columns"] = len(self.pool)
+        if outcome.routes is None:  # no integer solution: keep the incumbent
+            return replace(outcome, routes=None if outcome.infeasible else incumbent)
+        return outcome
 
 
 def _level(
@@ -542,7 +569,7 @@ def _level(
     deadline: float,
     incumbent: list[tuple[int, ...]] | None,
     details: dict[str, Any],
-) -> _LevelOutcome:
+) -> LevelOutcome:
     """Price one level's master LP to a bound, then solve its integer master."""
     start = time.perf_counter()
     reserve = options.integer_master_share * max(time_left(deadline), 0.0)
@@ -555,23 +582,18 @@ def _level(
         "columns": len(lp.columns),
         "seconds": round(time.perf_counter() - start, 3),
     }
-    name = spec.record_name
     if lp.infeasible:
         info = SolveInfo(f"cg-{spec.name}", Termination.INFEASIBLE, SolutionStatus.NONE)
-        return _LevelOutcome(LevelRecord(name, None, None, info), None, infeasible=True)
+        return LevelOutcome(None, None, [], info, infeasible=True)
     solver = SolverOptions(
         time_limit_s=max(time_left(deadline), 0.1), threads=options.threads, log=options.log
     )
     routes, value, info = _integer_master(
         instance, spec, pool, lp.columns, incumbent, solver, len(customers)
     )
-    bound = lp.bound
-    if spec.name == "served" and bound is not None:
-        bound = float(math.floor(bound + 1e-6))
-    elif spec.name == "fleet" and bound is not None:
-        bound = float(math.ceil(bound - 1e-6))
-    gap = level_gap(LevelRecord(name, value, bound, info))
-    proven = value is not None and gap is not None and gap <= PROOF_REL_GAP
+    kind = spec.kind
+    bound = kind.integral_bound(lp.bound)
+    proven = kind.meets(value, bound)
     if proven:
         termination = Termination.OPTIMAL
     elif lp.timed_out or info.termination is Termination.TIME_LIMIT:
@@ -584,10 +606,10 @@ def _level(
         info.status if value is not None else SolutionStatus.NONE,
         value,
         bound,
-        gap,
+        kind.gap(value, bound),
         time.perf_counter() - start,
     )
-    return _LevelOutcome(LevelRecord(name, value, bound, level_info, proven), routes)
+    return LevelOutcome(value, bound, routes, level_info, proven=proven)
 
 
 def _integer_master(

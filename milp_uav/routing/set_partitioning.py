@@ -43,7 +43,18 @@ from milp_uav.routing.enumerate import (
     RouteSet,
     enumerate_routes,
 )
-from milp_uav.routing.exact import MIN_LEVEL_S, LevelRecord, finish_levels, time_left
+from milp_uav.routing.lexicographic import (
+    MIN_LEVEL_S,
+    LevelKind,
+    LevelOutcome,
+    LevelRecord,
+    LevelTargets,
+    Routes,
+    RunClock,
+    finish_levels,
+    solve_levels,
+    time_left,
+)
 from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled, solve_lp_compiled
 
 # Share of the time limit the enumeration may use; the levels get the rest.
@@ -128,10 +139,9 @@ def solve_set_partitioning(
     ``started``: when the caller's clock started (its warm start counts against the limit).
     """
     options = options or SetPartitioningOptions()
-    start = time.perf_counter() if started is None else started
-    deadline = start + options.time_limit_s
+    clock = RunClock.start(options.time_limit_s, started)
     if route_set is None:
-        seconds = min(options.enumeration_seconds, ENUMERATION_SHARE * time_left(deadline))
+        seconds = min(options.enumeration_seconds, ENUMERATION_SHARE * time_left(clock.deadline))
         route_set = enumerate_routes(
             instance, EnumerationBudget(options.max_routes, max(seconds, 0.01))
         )
@@ -153,6 +163,19 @@ def solve_set_partitioning(
         # an incomplete enumeration may miss the warm start's routes: list them, so the
         # result is never worse than the warm start and the start bounds every level
         details["warm_start_routes_added"] = columns.add(instance, incumbent)
+    return _solve_route_list(instance, columns, route_set, options, incumbent, clock, details)
+
+
+def _solve_route_list(
+    instance: RoutingInstance,
+    columns: _Columns,
+    route_set: RouteSet,
+    options: SetPartitioningOptions,
+    incumbent: Routes | None,
+    clock: RunClock,
+    details: dict[str, Any],
+) -> RoutingSolution:
+    """The levels over the listed routes; column generation's bounds if the list is partial."""
     complete = route_set.complete
     message = (
         ""
@@ -160,64 +183,83 @@ def solve_set_partitioning(
         else f"route enumeration incomplete ({route_set.stop_reason}): the levels' bounds "
         "come from column generation"
     )
-
-    def finish(routes: Any, levels: list[LevelRecord], infeasible: bool = False) -> RoutingSolution:
+    reachable = sorted({j for r in columns.routes for j in r})
+    missing = sorted(set(instance.customers) - set(reachable))
+    if instance.objective == "cost" and missing:
+        message = f"infeasible because customers {missing[:10]} are on no feasible route" + (
+            "" if complete else " found within the budget (not proven)"
+        )
         return finish_levels(
             instance,
-            routes or [],
-            levels,
-            method="highs-sp",
-            started=start,
-            deadline=deadline,
-            time_limit_s=options.time_limit_s,
+            [],
+            [],
+            method=METHOD,
+            clock=clock,
             details=details,
-            infeasible=infeasible,
+            infeasible=complete,
             message=message,
         )
-
-    reachable = sorted({j for r in columns.routes for j in r})
-    if instance.objective == "cost":
-        missing = sorted(set(instance.customers) - set(reachable))
-        if missing:
-            message = f"infeasible because customers {missing[:10]} are on no feasible route" + (
-                "" if complete else " found within the budget (not proven)"
-            )
-            return finish([], [], infeasible=complete)
     if not columns.routes:
         if complete:
-            return nothing_to_route(instance, "highs-sp", start, details)
-        return finish(incumbent, [])
-    # an incomplete list needs column generation's bounds: keep a share of the time for them
-    levels_deadline = deadline if complete else deadline - BOUND_SHARE * time_left(deadline)
-    solver = _Solver(instance, columns, options, levels_deadline, details)
-    levels, incumbent = solver.levels(incumbent, reachable, complete)
-    if solver.infeasible:
-        message = "infeasible: no set of feasible routes serves every customer"
-        if instance.max_vehicles is not None:
-            message += f" within the fleet limit of {instance.max_vehicles}"
-        return finish([], levels, infeasible=True)
-    if not complete:
-        levels = _bounds_by_column_generation(instance, levels, incumbent, deadline, details)
-    return finish(incumbent, levels)
+            return nothing_to_route(instance, METHOD, clock.started, details)
+        return finish_levels(
+            instance,
+            incumbent or [],
+            [],
+            method=METHOD,
+            clock=clock,
+            details=details,
+            message=message,
+        )
+    solver = _Solver(instance, columns, options, details, reachable, complete)
+    if complete:
+        return solve_levels(
+            instance, solver, incumbent, method=METHOD, clock=clock, details=details
+        )
+
+    def revise(levels: list[LevelRecord], routes: Routes | None) -> list[LevelRecord]:
+        return _bounds_by_column_generation(instance, levels, routes, clock.deadline, details)
+
+    return solve_levels(
+        instance,
+        solver,
+        incumbent,
+        method=METHOD,
+        clock=clock,
+        details=details,
+        # an incomplete list needs column generation's bounds: keep a share of the time
+        levels_deadline=clock.deadline - BOUND_SHARE * time_left(clock.deadline),
+        revise=revise,
+        message=message,
+    )
+
+
+METHOD = "highs-sp"
 
 
 class _Solver:
-    """The successive MILPs of one route list."""
+    """One level's MILP over one route list (a :class:`LevelSolve`).
+
+    A level's bound counts only with a complete route list.
+    """
 
     def __init__(
         self,
         instance: RoutingInstance,
         columns: _Columns,
         options: SetPartitioningOptions,
-        deadline: float,
         details: dict[str, Any],
+        reachable: list[int],
+        complete: bool,
     ) -> None:
         self.instance = instance
         self.columns = columns
         self.options = options
-        self.deadline = deadline
         self.details = details
-        self.infeasible = False  # proven: no feasible route set (a complete list only)
+        self.reachable = reachable
+        self.complete = complete
+        # customers not provably unreachable: served <= these, even with an incomplete list
+        self.n_candidates = len(instance.customers) - len(unreachable_customers(instance))
 
     def model(self, objective: str, **rows: Any) -> CompiledModel:
         return sp_matrices(
@@ -229,10 +271,10 @@ class _Solver:
         )
 
     def run(
-        self, compiled: CompiledModel, incumbent: Any, method: str
+        self, compiled: CompiledModel, incumbent: Any, method: str, deadline: float
     ) -> tuple[SolveInfo, list[tuple[int, ...]] | None]:
         options = SolverOptions(
-            time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S),
+            time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
             mip_rel_gap=self.options.mip_rel_gap,
             threads=self.options.threads,
             log=self.options.log,
@@ -255,68 +297,74 @@ class _Solver:
         )
         return info, chosen
 
-    def levels(
-        self, incumbent: list[tuple[int, ...]] | None, reachable: list[int], complete: bool
-    ) -> tuple[list[LevelRecord], list[tuple[int, ...]] | None]:
-        """Solve the levels in turn; a level's bound counts only with a complete route list."""
-        inst = self.instance
-        levels: list[LevelRecord] = []
+    def outcome(self, value: float | None, info: SolveInfo, routes: Routes | None) -> LevelOutcome:
+        """The level's outcome: its bound and proof count only with a complete route list."""
+        bound = info.best_bound if self.complete else None
+        proven = self.complete and info.proven_optimal
+        return LevelOutcome(value, bound, routes, info, proven=proven)
 
-        def record(name: str, value: float | None, info: SolveInfo, bound: float | None) -> None:
-            proven = complete and all(lv.proven for lv in levels) and info.proven_optimal
-            levels.append(LevelRecord(name, value, bound if complete else None, info, proven))
+    def settled(
+        self, kind: LevelKind, targets: LevelTargets, incumbent: Routes | None
+    ) -> LevelOutcome | None:
+        """Most customers served: trivially every reachable one when each has a route of
+        its own and the fleet limit does not bind."""
+        if kind is not LevelKind.SERVED:
+            return None
+        cap = self.instance.max_vehicles
+        singles = all(frozenset((j,)) in self.columns.index for j in self.reachable)
+        if not singles or (cap is not None and cap < len(self.reachable)):
+            return None
+        served = len(self.reachable)
+        # served <= customers not provably unreachable; with a complete list, = reachable
+        proven = self.complete or served == self.n_candidates
+        bound = float(served) if proven else None
+        return LevelOutcome(float(served), bound, incumbent, None, proven=proven)
 
-        if inst.objective == "cost":
-            if time_left(self.deadline) < MIN_LEVEL_S:
-                return levels, incumbent
+    def solve(
+        self, kind: LevelKind, targets: LevelTargets, deadline: float, incumbent: Routes | None
+    ) -> LevelOutcome:
+        if self.instance.objective == "cost":
             model = self.model("total_cost", partition=True)
-            info, chosen = self.run(model, incumbent, "highs-sp-cost")
-            if info.termination is Termination.INFEASIBLE and complete:
-                self.infeasible = True  # no partition of all customers into listed routes
-                return levels, None
-            record("cost", info.objective, info, info.best_bound)
-            return levels, chosen or incumbent
-        n_candidates = len(inst.customers) - len(unreachable_customers(inst))
-        cap = inst.max_vehicles
-        singles = all(frozenset((j,)) in self.columns.index for j in reachable)
-        if (cap is None or cap >= len(reachable)) and singles:
-            served_target = len(reachable)
-            # served <= customers not provably unreachable; with a complete list, = reachable
-            proven = complete or served_target == n_candidates
-            bound = float(served_target) if proven else None
-            levels.append(LevelRecord("served", float(served_target), bound, None, proven))
-        else:
-            if time_left(self.deadline) < MIN_LEVEL_S:
-                return levels, incumbent
-            info, chosen = self.run(self.model("served"), incumbent, "highs-sp-served")
-            if chosen is None:
-                return levels, incumbent
-            incumbent = chosen
-            served_target = round(info.objective or 0)
-            bound = math.floor(info.best_bound + 1e-6) if info.best_bound is not None else None
-            record("served", float(served_target), info, bound)
-            if not complete and served_target == n_candidates:
-                levels[-1] = replace(levels[-1], bound=float(n_candidates), proven=True)
-        everyone = served_target == len(reachable)
+            info, chosen = self.run(model, incumbent, "highs-sp-cost", deadline)
+            if info.termination is Termination.INFEASIBLE and self.complete:
+                # no partition of all customers into listed routes
+                return LevelOutcome(None, None, [], info, infeasible=True, message=self.no_cover())
+            return self.outcome(info.objective, info, chosen or incumbent)
+        if kind is LevelKind.SERVED:
+            return self.served_level(deadline, incumbent)
+        everyone = targets.served == len(self.reachable)
         rows: dict[str, Any] = {
             "partition": everyone,
-            "min_served": None if everyone else served_target,
+            "min_served": None if everyone else targets.served,
         }
-        if time_left(self.deadline) < MIN_LEVEL_S:
-            return levels, incumbent
-        info, chosen = self.run(self.model("fleet", **rows), incumbent, "highs-sp-fleet")
+        if kind is LevelKind.VEHICLES:
+            info, chosen = self.run(
+                self.model("fleet", **rows), incumbent, "highs-sp-fleet", deadline
+            )
+            if chosen is None:
+                return self.outcome(None, info, incumbent)
+            fleet = round(info.objective or 0)
+            assert targets.served is not None
+            routes = _cheapest(self.instance, [chosen, incumbent], targets.served, fleet)
+            return self.outcome(float(fleet), info, routes)
+        model = self.model("total_cost", max_vehicles=targets.vehicles, **rows)
+        info, chosen = self.run(model, incumbent, "highs-sp-cost", deadline)
+        return self.outcome(info.objective, info, chosen or incumbent)
+
+    def served_level(self, deadline: float, incumbent: Routes | None) -> LevelOutcome:
+        info, chosen = self.run(self.model("served"), incumbent, "highs-sp-served", deadline)
         if chosen is None:
-            return levels, incumbent
-        fleet_target = round(info.objective or 0)
-        incumbent = _cheapest(inst, [chosen, incumbent], served_target, fleet_target)
-        bound = math.ceil(info.best_bound - 1e-6) if info.best_bound is not None else None
-        record("vehicles", float(fleet_target), info, bound)
-        if time_left(self.deadline) < MIN_LEVEL_S:
-            return levels, incumbent
-        model = self.model("total_cost", max_vehicles=fleet_target, **rows)
-        info, chosen = self.run(model, incumbent, "highs-sp-cost")
-        record("cost", info.objective, info, info.best_bound)
-        return levels, chosen or incumbent
+            return self.outcome(None, info, incumbent)
+        served = round(info.objective or 0)
+        if not self.complete and served == self.n_candidates:
+            return LevelOutcome(float(served), float(served), chosen, info, proven=True)
+        return self.outcome(float(served), info, chosen)
+
+    def no_cover(self) -> str:
+        message = "infeasible: no set of feasible routes serves every customer"
+        if self.instance.max_vehicles is not None:
+            message += f" within the fleet limit of {self.instance.max_vehicles}"
+        return message
 
 
 def _start(x: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -449,7 +497,7 @@ def solve_with_column_elimination(
 def _bounds_by_column_generation(
     instance: RoutingInstance,
     levels: list[LevelRecord],
-    incumbent: list[tuple[int, ...]] | None,
+    incumbent: Routes | None,
     deadline: float,
     details: dict[str, Any],
 ) -> list[LevelRecord]:
@@ -461,6 +509,7 @@ def _bounds_by_column_generation(
     """
     from milp_uav.routing.column_generation import (
         ColumnGenerationOptions,
+        level_spec,
         ng_neighbourhoods,
         price_level,
     )
@@ -478,65 +527,23 @@ def _bounds_by_column_generation(
         value = evaluate_route(instance, (j,))
         if value.feasible:
             pool[(j,)] = float(value.cost)
-    cap = instance.max_vehicles
     out: list[LevelRecord] = []
-    served = vehicles = None
+    targets = LevelTargets()
     for level in levels:
         proven_before = all(lv.proven for lv in out)
         if level.proven or level.value is None or not proven_before:
             out.append(level)
-            if level.name == "served":
-                served = level.value
-            elif level.name == "vehicles":
-                vehicles = level.value
+            if level.value is not None:
+                targets = targets.after(level.kind, level.value)
             continue
-        spec = _spec_for(instance, level.name, len(customers), cap, served, vehicles)
+        spec = level_spec(instance, level.kind, targets, len(customers))
         lp = price_level(instance, customers, spec, pool, ng, options, deadline)
-        bound = lp.bound
-        if bound is not None and level.name == "served":
-            bound = float(math.floor(bound + 1e-6))
-        elif bound is not None and level.name == "vehicles":
-            bound = float(math.ceil(bound - 1e-6))
-        proven = bound is not None and _meets(level.name, level.value, bound)
+        bound = level.kind.integral_bound(lp.bound)
+        proven = level.kind.meets(level.value, bound)
         out.append(replace(level, bound=bound, proven=proven))
         details[f"cg_bound_{level.name}"] = {"bound": bound, "converged": lp.converged}
-        if level.name == "served":
-            served = level.value
-        elif level.name == "vehicles":
-            vehicles = level.value
+        targets = targets.after(level.kind, level.value)
         if not proven or time_left(deadline) < MIN_LEVEL_S:
             out += levels[len(out) :]
             break
     return out
-
-
-def _spec_for(
-    instance: RoutingInstance,
-    name: str,
-    n: int,
-    cap: int | None,
-    served: float | None,
-    vehicles: float | None,
-) -> Any:
-    from milp_uav.routing.column_generation import LevelSpec
-
-    if instance.objective == "cost":
-        return LevelSpec("cost", partition=True, vehicle_cap=cap)
-    if name == "served":
-        return LevelSpec("served", partition=False, vehicle_cap=cap)
-    everyone = served is not None and round(served) == n
-    min_served = None if everyone or served is None else round(served)
-    if name == "vehicles":
-        return LevelSpec("fleet", everyone, min_served, cap)
-    limit = round(vehicles) if vehicles is not None else cap
-    if cap is not None and limit is not None:
-        limit = min(limit, cap)
-    return LevelSpec("cost", everyone, min_served, limit)
-
-
-def _meets(name: str, value: float | None, bound: float) -> bool:
-    from milp_uav.routing.column_generation import PROOF_REL_GAP
-    from milp_uav.routing.exact import level_gap
-
-    gap = level_gap(LevelRecord(name, value, bound, None))
-    return gap is not None and gap <= PROOF_REL_GAP
