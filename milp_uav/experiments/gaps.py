@@ -22,6 +22,7 @@ from milp_uav.errors import InputError
 from milp_uav.objective import LexReference, lexicographic_gap
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.routing.base import RoutingSolution
+from milp_uav.routing.lexicographic import LevelKind, levels_of, open_level_of
 from milp_uav.scenario import Scenario
 
 HEURISTICS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto", "pyvrp")
@@ -234,34 +235,35 @@ def _bounds(
     served_bound = vehicles_bound = None
     energy_bound = None
     for _, sol in candidates:
-        levels = sol.info.details.get("levels", {})
-        s = levels.get("served", {})
-        if s.get("bound") is not None:
-            b = math.floor(s["bound"] + 1e-6)
+        levels = {lv.kind: lv for lv in levels_of(sol.info)}
+        s = levels.get(LevelKind.SERVED)
+        if s is not None and s.bound is not None:
+            b = math.floor(s.bound + 1e-6)
             served_bound = b if served_bound is None else min(served_bound, b)
-        v = levels.get("vehicles", {})
-        if v.get("bound") is not None and sol.value.served == top.value.served:
-            b = math.ceil(v["bound"] - 1e-6)
-            vehicles_bound = b if vehicles_bound is None else max(vehicles_bound, b)
-        c = levels.get("cost", {})
+        v = levels.get(LevelKind.VEHICLES)
+        v_bound = math.ceil(v.bound - 1e-6) if v is not None and v.bound is not None else None
+        if v_bound is not None and sol.value.served == top.value.served:
+            vehicles_bound = v_bound if vehicles_bound is None else max(vehicles_bound, v_bound)
+        c = levels.get(LevelKind.COST)
         same_level = (
             sol.value.served == top.value.served
             and sol.value.vehicles == top.value.vehicles
-            and v.get("bound") is not None
-            and math.ceil(v["bound"] - 1e-6) == top.value.vehicles
+            and v_bound == top.value.vehicles
         )
         if (
-            c.get("bound") is not None
+            c is not None
+            and c.bound is not None
             and same_level
-            and sol.info.details.get("gap_level") in (None, "cost")
+            and open_level_of(sol.info) in (None, LevelKind.COST)
         ):
-            energy_bound = c["bound"] if energy_bound is None else max(energy_bound, c["bound"])
+            energy_bound = c.bound if energy_bound is None else max(energy_bound, c.bound)
     if served_bound is not None and served_bound < top.value.served:
         served_bound = top.value.served
     return served_bound, vehicles_bound, energy_bound
 
 
 def _exact_record(name: str, sol: RoutingSolution) -> dict[str, Any]:
+    gap_level = open_level_of(sol.info)
     return {
         "method": name,
         "termination": sol.info.termination.value,
@@ -270,7 +272,7 @@ def _exact_record(name: str, sol: RoutingSolution) -> dict[str, Any]:
         "energy_kj": sol.value.cost / 1e3 if sol.routes else None,
         "runtime_s": sol.info.runtime_s,
         "gap": sol.info.gap,
-        "gap_level": sol.info.details.get("gap_level"),
+        "gap_level": gap_level.value if gap_level else None,
         "feasible": sol.value.feasible,
         "details": {
             k: v

@@ -128,18 +128,19 @@ class LevelRecord:
     def from_dict(cls, kind: LevelKind, data: Any, where: str = "levels") -> LevelRecord:
         if not isinstance(data, dict):
             raise DocumentError(f"{where}.{kind}: expected an object, got {type(data).__name__}")
+        stop = data.get("termination", "trivial")
         try:
-            stop = data.get("termination", "trivial")
-            return cls(
-                kind,
-                _number(data.get("value"), f"{where}.{kind}.value"),
-                _number(data.get("bound"), f"{where}.{kind}.bound"),
-                None if stop == "trivial" else Termination(stop),
-                _number(data.get("runtime_s"), f"{where}.{kind}.runtime_s") or 0.0,
-                bool(data.get("proven", False)),
-            )
+            termination = None if stop == "trivial" else Termination(stop)
         except ValueError as err:
-            raise DocumentError(f"{where}.{kind}: {err}") from None
+            raise DocumentError(f"{where}.{kind}.termination: {err}") from None
+        return cls(
+            kind,
+            _number(data.get("value"), f"{where}.{kind}.value"),
+            _number(data.get("bound"), f"{where}.{kind}.bound"),
+            termination,
+            _number(data.get("runtime_s"), f"{where}.{kind}.runtime_s") or 0.0,
+            bool(data.get("proven", False)),
+        )
 
 
 def _number(value: Any, where: str) -> float | None:
