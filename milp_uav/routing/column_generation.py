@@ -462,16 +462,16 @@ def solve_column_generation(
     if not customers:
         return nothing_to_route(instance, METHOD, clock.started, details)
     ng = ng_neighbourhoods(instance, customers, options.ng_size) if options.ng_size else None
-    levels = _CgLevels(instance, customers, ng, options, details)
+    level_solve = _CgLevels(instance, customers, ng, options, details)
     incumbent: list[tuple[int, ...]] | None = None
     if warm_start is not None and warm_start.value.feasible:
         incumbent = [tuple(r) for r in warm_start.routes]
         for r in incumbent:
-            levels.pool[r] = _route_cost(instance, r)
-    details["columns"] = len(levels.pool)
+            level_solve.pool[r] = _route_cost(instance, r)
+    details["columns"] = len(level_solve.pool)
     return solve_levels(
         instance,
-        levels,
+        level_solve,
         incumbent,
         method=METHOD,
         clock=clock,
@@ -555,7 +555,7 @@ class _CgLevels:
         )
         self.details["columns"] = len(self.pool)
         if outcome.routes is None:  # no integer solution: keep the incumbent
-            return replace(outcome, routes=None if outcome.infeasible else incumbent)
+            return replace(outcome, routes=incumbent)
         return outcome
 
 
