@@ -45,7 +45,7 @@ from milp_uav.routing.lexicographic import (
     LevelTargets,
     Routes,
     RunClock,
-    finish_levels,
+    finish_unservable,
     solve_levels,
     time_left,
 )
@@ -448,16 +448,8 @@ def solve_column_generation(
     }
     if instance.objective == "cost" and unreachable:
         details["columns"] = 0
-        return finish_levels(
-            instance,
-            [],
-            [],
-            method=METHOD,
-            clock=clock,
-            details=details,
-            infeasible=True,
-            message=f"infeasible because customers {sorted(unreachable)[:10]} cannot be "
-            "served by any vehicle",
+        return finish_unservable(
+            instance, list(unreachable), method=METHOD, clock=clock, details=details
         )
     if not customers:
         return nothing_to_route(instance, METHOD, clock.started, details)

@@ -33,7 +33,7 @@ from milp_uav.routing.lexicographic import (
     LevelTargets,
     Routes,
     RunClock,
-    finish_levels,
+    finish_unservable,
     solve_levels,
     time_left,
 )
@@ -81,16 +81,8 @@ def solve_arc_milp(
         "unreachable": {str(j): r for j, r in data.unreachable.items()},
     }
     if instance.objective == "cost" and data.unreachable:
-        return finish_levels(
-            instance,
-            [],
-            [],
-            method=METHOD,
-            clock=clock,
-            details=details,
-            infeasible=True,
-            message=f"infeasible because customers {sorted(data.unreachable)[:10]} "
-            "cannot be served by any vehicle",
+        return finish_unservable(
+            instance, list(data.unreachable), method=METHOD, clock=clock, details=details
         )
     if not data.customers:
         return nothing_to_route(instance, METHOD, clock.started, details)

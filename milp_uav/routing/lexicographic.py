@@ -388,6 +388,33 @@ def finish_levels(
     return RoutingSolution(solution.routes, solution.value, info)
 
 
+def finish_unservable(
+    instance: RoutingInstance,
+    missing: Sequence[int],
+    *,
+    method: str,
+    clock: RunClock,
+    details: dict[str, Any],
+    reason: str = "cannot be served by any vehicle",
+    proven: bool = True,
+) -> RoutingSolution:
+    """The record of a 'cost' instance (every customer served) with customers no route serves.
+
+    ``proven``: the customers are known to be unservable, so the instance is infeasible;
+    otherwise nothing is claimed.
+    """
+    return finish_levels(
+        instance,
+        [],
+        [],
+        method=method,
+        clock=clock,
+        details=details,
+        infeasible=proven,
+        message=f"infeasible because customers {sorted(missing)[:10]} {reason}",
+    )
+
+
 def _termination(
     levels: list[LevelRecord], open_kind: LevelKind | None, infeasible: bool, deadline: float
 ) -> Termination:

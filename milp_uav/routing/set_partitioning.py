@@ -52,6 +52,7 @@ from milp_uav.routing.lexicographic import (
     Routes,
     RunClock,
     finish_levels,
+    finish_unservable,
     solve_levels,
     time_left,
 )
@@ -186,18 +187,15 @@ def _solve_route_list(
     reachable = sorted({j for r in columns.routes for j in r})
     missing = sorted(set(instance.customers) - set(reachable))
     if instance.objective == "cost" and missing:
-        message = f"infeasible because customers {missing[:10]} are on no feasible route" + (
-            "" if complete else " found within the budget (not proven)"
-        )
-        return finish_levels(
+        not_proven = "" if complete else " found within the budget (not proven)"
+        return finish_unservable(
             instance,
-            [],
-            [],
+            missing,
             method=METHOD,
             clock=clock,
             details=details,
-            infeasible=complete,
-            message=message,
+            reason="are on no feasible route" + not_proven,
+            proven=complete,
         )
     if not columns.routes:
         if complete:
