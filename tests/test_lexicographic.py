@@ -14,6 +14,7 @@ import pytest
 from milp_uav.errors import DocumentError
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.lexicographic import (
     LevelKind,
     LevelOutcome,
@@ -21,13 +22,15 @@ from milp_uav.routing.lexicographic import (
     LevelTargets,
     Routes,
     RunClock,
+    finish_unservable,
     levels_of,
     open_level_of,
     solve_levels,
 )
 
 SERVED, VEHICLES, COST = LevelKind.SERVED, LevelKind.VEHICLES, LevelKind.COST
-BOTH = [(1, 2)]  # one vehicle: depot -> 10 -> 20 -> depot, cost 10 + 10 + 20 = 40
+BOTH: Routes = [(1, 2)]  # one vehicle: depot -> 10 -> 20 -> depot, cost 10 + 10 + 20 = 40
+FIRST: Routes = [(1,)]  # the customer at 10 alone
 
 
 def line_instance(objective: str = "lexicographic") -> RoutingInstance:
@@ -87,7 +90,7 @@ def run(
     time_limit_s: float = 30.0,
     incumbent: Routes | None = None,
     **options: object,
-):  # type: ignore[no-untyped-def]
+) -> RoutingSolution:
     return solve_levels(
         line_instance(objective),
         script,
@@ -167,7 +170,7 @@ def test_a_level_proven_infeasible_ends_the_run_infeasible_with_its_message() ->
 def test_a_level_with_no_value_stops_the_run_and_keeps_the_incumbent() -> None:
     """The served level finds nothing better within its time: the later levels never run and
     the incumbent given at the start is the answer, feasible but not proven."""
-    served = LevelOutcome(None, 2.0, [(1,)], solved(Termination.TIME_LIMIT))
+    served = LevelOutcome(None, 2.0, FIRST, solved(Termination.TIME_LIMIT))
     script = Scripted({SERVED: served})
     sol = run(script, incumbent=BOTH)
     assert [kind for kind, _, _ in script.calls] == [SERVED]
@@ -190,6 +193,34 @@ def test_a_proof_after_an_open_level_does_not_count_and_interrupts_win() -> None
     assert [lv.proven for lv in levels_of(info)] == [False, False, False]
     assert open_level_of(info) is SERVED
     assert levels_of(info)[0].bound == 2.0  # an upper bound on customers, rounded down
+
+
+def test_a_proof_wins_over_the_time_limit_that_stopped_its_solve() -> None:
+    """A served level stopped by its time limit but proven by its bound (a valid bound met)
+    still counts: with the later levels proven, the run is optimal."""
+    served = LevelOutcome(2.0, 2.0, BOTH, solved(Termination.TIME_LIMIT), proven=True)
+    info = run(Scripted({SERVED: served, VEHICLES: optimal(1), COST: optimal(40.0)})).info
+    assert (info.termination, info.status) == (Termination.OPTIMAL, SolutionStatus.OPTIMAL)
+    assert levels_of(info)[0].termination is Termination.TIME_LIMIT
+
+
+def test_unservable_customers_are_infeasible_only_when_proven() -> None:
+    """A 'cost' instance with a customer no route serves: infeasible when that is proven,
+    otherwise no claim (no routes, no levels), and the message names the customers."""
+    common = {"method": "fake", "clock": RunClock.start(30.0), "details": {}}
+    proven = finish_unservable(line_instance("cost"), [2], **common)  # type: ignore[arg-type]
+    assert proven.info.termination is Termination.INFEASIBLE
+    assert proven.info.message == "infeasible because customers [2] cannot be served by any vehicle"
+    unproven = finish_unservable(
+        line_instance("cost"),
+        [2, 1],
+        reason="are unlisted",
+        proven=False,
+        **common,  # type: ignore[arg-type]
+    )
+    assert unproven.info.termination is Termination.COMPLETED
+    assert unproven.info.status is SolutionStatus.NONE and unproven.routes == ()
+    assert unproven.info.message.startswith("infeasible because customers [1, 2] are unlisted")
 
 
 def test_a_budget_that_proves_nothing_completes() -> None:
