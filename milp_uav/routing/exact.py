@@ -96,6 +96,8 @@ def solve_arc_milp(
         method=METHOD,
         clock=clock,
         details=details,
+        # a 'cost' instance's one level always runs (a short solve of it may still prove it)
+        min_level_s=None if instance.objective == "cost" else MIN_LEVEL_S,
     )
 
 
