@@ -30,16 +30,29 @@ P2 is in effect a geometric set cover, and the decomposition below is exact:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from milp_uav.result import Termination
+from milp_uav.clustering.options import (
+    LEVEL2_SHARE,
+    MIN_SOLVE_S,
+    ExactClusteringOptions,
+    grid_sites,
+)
+from milp_uav.errors import InputError
+from milp_uav.field import SensorField
+from milp_uav.objective import relative_gap
+from milp_uav.problems.clustering import Clustering
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.scenario import Scenario
 
 # Sensors on the boundary of a pair circle are within d_th up to rounding: count them.
 COVER_REL_TOL = 1e-9
@@ -492,3 +505,229 @@ __all__ = [
     "pair_circle_centres",
     "squared_distance_assignment",
 ]
+
+
+# -- the decomposition: bound, master loop with Hall cuts, level 2 ----------------------
+
+
+def cover_clustering(
+    scenario: Scenario,
+    field: SensorField,
+    options: ExactClusteringOptions,
+    warm_start: Clustering | None = None,
+    deadline: float | None = None,
+    started: float | None = None,
+) -> Clustering:
+    """P2 by the cover decomposition (:mod:`milp_uav.clustering.cover`), within ``deadline``.
+
+    The continuous LP bound gets ``bound_share`` of the time left, the master loop what
+    remains but a reserve (``LEVEL2_SHARE``) for level 2; each solve gets the time left.
+    The count is proven at best (on the candidate sites); level 2 is a local search, so
+    the result is never OPTIMAL: ``details["levels_proven"]`` says which level is.
+    """
+    began = time.perf_counter() if started is None else started
+    deadline = began + options.time_limit_s if deadline is None else deadline
+    budget = max(deadline - time.perf_counter(), 0.0)
+    sensors = np.asarray(field.sensors, dtype=float)
+    r, f = scenario.cluster.range_m, scenario.cluster.capacity
+    area = (field.width_m, field.height_m)
+    grid = grid_sites(field.width_m, field.height_m, options.grid_step_m)
+    extra = warm_start.ch_positions if warm_start is not None else None
+    sites, cover, lp = enriched_sites(sensors, grid, r, area, extra, options.bound_share * budget)
+    uncovered = np.flatnonzero(np.asarray(cover.sum(axis=0)).ravel() == 0)
+    if len(uncovered):
+        raise InputError(
+            f"infeasible because sensor {int(uncovered[0])} has no candidate site "
+            f"within d_th = {r:g} m"
+        )
+    master = _cover_master(
+        scenario, cover, sites, warm_start, options, deadline - LEVEL2_SHARE * budget
+    )
+    level2 = improve_squared_distances(
+        sensors,
+        sites[master.open_sites],
+        r,
+        f,
+        area,
+        deadline=deadline,
+        cover=cover[master.open_sites],
+    )
+    record = _cover_record(master, level2, lp, len(sites), int(cover.nnz), len(sensors), f, options)
+    record = dataclasses.replace(
+        record,
+        runtime_s=time.perf_counter() - began,
+        details={
+            **record.details,
+            "warm_start": warm_start.method if warm_start is not None else None,
+            "warm_start_chs": warm_start.n_chs if warm_start is not None else None,
+        },
+    )
+    return Clustering(level2.centres, level2.assignment, "milp", record)
+
+
+def _cover_record(
+    master: CoverMaster,
+    level2: Level2,
+    lp: ContinuousBound,
+    n_sites: int,
+    n_pairs: int,
+    n_sensors: int,
+    f: int,
+    options: ExactClusteringOptions,
+) -> SolveInfo:
+    """The record of the cover decomposition: the count's proof at best, level 2 never."""
+    k_best = len(master.open_sites)
+    raw_bound = master.info.best_bound if master.info is not None else None
+    k_bound = math.ceil(n_sensors / f)  # P2.min holds whatever HiGHS proved in its time
+    if raw_bound is not None:
+        k_bound = max(k_bound, math.ceil(raw_bound - 1e-6))
+    count_proven = k_bound >= k_best
+    count_termination = (
+        Termination.OPTIMAL
+        if count_proven
+        else master.info.termination
+        if master.info is not None
+        else Termination.TIME_LIMIT
+    )
+    details = {
+        "formulation": "cover",
+        "candidate_sites": n_sites,
+        "pairs": n_pairs,
+        "grid_step_m": options.grid_step_m,
+        "hall_cuts": master.cuts,
+        "master_rounds": master.rounds,
+        "continuous_bound": max(math.ceil(lp.bound - 1e-6), math.ceil(n_sensors / f)),
+        "continuous_lp": lp.lp_value,
+        "continuous_lp_converged": lp.converged,
+        "continuous_lp_s": round(lp.seconds, 2),
+        "bound_is_for": "the candidate sites (continuous_bound: any CH positions)",
+        "master": master.info.to_dict() if master.info is not None else None,
+        "level1": {
+            "termination": count_termination.value,
+            "objective": float(k_best),
+            "best_bound": float(k_bound),
+            "proven": count_proven,
+        },
+        "level2": {
+            "termination": level2.termination.value,
+            "objective": level2.sum_squared,
+            "best_bound": None,
+            "proven": False,
+            "rounds": level2.rounds,
+        },
+        "levels_proven": {"count": count_proven, "sum_squared_distances": False},
+        "sum_squared_distances_m2": level2.sum_squared,
+        "level2_rounds": level2.rounds,
+        "level2_s": round(level2.seconds, 2),
+    }
+    stopped = not count_proven or level2.termination is Termination.TIME_LIMIT
+    count_note = "proven optimal" if count_proven else "not proven optimal"
+    record = SolveInfo(
+        method="highs-cover",
+        termination=Termination.TIME_LIMIT if stopped else Termination.COMPLETED,
+        status=SolutionStatus.FEASIBLE,
+        objective=float(k_best),
+        best_bound=float(k_bound),
+        gap=relative_gap(float(k_best), float(k_bound)),
+        time_limit_s=options.time_limit_s,
+        message=f"the number of CHs is {count_note} on the candidate sites; the sum of "
+        f"squared distances is a local optimum, not proven"
+        + (
+            ""
+            if level2.termination is not Termination.TIME_LIMIT
+            else " (cut short by the time limit)"
+        ),
+        details=details,
+    )
+    return record
+
+
+@dataclass(frozen=True)
+class CoverMaster:
+    """The open sites the master loop ends with, its last solve, rounds and cuts."""
+
+    open_sites: NDArray[np.int64]
+    info: SolveInfo | None
+    rounds: int
+    cuts: int
+
+
+def _cover_master(
+    scenario: Scenario,
+    cover: Any,
+    sites: NDArray[np.float64],
+    warm_start: Clustering | None,
+    options: ExactClusteringOptions,
+    deadline: float,
+) -> CoverMaster:
+    """The master loop: solve the set cover, cut capacity violations (P2.hall), repeat.
+
+    Starts from the best capacity-feasible start (the warm start's sites or a greedy
+    cover); each solve gets the time left before ``deadline``; without time or a
+    capacity-feasible master solution, that start is the answer.
+    """
+    from milp_uav.models.p2_cover import add_hall_cut, build_p2_cover_model
+    from milp_uav.solve import SolverOptions, solve
+
+    f = scenario.cluster.capacity
+    n_sensors = cover.shape[1]
+    starts = [greedy_cover(cover, f)]
+    if warm_start is not None:
+        lookup = {tuple(p): j for j, p in enumerate(sites)}
+        own = [lookup.get(tuple(p)) for p in warm_start.ch_positions]
+        if all(j is not None for j in own):
+            starts.append([int(j) for j in own if j is not None])
+    feasible_starts = [
+        st for st in starts if assign_maxflow(cover, np.array(st), f)[0] == n_sensors
+    ]
+    incumbent = min(feasible_starts, key=len) if feasible_starts else None
+    rounds = cuts = 0
+    info: SolveInfo | None = None
+    chosen: NDArray[np.int64] | None = None
+    if deadline - time.perf_counter() >= MIN_SOLVE_S:
+        model = build_p2_cover_model(cover, f, name=scenario.name)
+        highs = {
+            "presolve": "on",
+            "mip_abs_gap": 0.99,
+            "mip_heuristic_effort": 0.2,
+            **options.highs_options,
+        }
+        while deadline - time.perf_counter() >= MIN_SOLVE_S:
+            rounds += 1
+            ws = (
+                [(model.open_site[j], 1.0 if j in set(incumbent) else 0.0) for j in model.SITES]
+                if incumbent is not None
+                else None
+            )
+            info = solve(
+                model,
+                SolverOptions(
+                    time_limit_s=deadline - time.perf_counter(),
+                    mip_rel_gap=0.0,
+                    threads=options.threads,
+                    log=options.log,
+                    highs_options=highs,
+                ),
+                warm_start=ws,
+                method="highs-cover",
+            )
+            if not info.has_solution:
+                break
+            solution = np.array([j for j in model.SITES if (model.open_site[j].value or 0) > 0.5])
+            cut = hall_cut(cover, solution, f)
+            if cut is None:
+                chosen = solution
+                break
+            add_hall_cut(model, *cut)
+            cuts += 1
+    if chosen is None:
+        if incumbent is None:
+            raise InputError(
+                f"exact clustering found no capacity-feasible solution: "
+                f"{info.summary() if info else 'no time for a solve'}"
+            )
+        chosen = np.array(incumbent, dtype=np.int64)
+        if info is not None and info.proven_optimal:
+            # the last master was cut off by a Hall cut: its bound holds, it is not proven
+            info = dataclasses.replace(info, termination=Termination.TIME_LIMIT)
+    return CoverMaster(chosen, info, rounds, cuts)

@@ -1,0 +1,92 @@
+"""Options of the exact P2 solve and the choices they take, shared by both formulations
+(the assignment MILP in :mod:`milp_uav.clustering.exact`, the cover decomposition in
+:mod:`milp_uav.clustering.cover`), and the candidate grid both start from."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from milp_uav.errors import InputError
+from milp_uav.models import LINKING_VARIANTS
+from milp_uav.solve import SolverOptions
+
+OBJECTIVE_MODES = ("lexicographic", "weighted")
+FORMULATIONS = ("auto", "assignment", "cover")
+# Above this many sensors, or sensor-site pairs, 'auto' uses the cover decomposition
+# (the assignment model's root LP no longer finishes in minutes at the paper's scale).
+AUTO_COVER_SENSORS = 500
+AUTO_COVER_PAIRS = 100_000
+# Most grid cells a candidate grid may have.
+MAX_GRID_SITES = 1_000_000
+# A solve is not started with less time than this left (seconds).
+MIN_SOLVE_S = 0.2
+# Share of the cover decomposition's time kept for level 2 (the sum of squared distances).
+LEVEL2_SHARE = 0.1
+
+
+@dataclass(frozen=True)
+class ExactClusteringOptions:
+    """Options of the exact P2 solve; ``time_limit_s`` bounds both levels together."""
+
+    grid_step_m: float = 100.0
+    sensor_sites: bool = False
+    linking: str = "aggregated"
+    cover_rows: bool = True
+    objective: str = "lexicographic"
+    time_limit_s: float = 120.0
+    level1_share: float = 0.75
+    threads: int | None = None
+    mip_rel_gap: float = 1e-6
+    log: bool = False
+    highs_options: dict[str, object] = field(default_factory=dict)
+    formulation: str = "auto"
+    bound_share: float = 0.375  # cover: share of the time for the continuous LP bound
+
+    def __post_init__(self) -> None:
+        if self.formulation not in FORMULATIONS:
+            raise InputError(
+                f"formulation {self.formulation!r} not understood; use one of "
+                f"{', '.join(FORMULATIONS)}"
+            )
+        if not (self.grid_step_m > 0 and math.isfinite(self.grid_step_m)):
+            raise InputError(
+                f"grid step: must be a positive number of metres, got {self.grid_step_m!r}"
+            )
+        if self.linking not in LINKING_VARIANTS:
+            raise InputError(
+                f"linking {self.linking!r} not understood; use one of {', '.join(LINKING_VARIANTS)}"
+            )
+        if self.objective not in OBJECTIVE_MODES:
+            raise InputError(
+                f"objective {self.objective!r} not understood; use one of "
+                f"{', '.join(OBJECTIVE_MODES)}"
+            )
+        if not 0 < self.level1_share <= 1:
+            raise InputError(f"level1_share: must be in (0, 1], got {self.level1_share!r}")
+        SolverOptions(time_limit_s=self.time_limit_s)  # validates the time limit
+
+
+def grid_sites(width_m: float, height_m: float, step_m: float) -> NDArray[np.float64]:
+    """Cell centres of a grid with the given step covering the area (at most 1e6 cells)."""
+    nx, ny = _grid_shape(width_m, height_m, step_m)
+    if nx * ny > MAX_GRID_SITES:
+        step = 10.0 ** math.ceil(math.log10(math.sqrt(width_m * height_m / MAX_GRID_SITES)))
+        while math.prod(_grid_shape(width_m, height_m, step)) > MAX_GRID_SITES:
+            step *= 10.0
+        raise InputError(
+            f"grid step: {step_m:g} m over a {width_m:g} x {height_m:g} m area gives "
+            f"{float(nx) * ny:.3g} candidate sites, more than {MAX_GRID_SITES:g}; choose a "
+            f"grid step of at least {step:g} m"
+        )
+    xs = (np.arange(nx) + 0.5) * (width_m / nx)
+    ys = (np.arange(ny) + 0.5) * (height_m / ny)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return np.column_stack([gx.ravel(), gy.ravel()])
+
+
+def _grid_shape(width_m: float, height_m: float, step_m: float) -> tuple[int, int]:
+    return max(1, math.ceil(width_m / step_m)), max(1, math.ceil(height_m / step_m))
