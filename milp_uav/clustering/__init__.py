@@ -26,10 +26,12 @@ import numpy as np
 
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
+from milp_uav.options import options_object, refuse_foreign
 from milp_uav.problems.clustering import Clustering
 from milp_uav.scenario import Scenario
 
 CLUSTERING_METHODS = ("algo1", "algo1-short", "kmeans", "hca", "milp")
+HCA_OPTIONS = ("linkage",)  # hca is deterministic and fast: no seed, no time limit
 # Largest side of the area, in metres: squared distances of larger ones overflow a double.
 MAX_EXTENT_M = 1e100
 # Share of the exact method's time limit its warm start (Algorithm 1) may use.
@@ -39,14 +41,20 @@ CONE_IMPORT_S = 2.0
 
 
 def cluster(
-    scenario: Scenario, field: SensorField, method: str = "algo1", **options: Any
+    scenario: Scenario,
+    field: SensorField,
+    method: str = "algo1",
+    **options: Any,
 ) -> Clustering:
     """Cluster the field with the named method (see ``CLUSTERING_METHODS``).
 
     Options by method: ``relocation`` ('socp' or 'stepwise') and ``step_m`` for algo1;
     ``linkage`` for hca; the fields of :class:`~milp_uav.clustering.exact.ExactClusteringOptions`
     (``time_limit_s``, ``grid_step_m``, ``linking``, ...) for milp; ``max_iterations``,
-    ``tolerance_m``, ``max_chs`` for the K-means family.
+    ``tolerance_m``, ``max_chs``, ``init``, ``time_limit_s`` for the K-means family. A
+    keyword the method does not take is refused by name; ``seed`` (every method but hca)
+    replaces the scenario's seed for the random starts. :func:`milp_uav.cluster` is the same
+    call with the keywords typed.
     """
     from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
     from milp_uav.clustering.baselines import hca, kmeans_alfattani
@@ -59,20 +67,25 @@ def cluster(
             f"clustering method {method!r} not understood; use one of "
             f"{', '.join(CLUSTERING_METHODS)}"
         )
-    scenario = computable_scenario(scenario, field)
+    what = f"clustering method {method!r}"
     if method == "hca":
-        return hca(scenario, field, **options)
+        refuse_foreign(what, options, HCA_OPTIONS)
+        return hca(computable_scenario(scenario, field), field, **options)
+    seed = options.pop("seed", None)
+    if seed is not None:
+        scenario = scenario.replace(seed=seed)
+    scenario = computable_scenario(scenario, field)
     if method == "kmeans":
-        return kmeans_alfattani(scenario, field, Algorithm1Options(**options))
+        return kmeans_alfattani(scenario, field, options_object(Algorithm1Options, what, options))
     if method == "milp":
-        exact = ExactClusteringOptions(**options)
+        exact = options_object(ExactClusteringOptions, what, options)
         # Half the time at most for the start: without it, a short limit could end with
         # nothing; beyond it, the MILP would have no time.
         start = _warm_start(scenario, field, WARM_START_SHARE * exact.time_limit_s)
         return exact_clustering(scenario, field, exact, start, started=began)
     relocation = options.pop("relocation", "socp")
     step_m = options.pop("step_m", 1.0)
-    short = algorithm1_short(scenario, field, Algorithm1Options(**options))
+    short = algorithm1_short(scenario, field, options_object(Algorithm1Options, what, options))
     if method == "algo1-short":
         return short
     return move_towards_dock(scenario, field, short, relocation, step_m)

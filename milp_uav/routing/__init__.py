@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from milp_uav.errors import InputError
+from milp_uav.options import options_object
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.routing.base import RoutingSolution
 
@@ -40,22 +41,29 @@ def route(
     warm_start: RoutingSolution | None = None,
     **options: Any,
 ) -> RoutingSolution:
-    """Solve the routing instance with the named router (see ``ROUTERS``)."""
+    """Solve the routing instance with the named router (see ``ROUTERS``).
+
+    ``options`` are the fields of the router's options class (``OrToolsOptions``,
+    ``PyvrpOptions``, ``ArcMilpOptions``, ``SetPartitioningOptions``,
+    ``ColumnGenerationOptions``); a keyword the router does not take is refused by name.
+    :func:`milp_uav.route` is the same call with the keywords typed.
+    """
     if router not in ROUTERS:
         raise InputError(f"router {router!r} not understood; use one of {', '.join(ROUTERS)}")
+    what = f"router {router!r}"
     if router == "pyvrp":
         from milp_uav.routing.pyvrp_router import PyvrpOptions, solve_pyvrp
 
         if time_limit_s is not None:
             options["time_limit_s"] = time_limit_s
         options.pop("solution_limit", None)  # PyVRP's deterministic budget is max_iterations
-        return solve_pyvrp(instance, PyvrpOptions(**options))
+        return solve_pyvrp(instance, options_object(PyvrpOptions, what, options))
     if router in ORTOOLS_ROUTERS:
         from milp_uav.routing.ortools_router import OrToolsOptions, solve_ortools
 
         if time_limit_s is not None:
             options["time_limit_s"] = time_limit_s
-        return solve_ortools(instance, router, OrToolsOptions(**options))
+        return solve_ortools(instance, router, options_object(OrToolsOptions, what, options))
     import time
 
     from milp_uav.routing.exact import ArcMilpOptions, solve_arc_milp
@@ -66,13 +74,13 @@ def route(
     if time_limit_s is not None:
         options["time_limit_s"] = time_limit_s
     if router == "sp":
-        exact_options: Any = SetPartitioningOptions(**options)
+        exact_options: Any = options_object(SetPartitioningOptions, what, options)
     elif router == "cg":
         from milp_uav.routing.column_generation import ColumnGenerationOptions
 
-        exact_options = ColumnGenerationOptions(**options)
+        exact_options = options_object(ColumnGenerationOptions, what, options)
     else:
-        exact_options = ArcMilpOptions(**options)
+        exact_options = options_object(ArcMilpOptions, what, options)
     if warm_start is None and instance.n_nodes > 1:
         budget = min(WARM_START_TIME_S, WARM_START_SHARE * exact_options.time_limit_s)
         warm_start = route(instance, "gls", time_limit_s=budget)
