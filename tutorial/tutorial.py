@@ -1,3 +1,25 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # A first tour of milp-uav
+#
+# From a tiny scenario to a proven optimum, step by step: the Pyomo model of P4, its LP
+# file, a HiGHS solve, Tabu search against the optimum, the independent checker and a map.
+# This notebook is paired with `tutorial.py` (jupytext, percent format): edit either, then
+# `jupytext --sync tutorial/tutorial.py`.
+
+# %%
 """A first tour of milp-uav: from a tiny scenario to a proven optimum, step by step.
 
 Run it from anywhere after installing the package:
@@ -31,8 +53,11 @@ from milp_uav.scenario import Scenario
 from milp_uav.solution import ClusterHead, SolutionDocument, Unvisited
 from milp_uav.solve import export_model
 
-out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(tempfile.mkdtemp(prefix="milp-uav-tour-"))
+# the folder named on the command line, else a fresh one (a notebook's argv is its kernel's)
+named = len(sys.argv) > 1 and "ipykernel" not in sys.modules
+out = Path(sys.argv[1]) if named else Path(tempfile.mkdtemp(prefix="milp-uav-tour-"))
 
+# %%
 print("1. A tiny scenario: the paper's physics, a 2 km x 2 km field, a 60 s deadline.")
 scenario = Scenario().replace(
     width_m=2000.0,
@@ -45,6 +70,7 @@ scenario = Scenario().replace(
 chs = np.array([[1000.0, 1600.0], [1500.0, 1500.0], [400.0, 1000.0], [1000.0, 300.0]])
 print(f"   dock at {scenario.field.dock}; four cluster heads at {chs.tolist()}")
 
+# %%
 print("2. The routing instance: dock + CHs, flight and hover energy per arc.")
 instance = uav_routing_instance(scenario, chs)
 print(
@@ -53,6 +79,7 @@ print(
     "(flight and hover)"
 )
 
+# %%
 print("3. The Pyomo model of P4 (the fewest-UAVs level, all four CHs served):")
 model = build_p4_arc_model(instance, objective="fleet", min_served=4)
 sets, kinds, families = model_families(model)
@@ -63,11 +90,13 @@ for f in families:
     if f.kind == "constraint":
         print(f"   {f.name} [{f.tag}]: {f.size} rows, documented in {f.where.split(':')[0]}")
 
+# %%
 print("4. Export it as an LP file and read the first rows:")
 lp_path = export_model(model, out / "tutorial.lp")
 for line in lp_path.read_text().splitlines()[1:6]:
     print(f"   {line.strip()}")
 
+# %%
 print("5. Solve P4 exactly with HiGHS (most CHs served, then fewest UAVs, then least energy):")
 exact = solve_arc_milp(instance)
 print(
@@ -77,6 +106,7 @@ print(
 for k, r in enumerate(exact.routes):
     print(f"   UAV {k}: dock -> CHs {[j - 1 for j in r]} -> dock")
 
+# %%
 print("6. A metaheuristic (OR-Tools Tabu search) against the optimum:")
 tabu = route(instance, "tabu", solution_limit=50, time_limit_s=10.0)
 ref = LexReference(
@@ -94,6 +124,7 @@ print(
 )
 print("   (a heuristic: its routes may differ between OR-Tools releases, never its validity)")
 
+# %%
 print("7. The solution documents, checked independently, and the optimum drawn:")
 sensors = chs + np.array([0.0, 50.0])  # one sensor 50 m north of each CH (n_sensors = 4)
 heads = [ClusterHead(c, float(x), float(y), (c,)) for c, (x, y) in enumerate(chs)]
@@ -112,3 +143,11 @@ for label, checked in (("the optimum", doc), ("Tabu's routes", document(tabu.rou
     print(f"   the independent checker finds {len(check_solution(checked))} violations in {label}")
 plot = plot_solution(doc, out / "tutorial.png")
 print(f"   map written ({plot.name})")
+
+# %% [markdown]
+# The map of the optimum, as written to `tutorial.png` (shown in the notebook only):
+
+# %% tags=["active-ipynb"]
+# from IPython.display import Image
+#
+# Image(filename=str(plot))
