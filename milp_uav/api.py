@@ -239,7 +239,9 @@ def route(
     Examples
     --------
     >>> from milp_uav import Scenario, route, uav_routing_instance
-    >>> instance = uav_routing_instance(Scenario(), [[1000.0, 1600.0], [400.0, 1000.0]])
+    >>> import numpy as np
+    >>> chs = np.array([[1000.0, 1600.0], [400.0, 1000.0]])
+    >>> instance = uav_routing_instance(Scenario(), chs)
     >>> solution = route(instance, "sp", time_limit_s=10.0)
     >>> solution.info.termination.value, solution.value.served
     ('optimal', 2)

@@ -208,3 +208,33 @@ def test_check_solution_takes_a_document_a_result_or_a_file(tmp_path: Path) -> N
 def test_the_examples_in_the_front_doors_docstrings_hold() -> None:
     failures, tried = doctest.testmod(api, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert tried >= 10 and failures == 0
+
+
+USER_CODE = """
+import numpy as np
+from milp_uav import Scenario, cluster, generate_field, plan, route, uav_routing_instance
+
+scenario = Scenario()
+field = generate_field(scenario)
+cluster(scenario, field, "milp", time_limit_s=5.0, grid_step_m=50.0, formulation="cover")
+cluster(scenario, field, "milp", grid_step_m="fine")
+instance = uav_routing_instance(scenario, np.array([[1000.0, 1600.0]]))
+route(instance, "pyvrp", time_limit_s=1.0, seed=3, max_iterations=100)
+route(instance, "tabu", solution_limt=30)
+plan(scenario, routing_options={"solution_limit": "many"})
+plan(scenario, clustering_options={"seed": 2, "relocation": "stepwise"})
+"""
+
+
+def test_a_type_checker_checks_the_front_doors_keywords(tmp_path: Path) -> None:
+    """Misspelt or mistyped options are found before any run (about 8 s; needs mypy)."""
+    mypy = pytest.importorskip("mypy.api")
+    user = tmp_path / "user.py"
+    user.write_text(USER_CODE)
+    out, _, status = mypy.run([str(user), "--cache-dir", str(tmp_path / "cache")])
+    errors = [line for line in out.splitlines() if ": error: " in line]
+    assert status == 1
+    assert [int(line.split(":")[1]) for line in errors] == [8, 11, 12], out
+    assert 'Argument "grid_step_m" to "cluster" has incompatible type "str"' in errors[0]
+    assert 'Unexpected keyword argument "solution_limt" for "route"' in errors[1]
+    assert 'Argument "routing_options" to "plan"' in errors[2]
