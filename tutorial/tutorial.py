@@ -5,6 +5,8 @@
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -26,11 +28,12 @@ Run it from anywhere after installing the package:
 
     python tutorial/tutorial.py [OUTPUT_DIR]
 
-It prints what each step does; the text it prints is stored beside it
-(``tutorial.out``). A test checks that a fresh run prints what the project decides
-(the model, the proven optimum, the checker's verdicts) as stored there; the lines a
-dependency decides (the LP writer's layout, the Tabu search's trajectory, the
-orientation HiGHS picks among tied optimal routes) are checked by their properties.
+It prints what each step does (``tutorial.ipynb`` is the same tour as a notebook, paired
+by jupytext); the text it prints is stored beside it (``tutorial.out``). A test checks
+that a fresh run prints what the project decides (the model, the proven optimum, the
+checker's verdicts) as stored there; the lines a dependency decides (the LP writer's
+layout, the Tabu search's trajectory, the orientation HiGHS picks among tied optimal
+routes) are checked by their properties.
 """
 
 from __future__ import annotations
