@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import re
-import runpy
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,13 +19,18 @@ def test_the_reference_lists_every_public_name() -> None:
     assert sorted(listed) == sorted(set(milp_uav.__all__) - {"__version__"})
 
 
-# Sphinx's own napoleon calls a Sphinx API it deprecates: not a warning of the build
-@pytest.mark.filterwarnings("ignore:The mapping interface for autodoc options")
 def test_the_reference_builds_without_a_warning(tmp_path: Path) -> None:
     """About 5 s; skipped without the dev extra (Sphinx)."""
     pytest.importorskip("sphinx")
-    build = runpy.run_path(str(DOCS / "build.py"))["build"]
-    assert build(tmp_path) == 0
+    # in a process of its own, as a user runs it: nothing Sphinx changes leaks into the tests
+    proc = subprocess.run(
+        [sys.executable, str(DOCS / "build.py"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stderr == ""
     page = (tmp_path / "api.html").read_text(encoding="utf-8")
     for name in ("plan", "cluster", "route", "check_solution", "load_scenario"):
         assert f'id="milp_uav.{name}"' in page, name

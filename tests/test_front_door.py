@@ -228,12 +228,19 @@ plan(scenario, clustering_options={"seed": 2, "relocation": "stepwise"})
 
 def test_a_type_checker_checks_the_front_doors_keywords(tmp_path: Path) -> None:
     """Misspelt or mistyped options are found before any run (about 8 s; needs mypy)."""
-    mypy = pytest.importorskip("mypy.api")
+    pytest.importorskip("mypy")
     user = tmp_path / "user.py"
     user.write_text(USER_CODE)
-    out, _, status = mypy.run([str(user), "--cache-dir", str(tmp_path / "cache")])
+    # in a process of its own: mypy raises the interpreter's recursion limit
+    proc = subprocess.run(
+        [sys.executable, "-m", "mypy", str(user), "--cache-dir", str(tmp_path / "cache")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    out = proc.stdout
     errors = [line for line in out.splitlines() if ": error: " in line]
-    assert status == 1
+    assert proc.returncode == 1, proc.stderr
     assert [int(line.split(":")[1]) for line in errors] == [8, 11, 12], out
     assert 'Argument "grid_step_m" to "cluster" has incompatible type "str"' in errors[0]
     assert 'Unexpected keyword argument "solution_limt" for "route"' in errors[1]

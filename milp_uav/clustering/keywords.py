@@ -1,4 +1,4 @@
-"""The keyword arguments of :func:`milp_uav.clustering.cluster`, typed for a type checker.
+"""The keyword arguments of :func:`milp_uav.cluster` (over ``milp_uav.clustering.cluster``), typed.
 
 Each method reads its own options; a keyword another method reads is refused at run time.
 ``time_limit_s`` and ``seed`` are parameters of ``cluster`` itself. A test keeps these

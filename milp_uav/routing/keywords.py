@@ -1,4 +1,4 @@
-"""The keyword arguments of :func:`milp_uav.routing.route`, typed for a type checker.
+"""The keyword arguments of :func:`milp_uav.route` (over ``milp_uav.routing.route``), typed.
 
 Each router reads the fields of its own options class; a keyword another router reads is
 refused at run time. ``time_limit_s`` and ``warm_start`` are parameters of ``route``
