@@ -10,6 +10,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Unpack
 
+from milp_uav.clustering import DEFAULT_CLUSTERING
+from milp_uav.routing import DEFAULT_ROUTER
+
 if TYPE_CHECKING:
     from milp_uav.check import Violation
     from milp_uav.clustering.keywords import ClusteringKeywords, ClusteringOptions
@@ -64,8 +67,8 @@ def load_scenario(
 
 def plan(
     scenario: Scenario | None = None,
-    clustering: str = "algo1",
-    router: str = "tabu",
+    clustering: str = DEFAULT_CLUSTERING,
+    router: str = DEFAULT_ROUTER,
     *,
     routing_time_limit_s: float | None = None,
     clustering_options: ClusteringOptions | None = None,
@@ -131,7 +134,7 @@ def plan(
 def cluster(
     scenario: Scenario,
     field: SensorField,
-    method: str = "algo1",
+    method: str = DEFAULT_CLUSTERING,
     *,
     time_limit_s: float | None = None,
     seed: int | None = None,
@@ -195,7 +198,7 @@ def cluster(
 
 def route(
     instance: RoutingInstance,
-    router: str = "tabu",
+    router: str = DEFAULT_ROUTER,
     *,
     time_limit_s: float | None = None,
     warm_start: RoutingSolution | None = None,

@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from milp_uav.clustering import cluster
+from milp_uav.clustering import DEFAULT_CLUSTERING, cluster
 from milp_uav.departures import Departures, stagger_departures
 from milp_uav.field import SensorField, generate_field
 from milp_uav.problems.clustering import Clustering
@@ -15,7 +15,7 @@ from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachab
 from milp_uav.problems.uav import instance_from_clustering
 from milp_uav.progress import spinner
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
-from milp_uav.routing import route
+from milp_uav.routing import DEFAULT_ROUTER, route
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.hover import RangeResult, route_with_hover_range
 from milp_uav.scenario import Scenario
@@ -103,8 +103,8 @@ def unvisited_records(
 
 def run_pipeline(
     scenario: Scenario,
-    clustering_method: str = "algo1",
-    router: str = "tabu",
+    clustering_method: str = DEFAULT_CLUSTERING,
+    router: str = DEFAULT_ROUTER,
     *,
     routing_time_limit_s: float | None = None,
     clustering_options: dict[str, Any] | None = None,

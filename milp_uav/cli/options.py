@@ -33,10 +33,6 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
-# The router used unless told, as route()'s own default (milp_uav.routing names none).
-DEFAULT_ROUTER = "tabu"
-
-
 # -- option types ----------------------------------------------------------------------------
 
 
@@ -191,7 +187,7 @@ def add_clustering_option(
 
 def add_router_option(p: argparse.ArgumentParser, help: str) -> None:
     """A routing method, one of the registry's."""
-    from milp_uav.routing import ROUTERS
+    from milp_uav.routing import DEFAULT_ROUTER, ROUTERS
 
     p.add_argument(
         "--router",

@@ -27,6 +27,7 @@ ORTOOLS_ROUTERS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto")
 EXACT_ROUTERS = ("milp", "sp", "cg")
 OTHER_HEURISTICS = ("pyvrp",)
 ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS
+DEFAULT_ROUTER = "tabu"  # the paper's pick of its three metaheuristics
 # Budget of the metaheuristic that warm-starts the exact routers: at most this, and at
 # most this share of the exact router's time limit (which the warm start counts against).
 WARM_START_TIME_S = 2.0
