@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-pytest.importorskip("ortools")
 pytest.importorskip("pyvrp")
 
 from milp_uav.problems.routing import evaluate_route, unreachable_customers

@@ -17,8 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("ortools")
-
 from milp_uav.errors import InputError
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon

@@ -230,7 +230,6 @@ def test_cvxpy_keeps_quiet_about_an_ortools_it_does_not_know(tmp_path: Path) -> 
     Every cvxpy release names the newest OR-Tools it accepts, and OR-Tools often releases
     first; milp-uav uses only Clarabel: algo1's cone program must still print nothing.
     """
-    pytest.importorskip("ortools")
     preamble = "import ortools\nortools.__version__ = '99.0.0'\n"
     run_quietly(["cluster", *TINY, "--method", "algo1", "--relocation", "socp"], tmp_path, preamble)
 
