@@ -9,6 +9,11 @@ were solved.
 Every call returns a :class:`~milp_uav.result.SolveInfo`; a time limit, an
 infeasible model or an interrupt is a termination, never an exception. Values of
 the solution, when there is one, are loaded into the model's variables.
+
+``SolverOptions(solver=...)`` hands the MILP solves of :func:`solve` and
+:func:`solve_compiled` to another solver through Pyomo instead
+(:mod:`milp_uav.solvers`); LP relaxations with duals, :class:`LpMaster` and the
+export always use HiGHS.
 """
 
 from __future__ import annotations
@@ -29,21 +34,27 @@ from milp_uav.errors import InputError, OutputError
 from milp_uav.io import atomic_output
 from milp_uav.objective import relative_gap
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.solvers import (
+    DEFAULT_SOLVER,
+    Limits,
+    SolverUnavailableError,
+    check_solver_name,
+    solve_with_pyomo,
+)
 
 DEFAULT_TIME_LIMIT_S = 60.0
 DEFAULT_MIP_REL_GAP = 1e-6
 
 
-class SolverUnavailableError(InputError):
-    """HiGHS (highspy) cannot be imported or fails to start."""
-
-
 @dataclass(frozen=True)
 class SolverOptions:
-    """Limits and options of one HiGHS solve.
+    """Limits and options of one MILP solve.
 
     ``time_limit_s`` is always set (default 60 s): no solve runs unbounded.
-    ``highs_options`` are passed through to HiGHS as they are.
+    ``highs_options`` are passed through to HiGHS as they are (also to HiGHS through
+    Pyomo, ``appsi_highs`` and ``pyomo_highs``). ``solver`` is one of
+    :data:`milp_uav.solvers.SOLVER_NAMES`: ``"highs"`` is this module's own path, any
+    other runs through Pyomo with ``solver_options`` passed to it as they are.
     """
 
     time_limit_s: float = DEFAULT_TIME_LIMIT_S
@@ -51,6 +62,8 @@ class SolverOptions:
     threads: int | None = None
     log: bool = False
     highs_options: Mapping[str, Any] = field(default_factory=dict)
+    solver: str = DEFAULT_SOLVER
+    solver_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not (self.time_limit_s > 0 and math.isfinite(self.time_limit_s)):
@@ -59,6 +72,18 @@ class SolverOptions:
             )
         if not self.mip_rel_gap >= 0:
             raise InputError(f"mip_rel_gap: must be >= 0, got {self.mip_rel_gap!r}")
+        check_solver_name(self.solver)
+
+    @property
+    def uses_pyomo(self) -> bool:
+        """Whether the MILP goes to a solver through Pyomo rather than to highspy directly."""
+        return self.solver != DEFAULT_SOLVER
+
+    def limits(self, time_limit_s: float | None = None) -> Limits:
+        """The common limits, for a solver reached through Pyomo."""
+        limit = self.time_limit_s if time_limit_s is None else time_limit_s
+        abs_gap = self.highs_options.get("mip_abs_gap")
+        return Limits(limit, self.mip_rel_gap, self.threads, self.log, abs_gap)
 
 
 @dataclass
@@ -246,6 +271,8 @@ def solve(
     from pyomo.common.errors import InfeasibleConstraintException
 
     options = options or SolverOptions()
+    if options.uses_pyomo:
+        return _solve_through_pyomo(model, options, warm_start, method, progress)
     start = time.perf_counter()
     try:
         compiled = compile_model(model)
@@ -276,6 +303,51 @@ def solve(
     return _with_runtime(info, time.perf_counter() - start, options.time_limit_s)
 
 
+def _solve_through_pyomo(
+    model: Any,
+    options: SolverOptions,
+    warm_start: Mapping[Any, float] | Iterable[tuple[Any, float]] | None,
+    method: str,
+    progress: Callable[[float | None, float | None], None] | None,
+) -> SolveInfo:
+    """:func:`solve` with ``options.solver`` through Pyomo; ``progress`` hears the end only."""
+    from pyomo.common.errors import InfeasibleConstraintException
+
+    start = time.perf_counter()
+    pairs = None
+    if warm_start:
+        items = warm_start.items() if hasattr(warm_start, "items") else warm_start
+        pairs = [(var, float(value)) for var, value in items]
+    # HiGHS behind Pyomo shares the process-wide scheduler of this module's runs
+    _sync_highs_threads(options)
+    try:
+        info = solve_with_pyomo(
+            model,
+            options.solver,
+            options.limits(),
+            solver_options=options.solver_options,
+            highs_options=options.highs_options,
+            warm_start=pairs,
+            method=_renamed(method, options.solver),
+        )
+    except InfeasibleConstraintException as err:
+        info = SolveInfo(method, Termination.INFEASIBLE, SolutionStatus.NONE, message=str(err))
+    if progress is not None and info.has_solution:
+        progress(info.objective, info.best_bound)
+    return _with_runtime(info, time.perf_counter() - start, options.time_limit_s)
+
+
+def _renamed(method: str, solver: str) -> str:
+    """The record named after the solver that ran it: 'highs-arc-cost' -> 'scip-arc-cost'."""
+    return solver + method.removeprefix("highs") if method.startswith("highs") else method
+
+
+def _sync_highs_threads(options: SolverOptions) -> None:
+    if options.solver in ("appsi_highs", "pyomo_highs"):
+        highspy = _highspy()
+        _use_threads(highspy, _new_highs(highspy), options.threads)
+
+
 def solve_compiled(
     compiled: CompiledModel,
     options: SolverOptions | None = None,
@@ -291,6 +363,8 @@ def solve_compiled(
     options') is what HiGHS gets.
     """
     options = options or SolverOptions()
+    if options.uses_pyomo:
+        return _solve_compiled_through_pyomo(compiled, options, warm_start, method, time_limit_s)
     highspy = _highspy()
     start = time.perf_counter()
     limit = options.time_limit_s if time_limit_s is None else time_limit_s
@@ -325,6 +399,75 @@ def solve_compiled(
     if note:
         info = replace(info, message=note, details={**info.details, "warm_start_discarded": True})
     return info, values
+
+
+def _solve_compiled_through_pyomo(
+    compiled: CompiledModel,
+    options: SolverOptions,
+    warm_start: tuple[np.ndarray, np.ndarray] | None,
+    method: str,
+    time_limit_s: float | None,
+) -> tuple[SolveInfo, np.ndarray | None]:
+    """:func:`solve_compiled` with ``options.solver``: the matrices as a Pyomo model again."""
+    from pyomo.common.errors import InfeasibleConstraintException
+
+    try:
+        model = pyomo_model_of(compiled)
+    except InfeasibleConstraintException as err:
+        info = SolveInfo(method, Termination.INFEASIBLE, SolutionStatus.NONE, message=str(err))
+        return _with_runtime(info, 0.0, options.time_limit_s), None
+    start = None
+    if warm_start is not None and len(warm_start[0]):
+        start = [(model.x[int(j)], float(v)) for j, v in zip(*warm_start, strict=True)]
+    limit = options.time_limit_s if time_limit_s is None else time_limit_s
+    limited = replace(options, time_limit_s=max(limit, 0.1))
+    info = solve(model, limited, warm_start=start, method=method)
+    if not info.has_solution:
+        return info, None
+    values = np.array([model.x[j].value for j in range(len(compiled.columns))], dtype=float)
+    return info, values
+
+
+def pyomo_model_of(compiled: CompiledModel) -> Any:
+    """A Pyomo model of the matrix form: columns ``x[j]``, rows ``rows[i]``, one objective."""
+    import pyomo.environ as pyo
+    from pyomo.common.errors import InfeasibleConstraintException
+
+    n = len(compiled.columns)
+    model = pyo.ConcreteModel()
+    model.x = pyo.Var(range(n))
+    x = [model.x[j] for j in range(n)]
+    for j, var in enumerate(x):
+        var.domain = pyo.Integers if compiled.integer[j] else pyo.Reals
+        var.setlb(_finite_or_none(compiled.col_lower[j]))
+        var.setub(_finite_or_none(compiled.col_upper[j]))
+    nonzero = np.flatnonzero(compiled.cost)
+    model.objective = pyo.Objective(
+        expr=compiled.offset + pyo.quicksum(float(compiled.cost[j]) * x[j] for j in nonzero),
+        sense=pyo.maximize if compiled.maximise else pyo.minimize,
+    )
+    rows = compiled.matrix.tocsr()
+    model.rows = pyo.ConstraintList()
+    for i in range(rows.shape[0]):
+        start, end = rows.indptr[i], rows.indptr[i + 1]
+        lower, upper = compiled.row_lower[i], compiled.row_upper[i]
+        if start == end:  # no column left in the row: 0 must lie within its bounds
+            if lower > 0 or upper < 0:
+                raise InfeasibleConstraintException(f"row {i}: 0 is outside [{lower}, {upper}]")
+            continue
+        body = pyo.quicksum(
+            float(c) * x[int(j)]
+            for c, j in zip(rows.data[start:end], rows.indices[start:end], strict=True)
+        )
+        if lower == upper:
+            model.rows.add(body == float(lower))
+        else:
+            model.rows.add(pyo.inequality(_finite_or_none(lower), body, _finite_or_none(upper)))
+    return model
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
 
 
 def _with_runtime(info: SolveInfo, runtime_s: float, time_limit_s: float) -> SolveInfo:

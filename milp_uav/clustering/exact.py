@@ -67,6 +67,7 @@ class ExactClusteringOptions:
     highs_options: dict[str, object] = field(default_factory=dict)
     formulation: str = "auto"
     bound_share: float = 0.375  # cover: share of the time for the continuous LP bound
+    solver: str = "highs"  # the MILP solver (milp_uav.solvers.SOLVER_NAMES)
 
     def __post_init__(self) -> None:
         if self.formulation not in FORMULATIONS:
@@ -89,7 +90,8 @@ class ExactClusteringOptions:
             )
         if not 0 < self.level1_share <= 1:
             raise InputError(f"level1_share: must be in (0, 1], got {self.level1_share!r}")
-        SolverOptions(time_limit_s=self.time_limit_s)  # validates the time limit
+        # validates the time limit and the solver's name
+        SolverOptions(time_limit_s=self.time_limit_s, solver=self.solver)
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,6 +231,7 @@ def solve_assignment(
             threads=options.threads,
             log=options.log,
             highs_options=options.highs_options,
+            solver=options.solver,
         )
 
     def build(objective: str, max_sites: int | None = None) -> Any:
@@ -678,6 +681,7 @@ def _cover_master(
                     threads=options.threads,
                     log=options.log,
                     highs_options=highs,
+                    solver=options.solver,
                 ),
                 warm_start=ws,
                 method="highs-cover",
