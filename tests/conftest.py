@@ -18,6 +18,30 @@ HOVER_W = 168.49
 COLLECT_S = 4.2  # volume reading directly above a CH at H = 100 m
 
 
+# Every MILP solver a test may be run with; the absent ones are skipped (pytest_runtest_setup).
+MILP_SOLVERS = ("highs", "appsi_highs", "pyomo_highs", "scip", "cbc", "glpk", "gurobi", "cplex")
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """``@pytest.mark.solver("scip")`` skips the test when that MILP solver is not installed.
+
+    A bare ``@pytest.mark.solver`` (HiGHS, Clarabel or OR-Tools: dependencies) skips nothing.
+    """
+    names = [name for mark in item.iter_markers("solver") for name in mark.args]
+    if names:
+        from milp_uav.solvers import available_solvers
+
+        missing = [name for name in names if name not in available_solvers()]
+        if missing:
+            pytest.skip(f"MILP solver {', '.join(missing)} not installed here")
+
+
+@pytest.fixture(params=[pytest.param(n, marks=pytest.mark.solver(n)) for n in MILP_SOLVERS])
+def milp_solver(request: pytest.FixtureRequest) -> str:
+    """Each MILP solver name in turn; the ones not installed here are skipped, by name."""
+    return str(request.param)
+
+
 @pytest.fixture(scope="session")
 def tiny_scenario() -> Scenario:
     """6 sensors in a 1 x 1 km area, dock at its centre (500, 500), capacity 2 per CH."""

@@ -76,7 +76,7 @@ def test_weighted_objective_gives_the_lexicographic_optimum(tmp_path: Path) -> N
     h.setOptionValue("mip_rel_gap", 0.0)
     h.readModel(str(path))
     h.run()
-    w_served, w_vehicle = lexicographic_weights(inst, model._data)
+    w_served, w_vehicle = lexicographic_weights(inst, model._arc_data)
     expected = -w_served * exact.value.served + w_vehicle * exact.value.vehicles + exact.value.cost
     assert h.getInfo().objective_function_value == pytest.approx(expected, rel=1e-9)
 

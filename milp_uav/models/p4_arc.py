@@ -172,7 +172,7 @@ def build_p4_arc_model(
         raise ValueError(f"objective {objective!r} not understood; use one of {P4_OBJECTIVES}")
     data = data or arc_model_data(instance)
     m = pyo.ConcreteModel(name=f"P4 arc {instance.name}")
-    m._data = data
+    m._arc_data = data  # not _data: that is the Block's own (len(model) reads it)
     _add_sets_and_variables(m, instance, data)
     _add_flow(m, instance)
     _add_time(m, instance, data, tight_big_m)
@@ -380,7 +380,7 @@ def _add_objectives(m: Any, inst: RoutingInstance, objective: str) -> None:
     m.served = pyo.Objective(expr=served, sense=pyo.maximize, doc="P4.obj.served")
     m.fleet = pyo.Objective(expr=m.vehicles, doc="P4.obj.fleet")
     m.total_cost = pyo.Objective(expr=cost, doc="P4")
-    w_served, w_vehicle = lexicographic_weights(inst, m._data)
+    w_served, w_vehicle = lexicographic_weights(inst, m._arc_data)
     m.weighted = pyo.Objective(
         expr=-w_served * served + w_vehicle * m.vehicles + cost, doc="P4.obj.weighted"
     )
@@ -435,7 +435,7 @@ def start_values(
         (m.visit[j], 1.0 if j in served else 0.0) for j in m.CUSTOMERS if not m.visit[j].fixed
     ]
     values.append((m.vehicles, float(len(kept))))
-    data = m._data
+    data = m._arc_data
     for j in m.CUSTOMERS:
         values.append((m.start[j], starts.get(j, float(data.earliest[j]))))
         values.append((m.used[j], used.get(j, float(data.used_lb[j]))))
