@@ -298,8 +298,7 @@ def _run_legacy(
     if solver.pyomo_name.startswith("appsi_"):
         kwargs["timelimit"] = limits.time_limit_s
     kwargs["options"] = native
-    capable = getattr(interface, "warm_start_capable", lambda: False)
-    if warm and (solver.pyomo_name.startswith("appsi_") or capable()):
+    if warm and _takes_warm_start(interface):
         kwargs["warmstart"] = True
     results = interface.solve(model, **kwargs)
     raw = str(results.solver.termination_condition)
@@ -313,6 +312,22 @@ def _run_legacy(
     if termination is Termination.ERROR and has_solution and raw in ("feasible", "other"):
         termination = Termination.TIME_LIMIT  # stopped with a solution by some limit
     return _Outcome(termination, has_solution, bound, raw, "warmstart" in kwargs)
+
+
+def _takes_warm_start(interface: Any) -> bool:
+    """Whether a classic interface uses the variables' values as a MIP start.
+
+    The appsi wrappers of recent Pyomo name ``warmstart`` in their signature; the
+    others take any keyword and say so by ``warm_start_capable()``.
+    """
+    import inspect
+
+    if "warmstart" in inspect.signature(interface.solve).parameters:
+        return True
+    if type(interface).__module__.startswith("pyomo.contrib.appsi"):
+        return False
+    capable = getattr(interface, "warm_start_capable", None)
+    return bool(capable()) if capable is not None else False
 
 
 def _legacy_limits(solver: PyomoSolver, limits: Limits) -> dict[str, Any]:

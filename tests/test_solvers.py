@@ -168,6 +168,8 @@ def test_a_warm_start_reaches_the_same_optimum(milp_solver: str) -> None:
     info = solve(model, SolverOptions(solver=milp_solver), warm_start=start)
     assert info.proven_optimal, info.summary()
     assert info.objective == pytest.approx(reference)
+    if milp_solver in ("scip", "cbc"):  # interfaces known to pass a MIP start on
+        assert info.details["warm_start"] is True
 
 
 def test_solve_compiled_runs_the_matrices_through_the_chosen_solver(milp_solver: str) -> None:
