@@ -314,6 +314,7 @@ def _solve_through_pyomo(
     from pyomo.common.errors import InfeasibleConstraintException
 
     start = time.perf_counter()
+    method = _renamed(method, options.solver)
     pairs = None
     if warm_start:
         items = warm_start.items() if hasattr(warm_start, "items") else warm_start
@@ -328,7 +329,7 @@ def _solve_through_pyomo(
             solver_options=options.solver_options,
             highs_options=options.highs_options,
             warm_start=pairs,
-            method=_renamed(method, options.solver),
+            method=method,
         )
     except InfeasibleConstraintException as err:
         info = SolveInfo(method, Termination.INFEASIBLE, SolutionStatus.NONE, message=str(err))

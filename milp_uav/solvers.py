@@ -137,6 +137,12 @@ def check_solver_name(name: str) -> None:
         )
 
 
+def require_solver(name: str) -> None:
+    """Fail now, in one line, when the solver is unknown or not installed (before any work)."""
+    if name != DEFAULT_SOLVER:
+        resolve_solver(name)
+
+
 @cache
 def resolve_solver(name: str) -> PyomoSolver:
     """The installed Pyomo interface for one of our names, or a one-line error."""

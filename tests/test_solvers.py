@@ -22,6 +22,7 @@ from milp_uav.solvers import (
     SolverUnavailableError,
     available_solvers,
     integral_pyomo_objective,
+    require_solver,
     resolve_solver,
 )
 
@@ -227,11 +228,14 @@ def test_a_solver_not_installed_is_one_line_naming_the_installed(
     try:
         with pytest.raises(SolverUnavailableError) as err:
             solve(knapsack(), SolverOptions(solver="cbc"))
+        with pytest.raises(SolverUnavailableError):
+            require_solver("cbc")
     finally:
         resolve_solver.cache_clear()
     message = str(err.value)
     assert "\n" not in message and "'cbc' is not available" in message
     assert "installed: highs, appsi_highs" in message
+    require_solver("highs")  # the default needs no look-up
 
 
 def test_available_solvers_always_has_both_highs_paths() -> None:
