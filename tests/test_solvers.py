@@ -198,13 +198,15 @@ def test_the_exact_clustering_passes_the_solver_on(milp_solver: str) -> None:
     assert [level.method.split("-")[0] for level in result.levels] == [milp_solver] * 2
 
 
-@pytest.mark.solver("appsi_highs")
-def test_a_solver_behind_pyomo_prints_nothing_unless_asked(capfd: pytest.CaptureFixture) -> None:
-    solve(market_split(2, 12), SolverOptions(solver="appsi_highs"))
+def test_a_solver_prints_nothing_unless_asked(
+    milp_solver: str, capfd: pytest.CaptureFixture, caplog: pytest.LogCaptureFixture
+) -> None:
+    """Silent, Pyomo's log included, unless ``log=True``: then the solver's own log shows."""
+    solve(market_split(2, 12), SolverOptions(solver=milp_solver))
     quiet = capfd.readouterr()
-    assert (quiet.out, quiet.err) == ("", "")
-    solve(market_split(2, 12), SolverOptions(solver="appsi_highs", log=True))
-    assert "HiGHS" in capfd.readouterr().out
+    assert (quiet.out, quiet.err, caplog.text) == ("", "", "")
+    solve(market_split(2, 12), SolverOptions(solver=milp_solver, log=True))
+    assert len(capfd.readouterr().out.splitlines()) > 3
 
 
 def test_an_unknown_solver_is_one_line_naming_the_choices() -> None:
