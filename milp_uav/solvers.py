@@ -103,6 +103,9 @@ _LEGACY_TERMINATIONS = {
     "userInterrupt": Termination.INTERRUPTED,
     "resourceInterrupt": Termination.INTERRUPTED,
 }
+# pyomo.contrib.solver interfaces that skip integer variables without a value in a MIP
+# start (Pyomo 6.11's scip_direct passes them on as None and fails)
+_V2_PARTIAL_STARTS = ("highs", "gurobi_direct", "gurobi_persistent")
 _NO_SOLUTION = ("infeasible", "unbounded", "error", "unknown", "unsure")
 
 
@@ -270,6 +273,8 @@ def _run_v2(
     model: Any, solver: PyomoSolver, limits: Limits, options: dict[str, Any], warm: bool
 ) -> _Outcome:
     interface = _new_interface(V2, solver.pyomo_name)
+    if warm and solver.pyomo_name not in _V2_PARTIAL_STARTS and _unset_integer(model):
+        warm = False  # this interface would pass None for a variable the start leaves out
     wanted: dict[str, Any] = {
         "tee": limits.log,
         "load_solutions": False,
@@ -348,7 +353,10 @@ def _legacy_limits(solver: PyomoSolver, limits: Limits) -> dict[str, Any]:
     }
     if solver.pyomo_name.startswith("appsi_"):
         values.pop("time_limit")  # given to the interface's own config
-    return {names[k]: v for k, v in values.items() if v is not None and k in names}
+    native = {names[k]: v for k, v in values.items() if v is not None and k in names}
+    if solver.family == "cbc":
+        native["timeMode"] = "elapsed"  # CBC's time limit is of CPU time otherwise
+    return native
 
 
 def _record(
@@ -431,6 +439,16 @@ def _set_start(start: list[tuple[Any, float]]) -> bool:
     for var, value in start:
         var.set_value(round(value) if var.is_integer() or var.is_binary() else value)
     return True
+
+
+def _unset_integer(model: Any) -> bool:
+    import pyomo.environ as pyo
+
+    return any(
+        var.value is None and not var.fixed
+        for var in model.component_data_objects(pyo.Var, active=True)
+        if var.is_integer() or var.is_binary()
+    )
 
 
 def _round_integers(model: Any) -> None:

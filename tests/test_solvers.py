@@ -161,15 +161,16 @@ def test_the_default_path_is_untouched() -> None:
     assert "columns" in info.details and "interface" not in info.details
 
 
-def test_a_warm_start_reaches_the_same_optimum(milp_solver: str) -> None:
-    """A feasible start (the empty knapsack) is taken or ignored, never changes the optimum."""
+@pytest.mark.parametrize("share", [1.0, 0.5])
+def test_a_warm_start_reaches_the_same_optimum(milp_solver: str, share: float) -> None:
+    """A feasible start (items left out), whole or for half the items, never changes the optimum."""
     reference = solve(knapsack(), SolverOptions()).objective
     model = knapsack()
-    start = [(model.x[i], 0.0) for i in model.x]
+    start = [(model.x[i], 0.0) for i in model.x if i < share * len(model.x)]
     info = solve(model, SolverOptions(solver=milp_solver), warm_start=start)
     assert info.proven_optimal, info.summary()
     assert info.objective == pytest.approx(reference)
-    if milp_solver in ("scip", "cbc"):  # interfaces known to pass a MIP start on
+    if share == 1 and milp_solver in ("scip", "cbc"):  # interfaces known to pass a start on
         assert info.details["warm_start"] is True
 
 
