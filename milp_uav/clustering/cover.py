@@ -707,6 +707,7 @@ def _cover_master(
                     threads=options.threads,
                     log=options.log,
                     highs_options=highs,
+                    solver=options.solver,
                 ),
                 warm_start=ws,
                 method="highs-cover",

@@ -156,6 +156,7 @@ def solve_assignment(
             threads=options.threads,
             log=options.log,
             highs_options=options.highs_options,
+            solver=options.solver,
         )
 
     def build(objective: str, max_sites: int | None = None) -> Any:

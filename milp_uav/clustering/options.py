@@ -45,6 +45,7 @@ class ExactClusteringOptions:
     highs_options: dict[str, object] = field(default_factory=dict)
     formulation: str = "auto"
     bound_share: float = 0.375  # cover: share of the time for the continuous LP bound
+    solver: str = "highs"  # the MILP solver (milp_uav.solvers.SOLVER_NAMES)
 
     def __post_init__(self) -> None:
         if self.formulation not in FORMULATIONS:
@@ -67,7 +68,8 @@ class ExactClusteringOptions:
             )
         if not 0 < self.level1_share <= 1:
             raise InputError(f"level1_share: must be in (0, 1], got {self.level1_share!r}")
-        SolverOptions(time_limit_s=self.time_limit_s)  # validates the time limit
+        # validates the time limit and the solver's name
+        SolverOptions(time_limit_s=self.time_limit_s, solver=self.solver)
 
 
 def grid_sites(width_m: float, height_m: float, step_m: float) -> NDArray[np.float64]:
