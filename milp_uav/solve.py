@@ -74,6 +74,25 @@ class SolverOptions:
             raise InputError(f"mip_rel_gap: must be >= 0, got {self.mip_rel_gap!r}")
         check_solver_name(self.solver)
 
+    def for_solve(self, time_limit_s: float) -> SolverOptions:
+        """These settings for one solve, limited to ``time_limit_s`` (e.g. the time left).
+
+        A method's options inherit these fields (one home for the solver settings and
+        their checks); each of its solves gets plain solver options from here."""
+        return SolverOptions(
+            time_limit_s=time_limit_s,
+            mip_rel_gap=self.mip_rel_gap,
+            threads=self.threads,
+            log=self.log,
+            highs_options=self.highs_options,
+            solver=self.solver,
+            solver_options=self.solver_options,
+        )
+
+    def method_name(self, method: str) -> str:
+        """A method's name in its records, after the solver that runs its MILPs."""
+        return f"{self.solver}-{method}"
+
     @property
     def uses_pyomo(self) -> bool:
         """Whether the MILP goes to a solver through Pyomo rather than to highspy directly."""

@@ -48,8 +48,9 @@ from milp_uav.check import check_solution
 from milp_uav.explain import model_families
 from milp_uav.models.p4_arc import build_p4_arc_model
 from milp_uav.objective import LexReference, lexicographic_gap
+from milp_uav.pipeline import route_records
 from milp_uav.plots import plot_solution
-from milp_uav.problems.uav import route_records, uav_routing_instance
+from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.routing import route
 from milp_uav.routing.exact import solve_arc_milp
 from milp_uav.scenario import Scenario

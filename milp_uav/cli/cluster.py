@@ -65,7 +65,9 @@ def method_options(args: argparse.Namespace) -> dict[str, object]:
         }
         if args.threads is not None:
             opts["threads"] = args.threads
+        opts.update(opt.solver_choice(args, True, "milp"))
         return opts
+    opt.solver_choice(args, False, args.method)
     if args.method == "hca":
         return {"linkage": args.linkage}
     if args.method == "algo1":

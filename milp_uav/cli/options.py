@@ -169,6 +169,28 @@ def add_solver_options(
         p.add_argument(
             "--threads", type=threads, default=None, help="HiGHS threads (default: HiGHS's)"
         )
+    from milp_uav.solvers import DEFAULT_SOLVER, SOLVER_NAMES
+
+    p.add_argument(
+        "--solver",
+        choices=SOLVER_NAMES,
+        default=None,
+        help=f"MILP solver of the exact methods (default {DEFAULT_SOLVER}, through highspy; "
+        "the others through Pyomo, where installed)",
+    )
+
+
+def solver_choice(args: argparse.Namespace, exact: bool, method: str) -> dict[str, str]:
+    """``{"solver": name}`` when ``--solver`` was given, checked installed before any work;
+    refused for a method that solves no MILP."""
+    if args.solver is None:
+        return {}
+    if not exact:
+        raise InputError(f"--solver: {method} solves no MILP; it applies to the exact methods")
+    from milp_uav.solvers import require_solver
+
+    require_solver(args.solver)
+    return {"solver": args.solver}
 
 
 def add_clustering_option(

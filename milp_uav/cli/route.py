@@ -38,7 +38,10 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.routing import route
 
     instance = read_routing_instance(args.instance, args.customers)
-    options = opt.router_log_options(args.router, args.verbose)
+    from milp_uav.routing import EXACT_ROUTERS
+
+    options: dict[str, Any] = dict(opt.router_log_options(args.router, args.verbose))
+    options.update(opt.solver_choice(args, args.router in EXACT_ROUTERS, args.router))
     with spinner(f"routing {instance.name} ({args.router})"):
         solution = route(instance, args.router, time_limit_s=args.time_limit, **options)
     v = solution.value

@@ -63,7 +63,20 @@ def clustering_options(args: argparse.Namespace) -> dict[str, object] | None:
         options["time_limit_s"] = args.clustering_time_limit
     if args.verbose:
         options["log"] = True
+    options.update(opt.solver_choice(args, True, "milp"))
     return options or None
+
+
+def routing_options(args: argparse.Namespace) -> dict[str, object]:
+    """What ``--verbose`` and ``--solver`` ask of the router; ``--solver`` needs an exact
+    router or the MILP clustering."""
+    from milp_uav.routing import EXACT_ROUTERS
+
+    options: dict[str, Any] = dict(opt.router_log_options(args.router, args.verbose))
+    exact = args.router in EXACT_ROUTERS
+    if exact or args.clustering != "milp":
+        options.update(opt.solver_choice(args, exact, f"{args.clustering} with {args.router}"))
+    return options
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         args.router,
         routing_time_limit_s=args.time_limit,
         clustering_options=clustering_options(args),
-        routing_options=opt.router_log_options(args.router, args.verbose),
+        routing_options=routing_options(args),
     )
     print_run_summary(result)
     print(check_trajectories(result.document).summary())

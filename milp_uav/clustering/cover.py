@@ -667,7 +667,7 @@ def _cover_master(
     capacity-feasible master solution, that start is the answer.
     """
     from milp_uav.models.p2_cover import add_hall_cut, build_p2_cover_model
-    from milp_uav.solve import SolverOptions, solve
+    from milp_uav.solve import solve
 
     f = scenario.cluster.capacity
     n_sensors = cover.shape[1]
@@ -701,13 +701,10 @@ def _cover_master(
             )
             info = solve(
                 model,
-                SolverOptions(
-                    time_limit_s=deadline - time.perf_counter(),
+                dataclasses.replace(
+                    options.for_solve(deadline - time.perf_counter()),
                     mip_rel_gap=0.0,
-                    threads=options.threads,
-                    log=options.log,
                     highs_options=highs,
-                    solver=options.solver,
                 ),
                 warm_start=ws,
                 method="highs-cover",

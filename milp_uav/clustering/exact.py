@@ -150,14 +150,7 @@ def solve_assignment(
         return deadline - time.perf_counter()
 
     def solver_options(limit: float) -> SolverOptions:
-        return SolverOptions(
-            time_limit_s=max(limit, MIN_SOLVE_S),
-            mip_rel_gap=options.mip_rel_gap,
-            threads=options.threads,
-            log=options.log,
-            highs_options=options.highs_options,
-            solver=options.solver,
-        )
+        return options.for_solve(max(limit, MIN_SOLVE_S))
 
     def build(objective: str, max_sites: int | None = None) -> Any:
         from milp_uav.models.p2_assignment import build_p2_model
@@ -217,7 +210,15 @@ def solve_assignment(
     if level1.best_bound is not None:
         k_bound = max(k_bound, math.ceil(level1.best_bound - 1e-6))
     info = _lexicographic_record(
-        level1, level2, k_best, k_bound, sum_sq, level2.best_bound, start, options.time_limit_s
+        level1,
+        level2,
+        k_best,
+        k_bound,
+        sum_sq,
+        level2.best_bound,
+        start,
+        options.time_limit_s,
+        method=options.solver,
     )
     return _result(instance, assignment, info, (level1, level2), start)
 
@@ -253,6 +254,7 @@ def _lexicographic_record(
     sum_sq_bound: float | None,
     start: float,
     time_limit_s: float,
+    method: str,
 ) -> SolveInfo:
     """The two levels in one record: OPTIMAL only when both are proven.
 
@@ -280,7 +282,7 @@ def _lexicographic_record(
     if level2.message and not level2.has_solution:
         message = f"{message}; {level2.message}"
     return SolveInfo(
-        method="highs",
+        method=method,
         termination=termination,
         status=SolutionStatus.OPTIMAL if proven else SolutionStatus.FEASIBLE,
         objective=float(k_best),

@@ -7,7 +7,8 @@ names and types equal to the options classes' fields.
 
 from __future__ import annotations
 
-from typing import TypedDict
+from collections.abc import Mapping
+from typing import Any, TypedDict
 
 
 class ClusteringKeywords(TypedDict, total=False):
@@ -42,7 +43,9 @@ class ClusteringKeywords(TypedDict, total=False):
     threads: int | None
     mip_rel_gap: float
     log: bool
-    highs_options: dict[str, object]
+    highs_options: Mapping[str, Any]
+    solver: str
+    solver_options: Mapping[str, Any]
     formulation: str
     bound_share: float
 

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,25 +29,22 @@ LEVEL2_SHARE = 0.1
 
 
 @dataclass(frozen=True)
-class ExactClusteringOptions:
-    """Options of the exact P2 solve; ``time_limit_s`` bounds both levels together."""
+class ExactClusteringOptions(SolverOptions):
+    """The solver settings of the exact P2 solve (``time_limit_s`` bounds both levels
+    together) and its model options."""
 
+    time_limit_s: float = 120.0
     grid_step_m: float = 100.0
     sensor_sites: bool = False
-    linking: str = "aggregated"
+    linking: str = LINKING_VARIANTS[0]
     cover_rows: bool = True
     objective: str = "lexicographic"
-    time_limit_s: float = 120.0
     level1_share: float = 0.75
-    threads: int | None = None
-    mip_rel_gap: float = 1e-6
-    log: bool = False
-    highs_options: dict[str, object] = field(default_factory=dict)
     formulation: str = "auto"
     bound_share: float = 0.375  # cover: share of the time for the continuous LP bound
-    solver: str = "highs"  # the MILP solver (milp_uav.solvers.SOLVER_NAMES)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.formulation not in FORMULATIONS:
             raise InputError(
                 f"formulation {self.formulation!r} not understood; use one of "
@@ -68,8 +65,6 @@ class ExactClusteringOptions:
             )
         if not 0 < self.level1_share <= 1:
             raise InputError(f"level1_share: must be in (0, 1], got {self.level1_share!r}")
-        # validates the time limit and the solver's name
-        SolverOptions(time_limit_s=self.time_limit_s, solver=self.solver)
 
 
 def grid_sites(width_m: float, height_m: float, step_m: float) -> NDArray[np.float64]:

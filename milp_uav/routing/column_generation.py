@@ -55,23 +55,18 @@ NEGATIVE = -1e-7
 
 
 @dataclass(frozen=True)
-class ColumnGenerationOptions:
-    """Limits: total time, per-pricing label budget, ng-neighbourhood size (None: elementary)."""
+class ColumnGenerationOptions(SolverOptions):
+    """The solver settings of the integer masters (``time_limit_s``: everything), the
+    per-pricing label budget and the ng-neighbourhood size (None: elementary)."""
 
-    time_limit_s: float = 60.0
     ng_size: int | None = 8
     max_labels: int = 300_000
     columns_per_iteration: int = 60
     integer_master_share: float = 0.3  # of a level's time, for its final MILP
-    threads: int | None = None
-    log: bool = False
     details: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not (self.time_limit_s > 0 and math.isfinite(self.time_limit_s)):
-            raise InputError(
-                f"time limit: must be a positive number of seconds, got {self.time_limit_s!r}"
-            )
+        super().__post_init__()
         if self.ng_size is not None and self.ng_size < 1:
             raise InputError(f"ng_size: must be >= 1 or None, got {self.ng_size}")
         if self.max_labels < 100:
@@ -577,9 +572,7 @@ def _level(
     if lp.infeasible:
         info = SolveInfo(f"cg-{spec.name}", Termination.INFEASIBLE, SolutionStatus.NONE)
         return LevelOutcome(None, None, [], info, infeasible=True)
-    solver = SolverOptions(
-        time_limit_s=max(time_left(deadline), 0.1), threads=options.threads, log=options.log
-    )
+    solver = options.for_solve(max(time_left(deadline), 0.1))
     routes, value, info = _integer_master(
         instance, spec, pool, lp.columns, incumbent, solver, len(customers)
     )

@@ -12,11 +12,9 @@ this module solves one level of the arc model.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-from milp_uav.errors import InputError
 from milp_uav.models.p4_arc import (
     arc_model_data,
     build_p4_arc_model,
@@ -41,22 +39,11 @@ from milp_uav.solve import SolverOptions, solve
 
 
 @dataclass(frozen=True)
-class ArcMilpOptions:
-    """Limits and model options of the arc MILP; ``time_limit_s`` bounds all levels together."""
+class ArcMilpOptions(SolverOptions):
+    """The solver settings (``time_limit_s`` bounds all levels together) and model options."""
 
-    time_limit_s: float = 60.0
-    mip_rel_gap: float = 1e-6
-    threads: int | None = None
     fleet_rows: bool = True
     two_cycle_rows: bool = True
-    log: bool = False
-    highs_options: dict[str, object] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        if not (self.time_limit_s > 0 and math.isfinite(self.time_limit_s)):
-            raise InputError(
-                f"time limit: must be a positive number of seconds, got {self.time_limit_s!r}"
-            )
 
 
 def solve_arc_milp(
@@ -82,10 +69,14 @@ def solve_arc_milp(
     }
     if instance.objective == "cost" and data.unreachable:
         return finish_unservable(
-            instance, list(data.unreachable), method=METHOD, clock=clock, details=details
+            instance,
+            list(data.unreachable),
+            method=options.method_name("arc"),
+            clock=clock,
+            details=details,
         )
     if not data.customers:
-        return nothing_to_route(instance, METHOD, clock.started, details)
+        return nothing_to_route(instance, options.method_name("arc"), clock.started, details)
     incumbent = (
         list(warm_start.routes) if warm_start is not None and warm_start.value.feasible else None
     )
@@ -93,7 +84,7 @@ def solve_arc_milp(
         instance,
         _ArcLevels(instance, options, data),
         incumbent,
-        method=METHOD,
+        method=options.method_name("arc"),
         clock=clock,
         details=details,
         # a 'cost' instance's one level always runs (a short solve of it may still prove it)
@@ -124,13 +115,7 @@ class _ArcLevels:
         ws = start_values(model, self.instance, routes) if routes is not None else None
         return solve(
             model,
-            SolverOptions(
-                time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
-                mip_rel_gap=self.options.mip_rel_gap,
-                threads=self.options.threads,
-                log=self.options.log,
-                highs_options=self.options.highs_options,
-            ),
+            self.options.for_solve(max(time_left(deadline), MIN_LEVEL_S)),
             warm_start=ws,
             method=_METHODS[kind],
         )
@@ -166,7 +151,6 @@ class _ArcLevels:
         return LevelOutcome(value, info.best_bound, routes, info, proven=info.proven_optimal)
 
 
-METHOD = "highs-arc"
 _OBJECTIVES = {
     LevelKind.SERVED: "served",
     LevelKind.VEHICLES: "fleet",

@@ -7,6 +7,7 @@ itself. A test keeps these names and types equal to the options classes' fields.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, TypedDict
 
 
@@ -20,8 +21,10 @@ class RouterKeywords(TypedDict, total=False):
     heuristic). ``milp``: ``mip_rel_gap``, ``threads``, ``fleet_rows``, ``two_cycle_rows``,
     ``log``, ``highs_options``. ``sp``: ``max_routes``, ``enumeration_seconds``,
     ``mip_rel_gap``, ``threads``, ``log``, ``highs_options``. ``cg``: ``ng_size``,
-    ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``threads``,
-    ``log``, ``details``.
+    ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``details``. The
+    three exact routers share the solver settings of :class:`milp_uav.solve.SolverOptions`
+    (``mip_rel_gap``, ``threads``, ``log``, ``highs_options``, ``solver``,
+    ``solver_options``).
     """
 
     # OR-Tools
@@ -39,7 +42,9 @@ class RouterKeywords(TypedDict, total=False):
     mip_rel_gap: float
     threads: int | None
     log: bool
-    highs_options: dict[str, object]
+    highs_options: Mapping[str, Any]
+    solver: str
+    solver_options: Mapping[str, Any]
     fleet_rows: bool
     two_cycle_rows: bool
     max_routes: int

@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
-from milp_uav.errors import InputError
 from milp_uav.models.p4_set_partitioning import sp_matrices
 from milp_uav.objective import relative_gap
 from milp_uav.problems.routing import (
@@ -70,22 +69,14 @@ HUGE_MODEL_COLUMNS = 100_000
 
 
 @dataclass(frozen=True)
-class SetPartitioningOptions:
-    """Budgets of the enumeration and limits of the MILP (``time_limit_s``: everything)."""
+class SetPartitioningOptions(SolverOptions):
+    """The solver settings (``time_limit_s``: everything) and the enumeration's budgets."""
 
-    time_limit_s: float = 60.0
     max_routes: int = DEFAULT_MAX_ROUTES
     enumeration_seconds: float = DEFAULT_MAX_SECONDS
-    mip_rel_gap: float = 1e-6
-    threads: int | None = None
-    log: bool = False
-    highs_options: dict[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if not (self.time_limit_s > 0 and math.isfinite(self.time_limit_s)):
-            raise InputError(
-                f"time limit: must be a positive number of seconds, got {self.time_limit_s!r}"
-            )
+        super().__post_init__()
         EnumerationBudget(self.max_routes, self.enumeration_seconds)  # validates the budget
 
 
@@ -191,7 +182,7 @@ def _solve_route_list(
         return finish_unservable(
             instance,
             missing,
-            method=METHOD,
+            method=options.method_name("sp"),
             clock=clock,
             details=details,
             reason="are on no feasible route" + not_proven,
@@ -199,12 +190,12 @@ def _solve_route_list(
         )
     if not columns.routes:
         if complete:
-            return nothing_to_route(instance, METHOD, clock.started, details)
+            return nothing_to_route(instance, options.method_name("sp"), clock.started, details)
         return finish_levels(
             instance,
             incumbent or [],
             [],
-            method=METHOD,
+            method=options.method_name("sp"),
             clock=clock,
             details=details,
             message=message,
@@ -212,7 +203,12 @@ def _solve_route_list(
     solver = _Solver(instance, columns, options, details, reachable, complete)
     if complete:
         return solve_levels(
-            instance, solver, incumbent, method=METHOD, clock=clock, details=details
+            instance,
+            solver,
+            incumbent,
+            method=options.method_name("sp"),
+            clock=clock,
+            details=details,
         )
 
     def revise(levels: list[LevelRecord], routes: Routes | None) -> list[LevelRecord]:
@@ -222,7 +218,7 @@ def _solve_route_list(
         instance,
         solver,
         incumbent,
-        method=METHOD,
+        method=options.method_name("sp"),
         clock=clock,
         details=details,
         # an incomplete list needs column generation's bounds: keep a share of the time
@@ -230,9 +226,6 @@ def _solve_route_list(
         revise=revise,
         message=message,
     )
-
-
-METHOD = "highs-sp"
 
 
 class _Solver:
@@ -271,13 +264,7 @@ class _Solver:
     def run(
         self, compiled: CompiledModel, incumbent: Any, method: str, deadline: float
     ) -> tuple[SolveInfo, list[tuple[int, ...]] | None]:
-        options = SolverOptions(
-            time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
-            mip_rel_gap=self.options.mip_rel_gap,
-            threads=self.options.threads,
-            log=self.options.log,
-            highs_options=self.options.highs_options,
-        )
+        options = self.options.for_solve(max(time_left(deadline), MIN_LEVEL_S))
         x = self.columns.vector(incumbent) if incumbent else None
         if method.endswith("served") or x is None:
             info, values = solve_compiled(
