@@ -4,25 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 from lp_files import read_model_file
+from tiny_instances import tiny_instance
 
 from milp_uav.cli import main
 from milp_uav.models.p2_assignment import build_p2_model
-from milp_uav.problems.clustering import ClusteringInstance
 from milp_uav.solve import SolverOptions, export_model, solve
 
 BASELINES = Path(__file__).parent / "baselines"
-
-
-def tiny_instance() -> ClusteringInstance:
-    """Three sensors, two sites, capacity 2: sensor 0 reaches site 0 only, 2 site 1 only."""
-    points = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
-    sites = np.array([[0.0, 0.0], [2.0, 0.0]])
-    pairs = np.array([[0, 0], [1, 0], [1, 1], [2, 1]])
-    cost = np.array([0.0, 1.0, 1.0, 0.0])
-    return ClusteringInstance(points, np.ones(3), sites, 2.0, pairs, cost, name="tiny")
 
 
 @pytest.mark.solver

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_quiet import NOISE
-from test_tutorial import STORED, differences
+from noise import NOISE
+from tutorial_output import STORED, differences
 
 TUTORIAL = Path(__file__).resolve().parent.parent / "tutorial"
 

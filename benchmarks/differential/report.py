@@ -39,7 +39,7 @@ with the routers (`milp_uav/testing/oracle.py`: its own route evaluation, every 
 every customer subset, the best partition by dynamic programming over subsets; for P2 the
 fewest CHs anywhere by smallest enclosing circles and the exact optimum on the sensor
 positions). The harness is `milp_uav/testing/` and a seeded subset of it runs in the test
-suite (`tests/test_differential.py`).
+suite (`tests/testing/test_differential.py`).
 
 | kind | what is drawn | methods |
 |---|---|---|

@@ -11,5 +11,5 @@
 
 ``python -m milp_uav.testing --kind K --seed S [--method M]`` reruns one case;
 ``benchmarks/differential/run.py`` runs a thousand and commits the tally;
-``tests/test_differential.py`` runs a seeded subset.
+``tests/testing/test_differential.py`` runs a seeded subset.
 """

@@ -119,7 +119,7 @@ def _console_script() -> str:
 @pytest.mark.solver
 def test_a_closed_pipe_ends_quietly() -> None:
     """``milp-uav ... --verbose | head -1``: no traceback, not even from a solver's logger."""
-    instance = Path(__file__).resolve().parents[1] / "instances" / "paper-default-12chs.json"
+    instance = Path(__file__).resolve().parents[2] / "instances" / "paper-default-12chs.json"
     args = ["route", "--instance", str(instance), "--router", "pyvrp", "--time-limit", "0.5"]
     proc = subprocess.Popen(
         [_console_script(), *args, "--verbose"],

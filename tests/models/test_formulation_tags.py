@@ -9,13 +9,13 @@ from pathlib import Path
 
 import pyomo.environ as pyo
 import pytest
-from test_export import tiny_instance
+from tiny_instances import tiny_instance
 
 from milp_uav.models.p2_assignment import build_p2_model
 from milp_uav.models.p4_arc import build_p4_arc_model
 from milp_uav.models.p4_set_partitioning import build_p4_sp_model
 
-FORMULATIONS = Path(__file__).resolve().parent.parent / "formulations"
+FORMULATIONS = Path(__file__).resolve().parents[2] / "formulations"
 TAG = re.compile(r"^P\d[\w.]*$")
 
 

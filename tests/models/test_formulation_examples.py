@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_export import tiny_instance
+from tiny_instances import tiny_instance
 
 from milp_uav.clustering.exact import ExactClusteringOptions, solve_assignment
 from milp_uav.models.p2_assignment import build_p2_model

@@ -10,13 +10,13 @@ PyVRP, cvxpy/Clarabel, Dask or matplotlib print when they are let through.
 from __future__ import annotations
 
 import os
-import re
 import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from noise import NOISE
 
 pytestmark = pytest.mark.solver
 
@@ -28,16 +28,6 @@ for kind in (DeprecationWarning, PendingDeprecationWarning):
 from milp_uav.cli import main
 sys.exit(main(sys.argv[1:]))
 """
-
-# what the dependencies print when they speak: Pyomo's logger ("WARNING: DEPRECATED: ..."),
-# HiGHS's banner and log, OR-Tools' (absl/glog) log lines, cvxpy's logger, PyVRP's display,
-# Python warnings and tracebacks
-NOISE = re.compile(
-    r"warning|deprecat|traceback|running highs|copyright|coefficient ranges|presolv"
-    r"|solving (mip|lp)|objective function|^[IWEF]\d{4} |absl::|search progress"
-    r"|\(cvxpy\)|pyvrp v?\d|solving an instance",
-    re.IGNORECASE | re.MULTILINE,
-)
 
 TINY = [
     *("--set", "n_sensors=60", "--set", "width_m=1000", "--set", "height_m=1000"),

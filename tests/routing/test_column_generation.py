@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from routing_bruteforce import optimum
-from test_routing_exact import REGIMES, random_uav_instance
+from uav_instances import REGIMES, random_uav_instance
 
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon

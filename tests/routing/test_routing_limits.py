@@ -7,7 +7,7 @@ import time
 
 import pytest
 from routing_bruteforce import optimum
-from test_routing_exact import random_uav_instance
+from uav_instances import random_uav_instance
 
 from milp_uav.problems.routing import evaluate_routes
 from milp_uav.routing import EXACT_ROUTERS, route

@@ -3,7 +3,7 @@ instances nobody tuned for: UAV-like (metric) and generic ones whose matrices br
 triangle inequality, with time windows, service times, resources, fleet limits, fixed
 vehicle costs and both objectives.
 
-Run more instances than the test does with ``python tests/test_routing_agreement.py 200``
+Run more instances than the test does with ``python tests/routing/test_routing_agreement.py 200``
 (prints the tally and every disagreement).
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 from routing_bruteforce import optimum
-from test_routing_exact import random_uav_instance
+from uav_instances import random_uav_instance
 
 from milp_uav.problems.routing import RoutingInstance, evaluate_routes
 from milp_uav.routing.column_generation import (

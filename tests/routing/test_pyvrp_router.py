@@ -308,7 +308,7 @@ def test_missing_pyvrp_is_an_input_error(monkeypatch: pytest.MonkeyPatch) -> Non
 
 def test_ctrl_c_stops_the_search() -> None:
     # PyVRP's search loop is Python: SIGINT raises KeyboardInterrupt between iterations.
-    tests = Path(__file__).parent
+    tests = Path(__file__).parent.parent  # the workers live in tests/
     proc = subprocess.Popen(
         [sys.executable, str(tests / "interrupt_worker.py"), "pyvrp"],
         stdout=subprocess.PIPE,

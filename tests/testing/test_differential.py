@@ -5,8 +5,6 @@ clustering methods, every result judged)."""
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,8 +30,6 @@ from milp_uav.testing.oracle import (
     routing_optimum,
     site_clustering_optimum,
 )
-
-sys.path.insert(0, str(Path(__file__).parent))
 
 
 def line_instance(**changes: object) -> RoutingInstance:
@@ -139,7 +135,7 @@ def test_oracle_serves_a_customer_reachable_only_through_another() -> None:
 
 def test_oracle_agrees_with_the_older_brute_force() -> None:
     """On random metric instances the oracle and tests/routing_bruteforce.py find one optimum."""
-    import routing_bruteforce
+    import routing_bruteforce  # tests/, on the path through conftest.py
 
     for seed in range(25):
         inst = make_case("routing", seed).routing

@@ -296,7 +296,7 @@ def _interrupt_after(command: list[str], wait_s: float, ready: str | None = None
     return proc.returncode, out, err, time.perf_counter() - sent
 
 
-TESTS = Path(__file__).parent
+TESTS = Path(__file__).parent.parent  # the workers live in tests/
 
 
 @pytest.mark.parametrize("router", ["tabu", "generic-tabu", "sa"])

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from routing_bruteforce import optimum
-from test_routing_exact import REGIMES, random_uav_instance
+from uav_instances import REGIMES, random_uav_instance
 
 from milp_uav.check import check_solution, check_trajectories
 from milp_uav.cli import main

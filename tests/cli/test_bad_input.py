@@ -26,7 +26,7 @@ from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.routing import route
 from milp_uav.scenario import Scenario
 
-INSTANCE = Path(__file__).resolve().parents[1] / "instances" / "paper-default-12chs.json"
+INSTANCE = Path(__file__).resolve().parents[2] / "instances" / "paper-default-12chs.json"
 SOLOMON = """TINY
 
 VEHICLE

@@ -69,7 +69,7 @@ print("interrupted" if report.interrupted else "finished", report.ran, flush=Tru
 
 def test_interrupt_keeps_finished_results_and_a_rerun_completes(tmp_path: Path) -> None:
     cache = tmp_path / "cache"
-    script = SCRIPT.format(tests=str(Path(__file__).parent), cache=str(cache))
+    script = SCRIPT.format(tests=str(Path(__file__).parent.parent), cache=str(cache))
     proc = subprocess.Popen(
         [sys.executable, "-c", script],
         stdout=subprocess.PIPE,
