@@ -84,8 +84,10 @@ def explain_model(
     lp_and_mip: bool = True,
     time_limit_s: float = DEFAULT_TIME_LIMIT_S,
     log: bool = False,
+    solver: str = "highs",
 ) -> str:
-    """A plain-text description of the model (see the module docstring); ``log``: HiGHS's."""
+    """A plain-text description of the model (see the module docstring); ``log``: the
+    solver's. The LP relaxation is HiGHS's; ``solver`` solves the MILP."""
     from milp_uav.solve import SolverOptions, solve, solve_lp_relaxation
 
     sets, kinds, families = model_families(model)
@@ -109,7 +111,7 @@ def explain_model(
     if lp_and_mip:
         options = SolverOptions(time_limit_s=time_limit_s, log=log)
         lp = solve_lp_relaxation(model, options)
-        mip = solve(model, options)
+        mip = solve(model, SolverOptions(time_limit_s=time_limit_s, log=log, solver=solver))
         lines += ["", "bounds of the active objective:"]
         lines.append(f"  LP relaxation         {_fmt(lp.objective)}")
         if mip.proven_optimal:
@@ -138,12 +140,10 @@ def problem_model(
     linking: str = "aggregated",
 ) -> tuple[Any, str]:
     """The model ``milp-uav explain`` describes, and its title."""
-    from milp_uav.clustering import cluster
     from milp_uav.errors import InputError
     from milp_uav.export import p2_model
-    from milp_uav.field import generate_field
     from milp_uav.models.p4_arc import arc_model_data, build_p4_arc_model
-    from milp_uav.problems.uav import uav_routing_instance
+    from milp_uav.scenario_models import scenario_routing_instance
 
     if problem == "p2":
         model, inst = p2_model(scenario, grid_step_m, linking, objective="count")
@@ -151,16 +151,14 @@ def problem_model(
             f"P2 assignment model ({linking} linking) of '{scenario.name}': "
             f"{inst.n_points} sensors, {inst.n_sites} candidate sites ({grid_step_m:g} m grid)"
         )
-    field = generate_field(scenario)
     if problem == "p4":
-        clustering = cluster(scenario, field, "algo1")
-        positions = clustering.ch_positions if chs is None else clustering.ch_positions[:chs]
-        routing = uav_routing_instance(scenario, positions, name=scenario.name)
+        routing = scenario_routing_instance(scenario, "algo1", chs)
         data = arc_model_data(routing)
         served = len(data.customers)  # level 1 with no fleet limit: every reachable CH
         model = build_p4_arc_model(routing, objective="fleet", min_served=served, data=data)
         return model, (
             f"P4 arc model of '{scenario.name}' (level 2, fewest UAVs serving all "
-            f"{served} reachable CHs): {len(positions)} CHs from Algorithm 1"
+            f"{served} reachable CHs): {routing.n_nodes - 1} CHs from Algorithm 1"
+            + (" (drawn at random with the scenario's seed)" if chs is not None else "")
         )
     raise InputError(f"--problem {problem!r}: use p2 or p4")

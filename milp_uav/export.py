@@ -158,17 +158,14 @@ def p2_model(
 def _p4_model(
     scenario: Scenario, objective: str, clustering: str, instance_path: str | Path | None
 ) -> object:
-    from milp_uav.clustering import cluster
-    from milp_uav.field import generate_field
     from milp_uav.models.p4_arc import build_p4_arc_model
     from milp_uav.problems.routing_io import read_routing_instance
-    from milp_uav.problems.uav import instance_from_clustering
+    from milp_uav.scenario_models import scenario_routing_instance
 
     if instance_path is not None:
         instance = read_routing_instance(instance_path)
     else:
-        field = generate_field(scenario)
-        instance = instance_from_clustering(scenario, cluster(scenario, field, clustering))
+        instance = scenario_routing_instance(scenario, clustering)
     if instance.objective == "cost" and objective != "cost":
         raise InputError(
             f"{instance.name}: a 'cost' instance (every customer served) exports "

@@ -23,7 +23,12 @@ def add_parser(sub: Any) -> None:
     )
     opt.add_scenario_options(p)
     p.add_argument("--problem", choices=PROBLEMS, required=True)
-    p.add_argument("--chs", type=opt.count, default=None, help="P4: keep the first N CHs only")
+    p.add_argument(
+        "--chs",
+        type=opt.count,
+        default=None,
+        help="P4: N of the CHs, drawn at random with the scenario's seed (as instance --chs)",
+    )
     opt.add_p2_model_options(p)
     opt.add_solver_options(
         p,
@@ -48,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
         lp_and_mip=not args.no_solve,
         time_limit_s=args.time_limit,
         log=args.verbose,
+        **opt.solver_choice(args, True, "explain"),
     )
     print(text)
     return EXIT_OK

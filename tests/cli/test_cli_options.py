@@ -158,3 +158,43 @@ def test_python_dash_m_runs_the_command_line() -> None:
         timeout=60,
     )
     assert proc.returncode == 0 and proc.stdout.startswith("milp-uav ")
+
+
+INSTANCE_12 = Path(__file__).resolve().parents[2] / "instances" / "paper-default-12chs.json"
+
+
+def test_solver_is_refused_for_a_heuristic_and_an_absent_solver_in_one_line(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from milp_uav.solvers import SOLVER_NAMES, available_solvers
+
+    route_args = ["route", "--instance", str(INSTANCE_12)]
+    assert main([*route_args, "--router", "tabu", "--solver", "highs"]) == EXIT_INPUT
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "tabu solves no MILP" in err
+    assert main(["run", *TINY, "--solver", "highs"]) == EXIT_INPUT  # algo1 + tabu: no MILP
+    assert "solves no MILP" in capsys.readouterr().err
+    absent = [s for s in SOLVER_NAMES if s not in available_solvers()]
+    if absent:
+        assert main([*route_args, "--router", "milp", "--solver", absent[0]]) == EXIT_INPUT
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and f"'{absent[0]}' is not available here" in err
+
+
+@pytest.mark.solver("scip")
+def test_route_with_another_solver_proves_the_same_optimum(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """The 12-CH instance by set partitioning on HiGHS and on SCIP: one optimum, and the
+    record names the solver that proved it."""
+    values = {}
+    for solver in ("highs", "scip"):
+        out = tmp_path / f"{solver}.json"
+        args = ["route", "--instance", str(INSTANCE_12), "--router", "sp", "--solver", solver]
+        assert main([*args, "--json", str(out)]) == 0
+        capsys.readouterr()
+        data = json.loads(out.read_text())
+        info = data["solver"]
+        assert info["method"] == f"{solver}-sp" and info["termination"] == "optimal"
+        values[solver] = info["objective"]
+    assert values["scip"] == pytest.approx(values["highs"], rel=1e-6)
