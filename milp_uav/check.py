@@ -148,6 +148,11 @@ def _above(value: float, limit: float) -> bool:
     return not value <= limit * (1 + REL_TOL) + ABS_TOL
 
 
+def _beyond(kind: str, where: str, value: float, limit: float, message: str) -> list[Violation]:
+    """A violation of ``kind`` when ``value`` exceeds ``limit`` beyond the tolerances."""
+    return [Violation(kind, where, message, value, limit)] if _above(value, limit) else []
+
+
 def _shown(items: list[int]) -> str:
     return ", ".join(str(i) for i in items[:_SHOWN]) + (" ..." if len(items) > _SHOWN else "")
 
@@ -290,16 +295,13 @@ def _check_clustering(doc: SolutionDocument) -> list[Violation]:
                 continue
             owner_count[s] += 1
             d = float(np.hypot(sensors[s, 0] - c.x, sensors[s, 1] - c.y))
-            if _above(d, sc.cluster.range_m):
-                out.append(
-                    Violation(
-                        "range",
-                        f"{where}, sensor {s}",
-                        f"distance {d:.3f} m exceeds d_th = {sc.cluster.range_m:g} m (P2.a)",
-                        d,
-                        sc.cluster.range_m,
-                    )
-                )
+            out += _beyond(
+                "range",
+                f"{where}, sensor {s}",
+                d,
+                sc.cluster.range_m,
+                f"distance {d:.3f} m exceeds d_th = {sc.cluster.range_m:g} m (P2.a)",
+            )
     missing = [int(i) for i in np.flatnonzero(owner_count == 0)]
     if missing:
         out.append(
@@ -380,54 +382,41 @@ def _check_route(
                     sc.uav.hover_radius_m,
                 )
             )
-        if _above(stop.completion_s, sc.mission.deadline_s):
-            out.append(
-                Violation(
-                    "deadline",
-                    at,
-                    f"collection ends at {stop.completion_s:.3f} s, "
-                    f"deadline {sc.mission.deadline_s:g} s (eq. 11, P1.c)",
-                    stop.completion_s,
-                    sc.mission.deadline_s,
-                )
-            )
-        if _above(stop.energy_used_j, usable):
-            out.append(
-                Violation(
-                    "battery",
-                    at,
-                    f"{stop.energy_used_j:.1f} J used by the end of this stop, battery allows "
-                    f"{usable:.1f} J above S_min (P1.b, P4.d)",
-                    stop.energy_used_j,
-                    usable,
-                )
-            )
+        out += _beyond(
+            "deadline",
+            at,
+            stop.completion_s,
+            sc.mission.deadline_s,
+            f"collection ends at {stop.completion_s:.3f} s, "
+            f"deadline {sc.mission.deadline_s:g} s (eq. 11, P1.c)",
+        )
+        out += _beyond(
+            "battery",
+            at,
+            stop.energy_used_j,
+            usable,
+            f"{stop.energy_used_j:.1f} J used by the end of this stop, battery allows "
+            f"{usable:.1f} J above S_min (P1.b, P4.d)",
+        )
         if not _close(r.completion_times_s[k], stop.completion_s):
             out.append(
                 _misreport(at, "completion", r.completion_times_s[k], stop.completion_s, "s")
             )
-    if _above(timing.return_time_s, sc.mission.mission_time_s):
-        out.append(
-            Violation(
-                "mission_time",
-                where,
-                f"back at the dock at {timing.return_time_s:.3f} s, mission time T_F = "
-                f"{sc.mission.mission_time_s:g} s",
-                timing.return_time_s,
-                sc.mission.mission_time_s,
-            )
-        )
-    if _above(timing.energy_j, usable):
-        out.append(
-            Violation(
-                "battery",
-                where,
-                f"mission energy {timing.energy_j:.1f} J, "
-                f"battery allows {usable:.1f} J above S_min (P4.d)",
-                timing.energy_j,
-                usable,
-            )
-        )
+    out += _beyond(
+        "mission_time",
+        where,
+        timing.return_time_s,
+        sc.mission.mission_time_s,
+        f"back at the dock at {timing.return_time_s:.3f} s, mission time T_F = "
+        f"{sc.mission.mission_time_s:g} s",
+    )
+    out += _beyond(
+        "battery",
+        where,
+        timing.energy_j,
+        usable,
+        f"mission energy {timing.energy_j:.1f} J, battery allows {usable:.1f} J above S_min (P4.d)",
+    )
     if not _close(r.return_time_s, timing.return_time_s):
         out.append(_misreport(where, "return time", r.return_time_s, timing.return_time_s, "s"))
     if not _close(r.energy_j, timing.energy_j):

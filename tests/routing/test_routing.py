@@ -13,7 +13,7 @@ from uav_instances import REGIMES, random_uav_instance
 from milp_uav.check import check_solution, check_trajectories
 from milp_uav.cli import main
 from milp_uav.errors import InstanceError
-from milp_uav.models.p4_arc import build_p4_arc_model, lexicographic_weights
+from milp_uav.models.p4_arc import arc_model_data, build_p4_arc_model, lexicographic_weights
 from milp_uav.pipeline import run_pipeline
 from milp_uav.problems.routing_io import (
     instance_to_dict,
@@ -76,7 +76,7 @@ def test_weighted_objective_gives_the_lexicographic_optimum(tmp_path: Path) -> N
     h.setOptionValue("mip_rel_gap", 0.0)
     h.readModel(str(path))
     h.run()
-    w_served, w_vehicle = lexicographic_weights(inst, model._arc_data)
+    w_served, w_vehicle = lexicographic_weights(inst, arc_model_data(inst))
     expected = -w_served * exact.value.served + w_vehicle * exact.value.vehicles + exact.value.cost
     assert h.getInfo().objective_function_value == pytest.approx(expected, rel=1e-9)
 
