@@ -257,7 +257,26 @@ def _finish(
     iterations: int,
     capped: int,
 ) -> Clustering:
-    # CHs left without members are dropped: they serve no sensor and would cost a visit.
+    details: dict[str, object] = {
+        "k_start": k0,
+        "k_final": k,
+        "empty_chs_dropped": int(len(centres) - len(np.unique(assignment))),
+        "iterations": iterations,
+        "k_values_hitting_iteration_cap": capped,
+    }
+    return heuristic_clustering(method, sensors, centres, assignment, start, details)
+
+
+def heuristic_clustering(
+    method: str,
+    sensors: NDArray[np.float64],
+    centres: NDArray[np.float64],
+    assignment: NDArray[np.int64],
+    start: float,
+    details: dict[str, object],
+) -> Clustering:
+    """A heuristic's clustering and record; CHs left without members are dropped (they
+    serve no sensor and would cost a visit)."""
     used = np.unique(assignment)
     remap = np.full(len(centres), UNASSIGNED, dtype=np.int64)
     remap[used] = np.arange(len(used))
@@ -268,13 +287,6 @@ def _finish(
         status=SolutionStatus.FEASIBLE,
         objective=float(clustering.n_chs),
         runtime_s=time.perf_counter() - start,
-        details={
-            "k_start": k0,
-            "k_final": k,
-            "empty_chs_dropped": int(len(centres) - len(used)),
-            "iterations": iterations,
-            "k_values_hitting_iteration_cap": capped,
-            "sum_squared_distances_m2": clustering.sum_squared_distances(sensors),
-        },
+        details={**details, "sum_squared_distances_m2": clustering.sum_squared_distances(sensors)},
     )
     return Clustering(clustering.ch_positions, clustering.assignment, method, info)

@@ -30,6 +30,7 @@ from milp_uav.clustering.algorithm1 import (
     Algorithm1Options,
     capacitated_nearest_assignment,
     check_time,
+    heuristic_clustering,
     initial_centres,
     nearest_centre,
     with_start_note,
@@ -37,7 +38,6 @@ from milp_uav.clustering.algorithm1 import (
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.problems.clustering import UNASSIGNED, Clustering
-from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 
 HCA_LINKAGES = ("ward", "complete", "average", "single", "centroid")
@@ -91,7 +91,9 @@ def kmeans_alfattani(
             assignment = capacitated_nearest_assignment(sensors, centres, r, f)
             if not np.any(assignment == UNASSIGNED):
                 details: dict[str, object] = {"k_start": ks.start, "k_final": k}
-                clustering = _result("kmeans", sensors, centres, assignment, start, details)
+                clustering = heuristic_clustering(
+                    "kmeans", sensors, centres, assignment, start, details
+                )
                 return with_start_note(clustering, init, options.init, ks.stop - 1)
     raise InputError(
         f"K-means left sensors out of range or over capacity with every k up to "
@@ -113,7 +115,9 @@ def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) 
     m, f, r = len(sensors), scenario.cluster.capacity, scenario.cluster.range_m
     start = time.perf_counter()
     if m == 1:
-        return _result("hca", sensors, sensors.copy(), np.zeros(1, dtype=np.int64), start, {})
+        return heuristic_clustering(
+            "hca", sensors, sensors.copy(), np.zeros(1, dtype=np.int64), start, {}
+        )
     tree = build_linkage(sensors, method=linkage)
     k0 = math.ceil(m / f)
     for k in range(k0, m + 1):
@@ -126,7 +130,7 @@ def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) 
         np.add.at(sums, labels, sensors)
         centres = sums / counts[:, None]
         if np.all(np.linalg.norm(sensors - centres[labels], axis=1) <= r):
-            return _result(
+            return heuristic_clustering(
                 "hca",
                 sensors,
                 centres,
@@ -142,26 +146,3 @@ def _sensors(field: SensorField) -> NDArray[np.float64]:
     if len(sensors) == 0:
         raise InputError("field.n_sensors: the field has no sensors to cluster")
     return sensors
-
-
-def _result(
-    method: str,
-    sensors: NDArray[np.float64],
-    centres: NDArray[np.float64],
-    assignment: NDArray[np.int64],
-    start: float,
-    details: dict[str, object],
-) -> Clustering:
-    used = np.unique(assignment)
-    remap = np.full(len(centres), UNASSIGNED, dtype=np.int64)
-    remap[used] = np.arange(len(used))
-    clustering = Clustering(centres[used], remap[assignment], method)
-    info = SolveInfo(
-        method=method,
-        termination=Termination.COMPLETED,
-        status=SolutionStatus.FEASIBLE,
-        objective=float(clustering.n_chs),
-        runtime_s=time.perf_counter() - start,
-        details={**details, "sum_squared_distances_m2": clustering.sum_squared_distances(sensors)},
-    )
-    return Clustering(clustering.ch_positions, clustering.assignment, method, info)
