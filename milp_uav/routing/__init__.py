@@ -36,7 +36,7 @@ WARM_START_SHARE = 0.1
 
 def route(
     instance: RoutingInstance,
-    router: str = "tabu",
+    router: str = DEFAULT_ROUTER,
     *,
     time_limit_s: float | None = None,
     warm_start: RoutingSolution | None = None,
