@@ -193,8 +193,11 @@ def _with_departures(
     router's bound was for its own routes' number of CHs and UAVs)."""
     if not departures.reshaped:
         return info
+    proven = info.termination is Termination.OPTIMAL
     return dataclasses.replace(
         info,
+        # the repair is a heuristic: what the router proved is no longer about these routes
+        termination=Termination.COMPLETED if proven else info.termination,
         status=SolutionStatus.FEASIBLE,
         objective=float(sum(r.energy_j for r in records)),
         best_bound=None,

@@ -145,3 +145,23 @@ def test_the_pipeline_keeps_d_safe_on_the_default_field() -> None:
     assert any(r.departure_s > 0 for r in doc.routes)
     report = check_trajectories(doc)
     assert report.min_separation_m is not None and report.min_separation_m >= 300.0
+
+
+@pytest.mark.solver
+def test_a_proven_plan_that_loses_chs_to_separation_claims_no_proof() -> None:
+    """Set partitioning proves its optimum of P4 (no P1.d); d_safe = 300 m then costs CHs,
+    so the document's routing stage is a feasible plan without a bound, not "optimal"."""
+    from milp_uav.pipeline import run_pipeline
+    from milp_uav.result import SolutionStatus, Termination
+
+    scenario = Scenario().replace(n_sensors=300, deadline_s=60.0, safety_distance_m=300.0)
+    result = run_pipeline(scenario, "algo1", "sp", routing_time_limit_s=20.0)
+    assert result.routing is not None and result.routing.info.proven_optimal
+    info = result.document.solver["routing"]
+    given_up = [u for u in result.document.unvisited if u.reason.startswith("separation (P1.d)")]
+    assert given_up, "the case needs CHs given up for separation"
+    assert (info.termination, info.status, info.best_bound) == (
+        Termination.COMPLETED, SolutionStatus.FEASIBLE, None,
+    )  # fmt: skip
+    assert info.objective == pytest.approx(result.document.totals.energy_j)
+    assert check_solution(result.document) == []
