@@ -27,7 +27,9 @@ def test_the_readme_quotes_the_script_as_it_is() -> None:
     text = README.read_text(encoding="utf-8")
     assert "<!-- snippet: tutorial/python_api.py#use-from-python -->" in text
     assert refresh(text, REPO) == text
-    assert "from milp_uav import" in source_snippet("tutorial/python_api.py", "use-from-python")
+    assert "from milp_uav import" in source_snippet(
+        "tutorial/python_api.py", "use-from-python", REPO
+    )
 
 
 @pytest.mark.solver

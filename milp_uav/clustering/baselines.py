@@ -121,7 +121,8 @@ def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) 
     tree = build_linkage(sensors, method=linkage)
     k0 = math.ceil(m / f)
     for k in range(k0, m + 1):
-        labels = fcluster(tree, t=k, criterion="maxclust") - 1
+        # singletons always fit; older SciPy's maxclust may merge tied points even at k = m
+        labels = fcluster(tree, t=k, criterion="maxclust") - 1 if k < m else np.arange(m)
         n = int(labels.max()) + 1
         counts = np.bincount(labels, minlength=n)
         if counts.max() > f:
