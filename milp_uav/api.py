@@ -213,7 +213,8 @@ def route(
         customers (the CHs); e.g. ``uav_routing_instance(scenario, ch_positions)``.
     router : str, default "tabu"
         One of ``ROUTERS``: ``milp``, ``sp``, ``cg`` (exact, on HiGHS); ``tabu``, ``sa``,
-        ``gls``, ``generic-tabu``, ``greedy``, ``auto`` (OR-Tools); ``pyvrp``.
+        ``gls``, ``generic-tabu``, ``greedy``, ``auto`` (OR-Tools); ``pyvrp``; ``vrpsolver``
+        (a peer exact router, cost-only instances, ``milp-uav[peer]``).
     time_limit_s : float, optional
         The limit of the whole call in seconds, an exact router's warm start included;
         default 10 s for the heuristics, 60 s for the exact routers.

@@ -32,6 +32,7 @@ from milp_uav.routing.keywords import RouterKeywords
 from milp_uav.routing.ortools_router import OrToolsOptions
 from milp_uav.routing.pyvrp_router import PyvrpOptions
 from milp_uav.routing.set_partitioning import SetPartitioningOptions
+from milp_uav.routing.vrpsolver_router import VrpSolverOptions
 from milp_uav.scenario import Scenario
 
 PACKAGE = Path(milp_uav.__file__).resolve().parent
@@ -41,6 +42,7 @@ ROUTER_OPTIONS = (
     ArcMilpOptions,
     SetPartitioningOptions,
     ColumnGenerationOptions,
+    VrpSolverOptions,
 )
 # route() and cluster() take these as parameters of their own, not through the TypedDicts
 OWN_PARAMETERS = {"time_limit_s", "seed"}

@@ -11,7 +11,9 @@
 - ``tabu``, ``sa``, ``gls``, ``generic-tabu``, ``greedy``, ``auto``: Google OR-Tools
   routing with that local-search metaheuristic (``auto``: OR-Tools' own default);
 - ``pyvrp``: PyVRP's hybrid genetic search (optional extra ``milp-uav[pyvrp]``), with the
-  battery as a maximum route "distance" over arc energies.
+  battery as a maximum route "distance" over arc energies;
+- ``vrpsolver``: a peer exact router, VRPSolverEasy's branch-cut-and-price (optional extra
+  ``milp-uav[peer]``), on the cost-only instances it expresses exactly (others refused).
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ from milp_uav.routing.base import RoutingSolution
 ORTOOLS_ROUTERS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto")
 EXACT_ROUTERS = ("milp", "sp", "cg")
 OTHER_HEURISTICS = ("pyvrp",)
-ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS
+# exact routers of other projects, to hold ours against: optional, and no warm start
+PEER_ROUTERS = ("vrpsolver",)
+ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS + PEER_ROUTERS
 DEFAULT_ROUTER = "tabu"  # the paper's pick of its three metaheuristics
 # Budget of the metaheuristic that warm-starts the exact routers: at most this, and at
 # most this share of the exact router's time limit (which the warm start counts against).
@@ -46,7 +50,8 @@ def route(
 
     ``options`` are the fields of the router's options class (``OrToolsOptions``,
     ``PyvrpOptions``, ``ArcMilpOptions``, ``SetPartitioningOptions``,
-    ``ColumnGenerationOptions``); a keyword the router does not take is refused by name.
+    ``ColumnGenerationOptions``, ``VrpSolverOptions``); a keyword the router does not
+    take is refused by name.
     :func:`milp_uav.route` is the same call with the keywords typed.
     """
     if router not in ROUTERS:
@@ -59,6 +64,12 @@ def route(
             options["time_limit_s"] = time_limit_s
         options.pop("solution_limit", None)  # PyVRP's deterministic budget is max_iterations
         return solve_pyvrp(instance, options_object(PyvrpOptions, what, options))
+    if router == "vrpsolver":
+        from milp_uav.routing.vrpsolver_router import VrpSolverOptions, solve_vrpsolver
+
+        if time_limit_s is not None:
+            options["time_limit_s"] = time_limit_s
+        return solve_vrpsolver(instance, options_object(VrpSolverOptions, what, options))
     if router in ORTOOLS_ROUTERS:
         from milp_uav.routing.ortools_router import OrToolsOptions, solve_ortools
 

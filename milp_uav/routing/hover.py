@@ -289,8 +289,12 @@ def route_with_hover_range(
 
 def default_time_limit_s(router: str) -> float:
     """The time limit a router applies when it is given none (its options' default)."""
-    from milp_uav.routing import EXACT_ROUTERS
+    from milp_uav.routing import EXACT_ROUTERS, PEER_ROUTERS
 
+    if router in PEER_ROUTERS:
+        from milp_uav.routing.vrpsolver_router import VrpSolverOptions
+
+        return VrpSolverOptions().time_limit_s
     if router in EXACT_ROUTERS:
         from milp_uav.routing.exact import ArcMilpOptions
 

@@ -21,7 +21,8 @@ class RouterKeywords(TypedDict, total=False):
     heuristic). ``milp``: ``mip_rel_gap``, ``threads``, ``fleet_rows``, ``two_cycle_rows``,
     ``log``, ``highs_options``. ``sp``: ``max_routes``, ``enumeration_seconds``,
     ``mip_rel_gap``, ``threads``, ``log``, ``highs_options``. ``cg``: ``ng_size``,
-    ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``details``. The
+    ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``details``.
+    ``vrpsolver`` (the peer): ``log``. The
     three exact routers share the solver settings of :class:`milp_uav.solve.SolverOptions`
     (``mip_rel_gap``, ``threads``, ``log``, ``highs_options``, ``solver``,
     ``solver_options``).

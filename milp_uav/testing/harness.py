@@ -7,7 +7,8 @@ runs every method on it through the package's public entry points only
 judges each result against the oracles of :mod:`milp_uav.testing.oracle`:
 
 - ``crash``: the method raised (a refusal the method documents, such as column
-  PyVRP on an instance whose cost is not its resource, is ``declined`` instead);
+  PyVRP on an instance whose cost is not its resource, or the peer ``vrpsolver`` on an
+  instance it does not express or without its optional package, is ``declined`` instead);
 - ``invalid``: a result that claims a solution breaks the instance (the oracle's own
   evaluation), its reported value differs from the recomputed one, a solution document
   has checker violations or does not read back, a clustering breaks range, capacity or

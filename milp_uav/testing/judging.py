@@ -33,8 +33,12 @@ COST_REL_TOL = 1e-6
 # The largest gap an "optimal" claim may carry (HiGHS' relative gap tolerance is 1e-6).
 CLAIM_GAP = 1e-5
 # Refusals a method documents: (method, words of its message). Anything else that raises
-# is a crash.
-DOCUMENTED_REFUSALS = (("pyvrp", "cannot express the instance"),)
+# is a crash. The peer router is optional: without its package it declines every case.
+DOCUMENTED_REFUSALS = (
+    ("pyvrp", "cannot express the instance"),
+    ("vrpsolver", "cannot express the instance"),
+    ("vrpsolver", "pip install 'milp-uav[peer]'"),
+)
 
 
 def own_warm_start(seed: int) -> bool:
@@ -167,18 +171,19 @@ def documented_refusal(method: str, err: BaseException) -> bool:
 
 
 def router_time_limit(router: str, limits: Limits) -> float:
-    from milp_uav.routing import EXACT_ROUTERS
+    from milp_uav.routing import EXACT_ROUTERS, PEER_ROUTERS
 
-    return limits.time_limit_s if router in EXACT_ROUTERS else limits.heuristic_time_limit_s
+    exact = router in EXACT_ROUTERS + PEER_ROUTERS
+    return limits.time_limit_s if exact else limits.heuristic_time_limit_s
 
 
 def router_options(router: str, limits: Limits) -> dict[str, Any]:
     """The options that make a router's run short (and, for a heuristic, deterministic)."""
-    from milp_uav.routing import EXACT_ROUTERS
+    from milp_uav.routing import EXACT_ROUTERS, PEER_ROUTERS
 
     if router == "pyvrp":
         return {"max_iterations": limits.pyvrp_iterations, "seed": 0}
-    if router in EXACT_ROUTERS:
+    if router in EXACT_ROUTERS + PEER_ROUTERS:
         return {}
     return {"solution_limit": limits.solution_limit}
 
