@@ -27,7 +27,8 @@ The peer takes floats. Each link's time is the service at its tail plus the trav
 points' own service times are zero, and the customers' windows bound the service start
 (the arrival, waiting allowed): the instance's conventions exactly, whatever the peer's
 own service convention. The vehicles leave the depot at ``ready[0]`` and are back by
-the horizon.
+the horizon. The solve runs in a scratch working directory (BaPCod writes a file
+there), its output kept in ``details["peer_log"]`` unless ``log`` lets it through.
 
 Outcome
 -------
@@ -48,6 +49,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -189,7 +191,7 @@ def solve_vrpsolver(
         )
         return RoutingSolution.of(instance, [], info)
     model = _build_model(peer, instance, data, fleet, opts)
-    with _captured_output(not opts.log) as log:
+    with _sandbox(not opts.log) as log:
         model.solve()
     details.update(peer_status=int(model.status), peer_message=str(model.message))
     if log and log[0]:
@@ -260,27 +262,34 @@ def _build_model(
 
 
 @contextmanager
-def _captured_output(capture: bool) -> Iterator[list[str]]:
-    """Redirect the C library's stdout and stderr into the yielded list (one string)."""
+def _sandbox(capture: bool) -> Iterator[list[str]]:
+    """Run the C library in a scratch directory, its stdout and stderr into the list.
+
+    BaPCod writes its branch-and-price tree (``BaPTree.dot``) into the working
+    directory, so the process's working directory is a temporary one during the solve
+    (process-wide: do not route with this router from two threads at once).
+    """
     out: list[str] = []
-    if not capture:
-        yield out
-        return
+    here = Path.cwd()
     sys.stdout.flush()
     sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    with tempfile.TemporaryFile(mode="w+b") as sink:
+    saved = [os.dup(1), os.dup(2)] if capture else []
+    with tempfile.TemporaryDirectory(prefix="vrpsolver-") as scratch:
+        sink = Path(scratch) / "output.log"
         try:
-            os.dup2(sink.fileno(), 1)
-            os.dup2(sink.fileno(), 2)
+            os.chdir(scratch)
+            if capture:
+                with sink.open("wb") as f:
+                    os.dup2(f.fileno(), 1)
+                    os.dup2(f.fileno(), 2)
             yield out
         finally:
-            os.dup2(saved[0], 1)
-            os.dup2(saved[1], 2)
-            for fd in saved:
-                os.close(fd)
-            sink.seek(0)
-            out.append(sink.read().decode("utf-8", "replace"))
+            for fd, saved_fd in zip((1, 2), saved, strict=False):
+                os.dup2(saved_fd, fd)
+                os.close(saved_fd)
+            os.chdir(here)
+            if capture:
+                out.append(sink.read_bytes().decode("utf-8", "replace"))
 
 
 def _result(

@@ -10,6 +10,7 @@ import builtins
 import dataclasses
 import importlib.util
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -112,9 +113,15 @@ def test_without_the_package_the_error_names_the_extra(monkeypatch: pytest.Monke
 
 
 @needs_peer
-def test_tiny_line_by_hand() -> None:
+def test_tiny_line_by_hand(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
     # capacity 2 on a line 1, 2, 3, 4: the best is (3, 4) and (1, 2): 8 + 4
     sol = route(_line(4, capacity=2.0), "vrpsolver", time_limit_s=10.0)
+    assert list(tmp_path.iterdir()) == []  # BaPCod's tree file went to a scratch directory
+    assert Path.cwd() == tmp_path
+    assert capfd.readouterr().out == ""  # and its output into the details
     assert sol.info.termination is Termination.OPTIMAL
     assert sol.info.status is SolutionStatus.OPTIMAL
     assert sol.value.feasible
