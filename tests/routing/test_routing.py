@@ -21,7 +21,7 @@ from milp_uav.problems.routing_io import (
     write_routing_instance,
 )
 from milp_uav.problems.solomon import read_solomon
-from milp_uav.routing import EXACT_ROUTERS, ORTOOLS_ROUTERS, ROUTERS, route
+from milp_uav.routing import EXACT_ROUTERS, ORTOOLS_ROUTERS, PEER_ROUTERS, ROUTERS, route
 from milp_uav.routing.exact import solve_arc_milp
 from milp_uav.scenario import Scenario
 from milp_uav.solve import export_model, solve
@@ -32,7 +32,8 @@ SMALL = Scenario().replace(
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("router", ROUTERS)
+# the peer routers refuse the lexicographic UAV mission (tests/routing/test_vrpsolver_router.py)
+@pytest.mark.parametrize("router", [r for r in ROUTERS if r not in PEER_ROUTERS])
 def test_every_router_passes_the_independent_checker(router: str) -> None:
     result = run_pipeline(
         SMALL,

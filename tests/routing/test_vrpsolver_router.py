@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pytest
 from routing_bruteforce import optimum
+from uav_instances import random_uav_instance
 
 from milp_uav.errors import InputError
 from milp_uav.problems.routing import RoutingInstance
@@ -23,6 +24,7 @@ from milp_uav.result import SolutionStatus, Termination
 from milp_uav.routing import ROUTERS, route
 from milp_uav.routing.vrpsolver_router import peer_model
 from milp_uav.testing.instances import random_routing_case
+from milp_uav.testing.judging import documented_refusal
 
 HAVE_PEER = importlib.util.find_spec("VRPSolverEasy") is not None
 needs_peer = pytest.mark.skipif(
@@ -78,6 +80,15 @@ def test_a_lexicographic_instance_is_refused_in_one_line() -> None:
     assert "'lexicographic'" in str(err.value)
 
 
+def test_the_uav_mission_is_declined_in_one_line() -> None:
+    """Lexicographic: refused (or, without the package, the install line), never a crash."""
+    inst = random_uav_instance(3, 5)
+    with pytest.raises(InputError) as err:
+        route(inst, "vrpsolver", time_limit_s=5.0)
+    assert documented_refusal("vrpsolver", err.value), str(err.value)
+    assert "\n" not in str(err.value)
+
+
 def test_a_binding_arc_resource_is_refused_in_one_line() -> None:
     inst = _line(3)
     energy = 0.5 * inst.cost  # depends on the tail: not a node demand
@@ -110,6 +121,7 @@ def test_without_the_package_the_error_names_the_extra(monkeypatch: pytest.Monke
         route(_line(2), "vrpsolver")
     assert "pip install 'milp-uav[peer]'" in str(err.value)
     assert "\n" not in str(err.value)
+    assert documented_refusal("vrpsolver", err.value)  # the harness counts it as declined
 
 
 @needs_peer
