@@ -21,12 +21,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from milp_uav.routing.hover import evaluate_hover
+from milp_uav.routing.hover import HoverPlan, evaluate_hover
 from milp_uav.scenario import Scenario
 from milp_uav.solution import RouteRecord
 
@@ -62,6 +63,15 @@ class _Track:
     samples: NDArray[np.float64]  # (n, 2), sample k at k delta after take-off
     away: NDArray[np.bool_]  # farther than d_safe from the dock
     slack_slots: int  # how many whole slots it may wait and still meet every limit
+
+    @cached_property
+    def away_slots(self) -> NDArray[np.int64]:
+        return np.flatnonzero(self.away)
+
+    @cached_property
+    def away_tree(self) -> cKDTree:
+        """A k-d tree of the airborne samples, built once: every later route queries it."""
+        return cKDTree(self.samples[self.away_slots])
 
 
 def stagger_departures(
@@ -140,11 +150,10 @@ def _track(scenario: Scenario, chs: NDArray[np.float64], record: RouteRecord) ->
 
 def _forbidden(track: _Track, other: _Track, other_shift: int, d_safe: float) -> NDArray[np.int64]:
     """The waits (in slots) of ``track`` at which it comes within d_safe of ``other``."""
-    mine = np.flatnonzero(track.away)
-    theirs = np.flatnonzero(other.away)
+    mine, theirs = track.away_slots, other.away_slots
     if not len(mine) or not len(theirs):
         return np.empty(0, dtype=np.int64)
-    tree = cKDTree(other.samples[theirs])
+    tree = other.away_tree
     found = []
     for first in range(0, len(mine), _CHUNK):
         idx = mine[first : first + _CHUNK]
@@ -216,15 +225,13 @@ def _serve_alone(
     left = []
     for ch in dropped:
         flying = sum(1 for t, _ in placed if t.record.chs)
+        uav = 1 + max(t.record.uav for t, _ in placed)
         point = (float(chs[ch, 0]), float(chs[ch, 1]))
-        plan = evaluate_hover(scenario, chs[[ch]], np.array([point]))
+        new = RouteRecord(uav, (), (), (), 0.0, 0.0)
+        record, plan = _retimed(scenario, chs, new, (ch,), (point,))
         if (limit is not None and flying >= limit) or not plan.feasible:
             left.append(ch)
             continue
-        uav = 1 + max(t.record.uav for t, _ in placed)
-        record = RouteRecord(
-            uav, (ch,), (point,), (float(plan.completion_s[0]),), plan.return_s, plan.energy_j
-        )
         track = _track(scenario, chs, record)
         wait = _earliest(track, placed, d_safe)
         if wait is None:
@@ -274,8 +281,20 @@ def _without_stop(
             record, chs=(), hover_points=(), completion_times_s=(), return_time_s=0.0, energy_j=0.0
         )
         return _Track(empty, np.empty((0, 2)), np.empty(0, dtype=bool), 0)
+    shorter, _ = _retimed(scenario, chs, record, ids, points)
+    return _track(scenario, chs, shorter)
+
+
+def _retimed(
+    scenario: Scenario,
+    chs: NDArray[np.float64],
+    record: RouteRecord,
+    ids: tuple[int, ...],
+    points: tuple[tuple[float, float], ...],
+) -> tuple[RouteRecord, HoverPlan]:
+    """The record flying these stops instead, with its timeline and energy, and the plan."""
     plan = evaluate_hover(scenario, chs[list(ids)], np.asarray(points, dtype=float))
-    shorter = dataclasses.replace(
+    retimed = dataclasses.replace(
         record,
         chs=ids,
         hover_points=points,
@@ -283,7 +302,7 @@ def _without_stop(
         return_time_s=float(plan.return_s),
         energy_j=float(plan.energy_j),
     )
-    return _track(scenario, chs, shorter)
+    return retimed, plan
 
 
 def _shifted(record: RouteRecord, wait_s: float) -> RouteRecord:

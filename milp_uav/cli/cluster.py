@@ -67,7 +67,7 @@ def method_options(args: argparse.Namespace) -> dict[str, object]:
             opts["threads"] = args.threads
         opts.update(opt.solver_choice(args, True, "milp"))
         return opts
-    opt.solver_choice(args, False, args.method)
+    opt.solver_choice(args, False, args.method)  # refuses --solver: no MILP here
     if args.method == "hca":
         return {"linkage": args.linkage}
     if args.method == "algo1":

@@ -173,10 +173,9 @@ def optimise_route_hover(
     chs = np.asarray(chs, dtype=float).reshape(-1, 2)
     above = evaluate_hover(scenario, chs, chs.copy())
     given = above if start is None else evaluate_hover(scenario, chs, np.asarray(start, float))
-    # the plan to fall back on: the route's own, unless it is infeasible and above is not
-    fallback = given if given.feasible or not above.feasible else above
-    if above.feasible and given.feasible and above.energy_j < given.energy_j:
-        fallback = above
+    # the plan to fall back on: the cheaper feasible one of the two, else the route's own
+    feasible = [p for p in (given, above) if p.feasible]
+    fallback = min(feasible, key=lambda p: p.energy_j) if feasible else given
     if scenario.uav.hover_radius_m <= 0 or len(chs) == 0:
         return fallback
     levels = slot_radii(scenario)

@@ -169,6 +169,7 @@ def _solve_route_list(
 ) -> RoutingSolution:
     """The levels over the listed routes; column generation's bounds if the list is partial."""
     complete = route_set.complete
+    method = options.method_name("sp")
     message = (
         ""
         if complete
@@ -182,7 +183,7 @@ def _solve_route_list(
         return finish_unservable(
             instance,
             missing,
-            method=options.method_name("sp"),
+            method=method,
             clock=clock,
             details=details,
             reason="are on no feasible route" + not_proven,
@@ -190,26 +191,17 @@ def _solve_route_list(
         )
     if not columns.routes:
         if complete:
-            return nothing_to_route(instance, options.method_name("sp"), clock.started, details)
+            return nothing_to_route(instance, method, clock.started, details)
         return finish_levels(
             instance,
             incumbent or [],
             [],
-            method=options.method_name("sp"),
+            method=method,
             clock=clock,
             details=details,
             message=message,
         )
     solver = _Solver(instance, columns, options, details, reachable, complete)
-    if complete:
-        return solve_levels(
-            instance,
-            solver,
-            incumbent,
-            method=options.method_name("sp"),
-            clock=clock,
-            details=details,
-        )
 
     def revise(levels: list[LevelRecord], routes: Routes | None) -> list[LevelRecord]:
         return _bounds_by_column_generation(instance, levels, routes, clock.deadline, details)
@@ -218,12 +210,14 @@ def _solve_route_list(
         instance,
         solver,
         incumbent,
-        method=options.method_name("sp"),
+        method=method,
         clock=clock,
         details=details,
         # an incomplete list needs column generation's bounds: keep a share of the time
-        levels_deadline=clock.deadline - BOUND_SHARE * time_left(clock.deadline),
-        revise=revise,
+        levels_deadline=None
+        if complete
+        else clock.deadline - BOUND_SHARE * time_left(clock.deadline),
+        revise=None if complete else revise,
         message=message,
     )
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tiny_instances import two_customers
 
 from milp_uav.errors import InputError
-from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon
 from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.result import SolutionStatus, Termination
@@ -107,32 +107,13 @@ def test_tight_battery_needs_more_uavs() -> None:
     assert sol.value.vehicles == 4
 
 
-def _toy(cost_between: float, **kw) -> RoutingInstance:
-    """Two customers next to the depot; ``cost_between`` prices the arcs between them."""
-    travel = np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]], dtype=float)
-    cost = np.array([[0, 1, 1], [1, 0, cost_between], [1, cost_between, 0]], dtype=float)
-    args = dict(
-        name="toy",
-        travel_time=travel,
-        cost=cost,
-        resource=travel,
-        capacity=10.0,
-        ready=np.zeros(3),
-        due=np.full(3, 10.0),
-        service=np.zeros(3),
-        horizon=10.0,
-    )
-    args.update(kw)
-    return RoutingInstance(**args)
-
-
 @pytest.mark.parametrize("name", ["tabu", "gls", "greedy"])
 def test_fewer_vehicles_beat_lower_cost(name: str) -> None:
     # One vehicle costs 1 + 1000 + 1, two vehicles 4: the lexicographic order takes one.
-    sol = solve_ortools(_toy(1000.0), name, FAST)
+    sol = solve_ortools(two_customers(1000.0), name, FAST)
     assert sol.value.feasible and sol.value.vehicles == 1 and sol.value.served == 2
     # The cost objective takes the cheaper two.
-    sol = solve_ortools(_toy(1000.0, objective="cost"), name, FAST)
+    sol = solve_ortools(two_customers(1000.0, objective="cost"), name, FAST)
     assert sol.value.feasible and sol.value.vehicles == 2
     assert sol.info.objective == pytest.approx(4.0)
 
@@ -140,7 +121,7 @@ def test_fewer_vehicles_beat_lower_cost(name: str) -> None:
 def test_rounding_loss_is_reported() -> None:
     # Customer 2's window [0.1, 0.2] ms is feasible on the float instance but empty at
     # 1000 units/s (ready rounds up to 1, due down to 0): left out, and said so.
-    inst = _toy(
+    inst = two_customers(
         1.0,
         travel_time=np.full((3, 3), 1e-5),
         ready=np.array([0, 0, 1e-4]),
@@ -157,7 +138,7 @@ def test_rounding_loss_is_reported() -> None:
 
 def test_the_one_customer_left_after_rounding_is_the_one_served() -> None:
     """Customer 1 is lost to rounding (its window is narrower than 1 ms), 2 is the one left."""
-    inst = _toy(
+    inst = two_customers(
         1.0,
         travel_time=np.full((3, 3), 1e-5),
         ready=np.array([0, 1e-4, 0]),
@@ -171,7 +152,7 @@ def test_the_one_customer_left_after_rounding_is_the_one_served() -> None:
 
 def test_no_solution_is_reported_not_raised() -> None:
     # One vehicle, two mandatory customers that each fit alone but not together.
-    inst = _toy(
+    inst = two_customers(
         1.0, objective="cost", max_vehicles=1, travel_time=np.full((3, 3), 4.0), horizon=10.0
     )
     sol = solve_ortools(inst, "tabu", OrToolsOptions(time_limit_s=1.0))
@@ -182,7 +163,7 @@ def test_no_solution_is_reported_not_raised() -> None:
 
 
 def test_cost_objective_with_an_unreachable_customer() -> None:
-    inst = _toy(1.0, objective="cost", due=np.array([10, 10, 0.5]))
+    inst = two_customers(1.0, objective="cost", due=np.array([10, 10, 0.5]))
     sol = solve_ortools(inst, "tabu", FAST)
     assert sol.info.status is SolutionStatus.NONE and sol.routes == ()
     assert "[2]" in sol.info.message
@@ -353,7 +334,7 @@ def test_default_scales_are_lowered_to_fit() -> None:
     # Arc costs of 1e16: at 1000 units per cost unit the objective overflows int64. Left
     # to its default, the cost scale is lowered (and the message says so); set by the
     # user, it is refused with its name.
-    inst = _toy(1e16, cost=np.array([[0, 1e16, 1e16], [1e16, 0, 2e16], [1e16, 2e16, 0]]))
+    inst = two_customers(1e16, cost=np.array([[0, 1e16, 1e16], [1e16, 0, 2e16], [1e16, 2e16, 0]]))
     sol = solve_ortools(inst, "tabu", FAST)
     assert sol.value.feasible and _served(sol) == {1, 2}
     assert sol.info.details["scales"]["cost"] < 1000.0
@@ -366,7 +347,7 @@ def test_huge_values_of_unreachable_customers_are_not_scaled() -> None:
     # Customer 2 can never be reached (due before the travel time) and its arcs take
     # 1e300 s: it is left out before any scaling, customer 1 is routed.
     travel = np.array([[0, 1, 1e300], [1, 0, 1e300], [1e300, 1e300, 0]])
-    inst = _toy(1.0, travel_time=travel, resource=np.minimum(travel, 1.0))
+    inst = two_customers(1.0, travel_time=travel, resource=np.minimum(travel, 1.0))
     sol = solve_ortools(inst, "tabu", FAST)
     assert sol.value.feasible and _served(sol) == {1}
     assert set(sol.info.details["unreachable"]) == {2}

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from routing_bruteforce import optimum
+from tiny_instances import two_customers
 
 pytest.importorskip("pyvrp")
 
 from milp_uav.errors import InputError
-from milp_uav.problems.routing import RoutingInstance
 from milp_uav.problems.solomon import read_solomon
 from milp_uav.problems.uav import uav_routing_instance
 from milp_uav.result import SolutionStatus, Termination
@@ -125,36 +125,13 @@ def test_equals_exhaustive_search(seed: int, regime: int) -> None:
     assert sol.value.cost == pytest.approx(cost, rel=1e-4)
 
 
-def _toy(cost_between: float, **kw) -> RoutingInstance:
-    """Two customers next to the depot; ``cost_between`` prices the arcs between them.
-
-    The resource (the travel time) is 1 on every arc: a node demand of 1 at each node,
-    the depot included, so PyVRP gets it as a load.
-    """
-    travel = np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0]], dtype=float)
-    cost = np.array([[0, 1, 1], [1, 0, cost_between], [1, cost_between, 0]], dtype=float)
-    args = dict(
-        name="toy",
-        travel_time=travel,
-        cost=cost,
-        resource=travel,
-        capacity=10.0,
-        ready=np.zeros(3),
-        due=np.full(3, 10.0),
-        service=np.zeros(3),
-        horizon=10.0,
-    )
-    args.update(kw)
-    return RoutingInstance(**args)
-
-
 def test_fewer_vehicles_beat_lower_cost() -> None:
     # One vehicle costs 1 + 1000 + 1, two vehicles 4: the lexicographic order takes one.
-    sol = solve_pyvrp(_toy(1000.0), FAST)
+    sol = solve_pyvrp(two_customers(1000.0), FAST)
     assert sol.info.details["mapping"] == "load"
     assert sol.value.feasible and sol.value.vehicles == 1 and sol.value.served == 2
     # The cost objective takes the cheaper two.
-    sol = solve_pyvrp(_toy(1000.0, objective="cost"), FAST)
+    sol = solve_pyvrp(two_customers(1000.0, objective="cost"), FAST)
     assert sol.value.feasible and sol.value.vehicles == 2
     assert sol.info.objective == pytest.approx(4.0)
 
@@ -162,24 +139,24 @@ def test_fewer_vehicles_beat_lower_cost() -> None:
 def test_load_capacity_counts_the_return_arc() -> None:
     # Each route uses 1 per customer plus 1 back into the depot: capacity 2 fits one
     # customer per vehicle, capacity 3 both on one.
-    assert solve_pyvrp(_toy(1.0, capacity=2.0), FAST).value.vehicles == 2
-    assert solve_pyvrp(_toy(1.0, capacity=3.0), FAST).value.vehicles == 1
+    assert solve_pyvrp(two_customers(1.0, capacity=2.0), FAST).value.vehicles == 2
+    assert solve_pyvrp(two_customers(1.0, capacity=3.0), FAST).value.vehicles == 1
 
 
 def test_service_and_return_count_against_the_horizon() -> None:
     # Arcs of 0.5 s, back by 2 s: both customers fit on one route (1.5 s) without
     # service, not with 0.3 s at each (2.1 s); each still fits alone (1.3 s).
     half = np.full((3, 3), 0.5)
-    assert solve_pyvrp(_toy(1.0, travel_time=half, horizon=2.0), FAST).value.vehicles == 1
+    assert solve_pyvrp(two_customers(1.0, travel_time=half, horizon=2.0), FAST).value.vehicles == 1
     sol = solve_pyvrp(
-        _toy(1.0, travel_time=half, horizon=2.0, service=np.array([0, 0.3, 0.3])), FAST
+        two_customers(1.0, travel_time=half, horizon=2.0, service=np.array([0, 0.3, 0.3])), FAST
     )
     assert sol.value.feasible and sol.value.served == 2 and sol.value.vehicles == 2
 
 
 def test_rounding_loss_is_reported() -> None:
     # Customer 2's window [0.1, 0.2] ms is empty at 1000 units/s: left out, and said so.
-    inst = _toy(
+    inst = two_customers(
         1.0,
         travel_time=np.full((3, 3), 1e-5),
         ready=np.array([0, 0, 1e-4]),
@@ -196,7 +173,7 @@ def test_rounding_loss_is_reported() -> None:
 
 def test_no_solution_is_reported_not_raised() -> None:
     # One vehicle, two mandatory customers that each fit alone but not together.
-    inst = _toy(
+    inst = two_customers(
         1.0, objective="cost", max_vehicles=1, travel_time=np.full((3, 3), 4.0), horizon=10.0
     )
     sol = solve_pyvrp(inst, PyvrpOptions(max_iterations=50))
@@ -207,7 +184,7 @@ def test_no_solution_is_reported_not_raised() -> None:
 
 
 def test_cost_objective_with_an_unreachable_customer() -> None:
-    sol = solve_pyvrp(_toy(1.0, objective="cost", due=np.array([10, 10, 0.5])), FAST)
+    sol = solve_pyvrp(two_customers(1.0, objective="cost", due=np.array([10, 10, 0.5])), FAST)
     assert sol.info.status is SolutionStatus.NONE and sol.routes == ()
     assert "[2]" in sol.info.message
 
@@ -252,13 +229,13 @@ def test_inexpressible_instance_is_refused() -> None:
     # The resource of the arcs into customer 1 depends on where they come from (1 from
     # the depot, 2 from customer 2), and the cost is not the resource.
     resource = np.array([[0, 1, 1], [1, 0, 1], [1, 2, 0]], dtype=float)
-    inst = _toy(1000.0, resource=resource)
+    inst = two_customers(1000.0, resource=resource)
     with pytest.raises(InputError, match="PyVRP cannot express"):
         choose_mapping(inst)
     with pytest.raises(InputError, match="PyVRP cannot express"):
         solve_pyvrp(inst, FAST)
     # The same resource as the cost is fine: it becomes PyVRP's distance.
-    assert choose_mapping(_toy(1.0, cost=resource, resource=resource)) == "distance"
+    assert choose_mapping(two_customers(1.0, cost=resource, resource=resource)) == "distance"
 
 
 @pytest.mark.parametrize(
