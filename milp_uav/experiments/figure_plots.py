@@ -142,7 +142,7 @@ def _routing_rows(results: list[dict[str, Any]], axis: str) -> list[dict[str, An
 
 
 def write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) -> list[Path]:
-    from milp_uav.plots import _pyplot, save_figure
+    from milp_uav.plots import _pyplot
 
     rows = _routing_rows(results, "battery_mah")
     plt = _pyplot()
@@ -166,14 +166,9 @@ def write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
                 label,
                 linestyle="--" if router == "sp" else "-",
             )
-        _mark_unproven(ax, rows, "battery_mah")
-        ax.set_xlabel("battery capacity (mAh)")
-        ax.set_ylabel("total energy (kJ)")
-        ax.set_title(f"Fig. 3: energy against battery, {fields} fields", fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        files.append(save_figure(fig, out / "fig3.png"))
+        title = f"Fig. 3: energy against battery, {fields} fields"
+        axes = (rows, "battery_mah", "battery capacity (mAh)", title)
+        files.append(_save_energy_figure(fig, ax, *axes, out / "fig3.png"))
     if 4 in figures:
         lines = [
             (
@@ -192,7 +187,7 @@ def write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
 
 
 def write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) -> list[Path]:
-    from milp_uav.plots import _pyplot, save_figure
+    from milp_uav.plots import _pyplot
 
     rows = _routing_rows(results, "deadline_s")
     plt = _pyplot()
@@ -234,14 +229,9 @@ def write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
                 color=colours[variant],
                 linestyle="--",
             )
-        _mark_unproven(ax, rows, "deadline_s")
-        ax.set_xlabel("deadline T_d (s)")
-        ax.set_ylabel("total energy (kJ)")
-        ax.set_title(f"Fig. 5: energy against deadline, {fields} fields", fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        files.append(save_figure(fig, out / "fig5.png"))
+        title = f"Fig. 5: energy against deadline, {fields} fields"
+        axes = (rows, "deadline_s", "deadline T_d (s)", title)
+        files.append(_save_energy_figure(fig, ax, *axes, out / "fig5.png"))
     if 6 in figures:
         lines = [
             (
@@ -258,6 +248,22 @@ def write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
             _counts_figure(xs, lines, rows, "deadline_s", title, out / "fig6.png", legend_size=6)
         )
     return files
+
+
+def _save_energy_figure(
+    fig: Any, ax: Any, rows: list[dict[str, Any]], axis: str, xlabel: str, title: str, path: Path
+) -> Path:
+    """Figs. 3 and 5 once their bands are drawn: unproven points marked, labels, saved."""
+    from milp_uav.plots import save_figure
+
+    _mark_unproven(ax, rows, axis)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("total energy (kJ)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return save_figure(fig, path)
 
 
 def _counts_figure(
