@@ -3,11 +3,25 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, TypeVar
+from collections.abc import Mapping
+from typing import Any, TypedDict, TypeVar
 
 from milp_uav.errors import InputError
 
 _Options = TypeVar("_Options")
+
+
+class SolverKeywords(TypedDict, total=False):
+    """The fields of :class:`milp_uav.solve.SolverOptions` but the time limit, as keywords:
+    every exact method takes them (the typed keywords of routers and clustering methods
+    extend this)."""
+
+    mip_rel_gap: float
+    threads: int | None
+    log: bool
+    highs_options: Mapping[str, Any]
+    solver: str
+    solver_options: Mapping[str, Any]
 
 
 def option_names(cls: type) -> tuple[str, ...]:

@@ -7,11 +7,10 @@ names and types equal to the options classes' fields.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any, TypedDict
+from milp_uav.options import SolverKeywords
 
 
-class ClusteringKeywords(TypedDict, total=False):
+class ClusteringKeywords(SolverKeywords, total=False):
     """Every clustering option but the time limit and the seed; each method takes its own.
 
     ``algo1``, ``algo1-short`` and ``kmeans``: the fields of
@@ -40,12 +39,6 @@ class ClusteringKeywords(TypedDict, total=False):
     cover_rows: bool
     objective: str
     level1_share: float
-    threads: int | None
-    mip_rel_gap: float
-    log: bool
-    highs_options: Mapping[str, Any]
-    solver: str
-    solver_options: Mapping[str, Any]
     formulation: str
     bound_share: float
 

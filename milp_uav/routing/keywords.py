@@ -7,11 +7,12 @@ itself. A test keeps these names and types equal to the options classes' fields.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any, TypedDict
+from typing import Any
+
+from milp_uav.options import SolverKeywords
 
 
-class RouterKeywords(TypedDict, total=False):
+class RouterKeywords(SolverKeywords, total=False):
     """Every router option but the time limit; each router takes its own subset.
 
     OR-Tools (``tabu``, ``sa``, ``gls``, ``generic-tabu``, ``greedy``, ``auto``):
@@ -40,12 +41,6 @@ class RouterKeywords(TypedDict, total=False):
     max_iterations: int | None
     seed: int
     # the exact routers
-    mip_rel_gap: float
-    threads: int | None
-    log: bool
-    highs_options: Mapping[str, Any]
-    solver: str
-    solver_options: Mapping[str, Any]
     fleet_rows: bool
     two_cycle_rows: bool
     max_routes: int
