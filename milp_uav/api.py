@@ -10,8 +10,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Unpack
 
-from milp_uav.clustering import DEFAULT_CLUSTERING
-from milp_uav.routing import DEFAULT_ROUTER
+from milp_uav.defaults import DEFAULT_CLUSTERING, DEFAULT_ROUTER
 
 if TYPE_CHECKING:
     from milp_uav.check import Violation

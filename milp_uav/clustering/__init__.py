@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from milp_uav.defaults import DEFAULT_CLUSTERING
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.options import options_object, refuse_foreign
@@ -31,7 +32,6 @@ from milp_uav.problems.clustering import Clustering
 from milp_uav.scenario import Scenario
 
 CLUSTERING_METHODS = ("algo1", "algo1-short", "kmeans", "hca", "milp")
-DEFAULT_CLUSTERING = "algo1"  # the paper's
 HCA_OPTIONS = ("linkage",)  # hca is deterministic and fast: no seed, no time limit
 # Largest side of the area, in metres: squared distances of larger ones overflow a double.
 MAX_EXTENT_M = 1e100

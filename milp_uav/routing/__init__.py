@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from milp_uav.defaults import DEFAULT_ROUTER
 from milp_uav.errors import InputError
 from milp_uav.options import options_object
 from milp_uav.problems.routing import RoutingInstance
@@ -31,7 +32,6 @@ OTHER_HEURISTICS = ("pyvrp",)
 # exact routers of other projects, to hold ours against: optional, and no warm start
 PEER_ROUTERS = ("vrpsolver",)
 ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS + PEER_ROUTERS
-DEFAULT_ROUTER = "tabu"  # the paper's pick of its three metaheuristics
 # Budget of the metaheuristic that warm-starts the exact routers: at most this, and at
 # most this share of the exact router's time limit (which the warm start counts against).
 WARM_START_TIME_S = 2.0
