@@ -863,6 +863,36 @@ class LpMaster:
         self.n_columns += 1
         return self.n_columns - 1
 
+    def add_row(self, lower: float, upper: float, columns: list[int], values: list[float]) -> int:
+        """A new row over existing columns (a cut, a branching row); returns its index."""
+        inf = self._highspy.kHighsInf
+        self.h.addRow(
+            -inf if not math.isfinite(lower) else float(lower),
+            inf if not math.isfinite(upper) else float(upper),
+            len(columns),
+            np.asarray(columns, dtype=np.int32),
+            np.asarray(values, dtype=float),
+        )
+        return int(self.h.getNumRow()) - 1
+
+    def set_row_bounds(self, row: int, lower: float, upper: float) -> None:
+        inf = self._highspy.kHighsInf
+        self.h.changeRowBounds(
+            int(row),
+            -inf if not math.isfinite(lower) else float(lower),
+            inf if not math.isfinite(upper) else float(upper),
+        )
+
+    def set_uppers(self, columns: np.ndarray, uppers: np.ndarray) -> None:
+        """Upper bounds of many columns at once (lower bounds stay 0)."""
+        if not len(columns):
+            return
+        inf = self._highspy.kHighsInf
+        up = np.where(np.isfinite(uppers), uppers, inf).astype(float)
+        self.h.changeColsBounds(
+            len(columns), np.asarray(columns, dtype=np.int32), np.zeros(len(columns)), up
+        )
+
     def set_option(self, name: str, value: Any) -> None:
         self.h.setOptionValue(name, value)
 

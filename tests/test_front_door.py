@@ -26,6 +26,8 @@ from milp_uav.clustering.relocation import move_towards_dock
 from milp_uav.errors import InputError
 from milp_uav.field import generate_field
 from milp_uav.problems.uav import uav_routing_instance
+from milp_uav.routing.auto_exact import ExactOptions
+from milp_uav.routing.branch_price_cut import BranchPriceCutOptions
 from milp_uav.routing.column_generation import ColumnGenerationOptions
 from milp_uav.routing.exact import ArcMilpOptions
 from milp_uav.routing.keywords import RouterKeywords
@@ -42,6 +44,8 @@ ROUTER_OPTIONS = (
     ArcMilpOptions,
     SetPartitioningOptions,
     ColumnGenerationOptions,
+    BranchPriceCutOptions,
+    ExactOptions,
     VrpSolverOptions,
 )
 # route() and cluster() take these as parameters of their own, not through the TypedDicts

@@ -8,6 +8,10 @@
   (lexicographic): exact at the paper's scale, where the arc model stalls;
 - ``cg``: column generation (ng-route pricing) for a lower bound where routes are too
   many to list, with an integer solution from the final restricted master;
+- ``bpc``: branch-price-and-cut (compiled ng-route labelling, subset-row and capacity
+  cuts, branching on the fleet and on arcs): exact where routes are too many to list;
+- ``exact``: the one exact router for users: ``sp`` when the enumeration of every route
+  completes within its budget, ``bpc`` with the time left otherwise;
 - ``tabu``, ``sa``, ``gls``, ``generic-tabu``, ``greedy``, ``auto``: Google OR-Tools
   routing with that local-search metaheuristic (``auto``: OR-Tools' own default);
 - ``pyvrp``: PyVRP's hybrid genetic search (optional extra ``milp-uav[pyvrp]``), with the
@@ -27,7 +31,7 @@ from milp_uav.problems.routing import RoutingInstance
 from milp_uav.routing.base import RoutingSolution
 
 ORTOOLS_ROUTERS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto")
-EXACT_ROUTERS = ("milp", "sp", "cg")
+EXACT_ROUTERS = ("exact", "bpc", "milp", "sp", "cg")
 OTHER_HEURISTICS = ("pyvrp",)
 # exact routers of other projects, to hold ours against: optional, and no warm start
 PEER_ROUTERS = ("vrpsolver",)
@@ -50,7 +54,8 @@ def route(
 
     ``options`` are the fields of the router's options class (``OrToolsOptions``,
     ``PyvrpOptions``, ``ArcMilpOptions``, ``SetPartitioningOptions``,
-    ``ColumnGenerationOptions``, ``VrpSolverOptions``); a keyword the router does not
+    ``ColumnGenerationOptions``, ``BranchPriceCutOptions``, ``ExactOptions``,
+    ``VrpSolverOptions``); a keyword the router does not
     take is refused by name.
     :func:`milp_uav.route` is the same call with the keywords typed.
     """
@@ -91,6 +96,14 @@ def route(
         from milp_uav.routing.column_generation import ColumnGenerationOptions
 
         exact_options = options_object(ColumnGenerationOptions, what, options)
+    elif router == "bpc":
+        from milp_uav.routing.branch_price_cut import BranchPriceCutOptions
+
+        exact_options = options_object(BranchPriceCutOptions, what, options)
+    elif router == "exact":
+        from milp_uav.routing.auto_exact import ExactOptions
+
+        exact_options = options_object(ExactOptions, what, options)
     else:
         exact_options = options_object(ArcMilpOptions, what, options)
     if warm_start is None and instance.n_nodes > 1:
@@ -98,6 +111,14 @@ def route(
         warm_start = route(instance, "gls", time_limit_s=budget)
     if router == "sp":
         return solve_set_partitioning(instance, exact_options, warm_start, started=started)
+    if router == "bpc":
+        from milp_uav.routing.branch_price_cut import solve_branch_price_cut
+
+        return solve_branch_price_cut(instance, exact_options, warm_start, started=started)
+    if router == "exact":
+        from milp_uav.routing.auto_exact import solve_exact
+
+        return solve_exact(instance, exact_options, warm_start, started=started)
     if router == "cg":
         from milp_uav.routing.column_generation import solve_column_generation
 

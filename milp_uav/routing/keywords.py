@@ -23,6 +23,9 @@ class RouterKeywords(SolverKeywords, total=False):
     ``log``, ``highs_options``. ``sp``: ``max_routes``, ``enumeration_seconds``,
     ``mip_rel_gap``, ``threads``, ``log``, ``highs_options``. ``cg``: ``ng_size``,
     ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``details``.
+    ``bpc``: ``ng_size``, ``heuristic_labels``, ``max_labels``, ``columns_per_iteration``,
+    ``cut_rounds``, ``max_subset_rows``, ``node_limit``, ``master_milp_every``,
+    ``details``; ``exact``: those and ``max_routes``, ``enumeration_seconds``.
     ``vrpsolver`` (the peer): ``log``. The
     three exact routers share the solver settings of :class:`milp_uav.solve.SolverOptions`
     (``mip_rel_gap``, ``threads``, ``log``, ``highs_options``, ``solver``,
@@ -49,4 +52,9 @@ class RouterKeywords(SolverKeywords, total=False):
     max_labels: int
     columns_per_iteration: int
     integer_master_share: float
+    heuristic_labels: int
+    cut_rounds: int
+    max_subset_rows: int
+    node_limit: int
+    master_milp_every: int
     details: dict[str, Any]

@@ -1,0 +1,571 @@
+"""Branch-price-and-cut for P4 (``formulations/p4-branch-price-cut.md``).
+
+Each lexicographic level (served, vehicles, cost; or cost alone) is solved by a best-bound
+search over the route master (:mod:`milp_uav.routing.route_master`):
+
+- at a node, column generation prices routes with the duals by the compiled ng-route
+  labelling (:mod:`milp_uav.routing.labelling`): a cheap pass with a small label budget
+  first, the complete one when it finds nothing. Each complete pricing gives a valid
+  bound on the node (Lasdon's, or Farley's at the fleet level); at convergence the LP
+  optimum is the node's bound [BPC.bound];
+- once converged, violated subset-row cuts (limited memory) and rounded capacity cuts
+  are added and the node is priced again, while the bound still rises [BPC.cuts];
+- a fractional node branches on the number of routes, then on the arc whose flow is
+  nearest 1/2 (banned in one child; in the other, every other arc out of its tail and
+  into its head is banned) [BPC.branch.fleet] [BPC.branch.arc]; the children inherit
+  the node's bound;
+- incumbents come from the warm start, integral node LPs and the restricted master
+  solved as a MILP (at the root and every few nodes).
+
+A node whose pricing stops by the label budget or the deadline keeps its parent's bound,
+so every bound reported is one: the least over the open nodes.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from milp_uav.errors import InputError
+from milp_uav.problems.routing import (
+    RoutingInstance,
+    evaluate_routes,
+    served_alone,
+    unreachable_customers,
+)
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing.base import RoutingSolution, nothing_to_route
+from milp_uav.routing.column_generation import LevelSpec, _integer_master, level_spec
+from milp_uav.routing.cuts import least_demands, separate_capacity, separate_subset_rows
+from milp_uav.routing.labelling import LabellingData, price_routes
+from milp_uav.routing.lexicographic import (
+    LevelKind,
+    LevelOutcome,
+    LevelTargets,
+    Routes,
+    RunClock,
+    finish_unservable,
+    solve_levels,
+    time_left,
+)
+from milp_uav.routing.route_master import LpPoint, MasterSpec, RouteMaster
+from milp_uav.solve import SolverOptions
+
+METHOD = "bpc"
+RC_TOL = 1e-7
+# Out-arcs per node of the heuristic pricing passes, cheapest in reduced cost first.
+HEURISTIC_ARCS = (4, 8)
+INTEGRAL_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class BranchPriceCutOptions(SolverOptions):
+    """Branch-price-and-cut settings (``time_limit_s``: the whole run).
+
+    ``ng_size``: the ng-neighbourhoods of the pricing (None: elementary, at most 64
+    customers); ``heuristic_labels``: the label budget of the cheap pricing pass;
+    ``max_labels``: of the complete one (hitting it leaves the node's bound unproven);
+    ``cut_rounds``: separation rounds per node; ``max_subset_rows``: cuts of that family
+    in the master; ``node_limit``: nodes per level; ``master_milp_every``: nodes between
+    two restricted-master MILPs.
+    """
+
+    ng_size: int | None = 8
+    heuristic_labels: int = 30_000
+    max_labels: int = 5_000_000
+    columns_per_iteration: int = 300
+    cut_rounds: int = 12
+    max_subset_rows: int = 200
+    node_limit: int = 50_000
+    master_milp_every: int = 25
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.ng_size is not None and not 1 <= self.ng_size <= 64:
+            raise InputError(f"ng_size: must be between 1 and 64 or None, got {self.ng_size}")
+        for name in ("heuristic_labels", "max_labels", "columns_per_iteration", "node_limit"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        for name in ("cut_rounds", "max_subset_rows", "master_milp_every"):
+            if getattr(self, name) < 0:
+                raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
+
+
+@dataclass(order=True)
+class _Node:
+    bound: float
+    order: int
+    banned: frozenset[tuple[int, int]] = field(compare=False)
+    fleet: tuple[float, float] = field(compare=False)
+    depth: int = field(compare=False, default=0)
+
+
+@dataclass
+class _NodeLp:
+    """What pricing one node gave: its bound and last LP point (None if not converged)."""
+
+    bound: float
+    point: LpPoint | None
+    converged: bool
+
+
+class _Search:
+    """One level's best-bound search (all values in the master's minimising sense)."""
+
+    def __init__(
+        self,
+        instance: RoutingInstance,
+        customers: list[int],
+        spec: LevelSpec,
+        data: LabellingData,
+        pool: dict[tuple[int, ...], float],
+        options: BranchPriceCutOptions,
+        deadline: float,
+    ) -> None:
+        self.instance = instance
+        self.spec = spec
+        self.options = options
+        self.deadline = deadline
+        self.data = data
+        self.pool = pool
+        self.master = RouteMaster(
+            instance,
+            customers,
+            MasterSpec(spec.name, spec.partition, spec.min_served, spec.vehicle_cap),
+            log=options.log,
+        )
+        for route in pool:
+            self.master.add_route(route)
+        self.n = instance.n_nodes
+        # every solution's value is a multiple of this (None: no such step is known)
+        self.grain: float | None = 1.0 if spec.name != "cost" else cost_grain(instance)
+        self.best_value = math.inf
+        self.best_routes: Routes | None = None
+        self.demands = least_demands(instance.resource)
+        self.stats = {
+            "nodes": 0,
+            "pricings": 0,
+            "complete_pricings": 0,
+            "subset_rows": 0,
+            "capacity_cuts": 0,
+        }
+        self.complete_pricing = True
+
+    # --- incumbents ------------------------------------------------------------------
+
+    def offer(self, routes: Routes | None) -> None:
+        """Keep the routes if they solve the level better than the incumbent."""
+        if routes is None:
+            return
+        value = evaluate_routes(self.instance, routes)
+        spec = self.spec
+        if not value.feasible:
+            return
+        if spec.vehicle_cap is not None and value.vehicles > spec.vehicle_cap:
+            return
+        if spec.min_served is not None and value.served < spec.min_served:
+            return
+        if spec.partition and value.served != len(self.master.customers):
+            return
+        level = (
+            -float(value.served)
+            if spec.name == "served"
+            else float(value.vehicles)
+            if spec.name == "fleet"
+            else float(value.cost)
+        )
+        if level < self.best_value - 1e-9:
+            self.best_value = level
+            self.best_routes = [tuple(r) for r in routes]
+
+    def prunes(self, bound: float) -> bool:
+        """Whether a node with this bound cannot hold a better solution."""
+        if not math.isfinite(bound):
+            return bound > 0
+        if self.grain is not None:
+            steps = math.ceil(bound / self.grain - 1e-6)
+            return steps * self.grain >= self.best_value - 1e-6 * self.grain
+        return bound >= self.best_value - 1e-6 * max(1.0, abs(self.best_value))
+
+    def master_milp(self) -> None:
+        left = time_left(self.deadline)
+        if left < 0.2:
+            return
+        solver = self.options.for_solve(min(max(0.1 * left, 0.2), 20.0))
+        routes, _, _ = _integer_master(
+            self.instance,
+            self.spec,
+            self.pool,
+            list(self.master.routes),
+            self.best_routes,
+            solver,
+            len(self.master.customers),
+        )
+        self.offer(routes)
+
+    # --- one node ----------------------------------------------------------------------
+
+    def kappa(self, fleet: tuple[float, float]) -> float:
+        """At most this many routes in any solution of the node (Lasdon's multiplier)."""
+        cap = self.spec.vehicle_cap
+        upper = min(fleet[1], float(cap)) if cap is not None else fleet[1]
+        return float(min(upper, len(self.master.customers)))
+
+    def lagrangian(self, z: float, rc: float, fleet: tuple[float, float]) -> float:
+        rc = min(rc, 0.0)
+        if self.spec.name == "fleet":
+            return z / (1.0 - rc)  # Farley: every route costs 1, the artificials more
+        return z + self.kappa(fleet) * rc
+
+    def price(
+        self, point: LpPoint, allowed: np.ndarray
+    ) -> tuple[list[tuple[int, ...]], float | None]:
+        """New routes of negative reduced cost, and the least reduced cost if proven.
+
+        Heuristic passes first (each node's few cheapest arcs in reduced cost, within a
+        small label budget), the complete labelling only when they find nothing new.
+        """
+        terms = self.master.pricing_terms(point.duals)
+        sets, memory = self.master.src_arrays()
+        self.stats["pricings"] += 1
+        passes = [
+            (_cheapest_arcs(terms.arc_reduced, allowed, k), self.options.heuristic_labels)
+            for k in HEURISTIC_ARCS
+            if k < self.n - 1
+        ]
+        passes.append((allowed, self.options.max_labels))
+        for arcs, budget in passes:
+            result = price_routes(
+                self.data,
+                terms.arc_reduced,
+                arcs,
+                sets,
+                terms.src_penalties,
+                memory,
+                max_labels=budget,
+                keep=self.options.columns_per_iteration,
+                deadline=self.deadline,
+            )
+            fresh = [r for r, _ in result.routes if r not in self.master.index]
+            exact = arcs is allowed and result.min_reduced_cost is not None
+            if exact:
+                self.stats["complete_pricings"] += 1
+            if fresh or exact:
+                return fresh, result.min_reduced_cost if exact else None
+            if time_left(self.deadline) <= 0:
+                break
+        return [], None
+
+    def column_generation(self, node: _Node, allowed: np.ndarray) -> _NodeLp:
+        """Price the node's LP to convergence (or the deadline); its best bound."""
+        bound = node.bound
+        point = None
+        while time_left(self.deadline) > 0:
+            point = self.master.solve(max(time_left(self.deadline), 0.1))
+            if point is None:
+                return _NodeLp(bound, None, False)
+            fresh, rc = self.price(point, allowed)
+            if rc is not None:
+                bound = max(bound, self.lagrangian(point.value, rc, node.fleet))
+            if self.prunes(bound):
+                return _NodeLp(bound, point, False)
+            if not fresh:
+                if rc is None:
+                    self.complete_pricing = False
+                    return _NodeLp(bound, point, False)
+                return _NodeLp(max(bound, point.value), point, True)
+            for route in fresh:
+                self.pool.setdefault(route, _instance_cost(self.instance, route))
+                self.master.add_route(route)
+        return _NodeLp(bound, point, False)
+
+    def separate(self, point: LpPoint) -> int:
+        """Add violated cuts of the node's LP point; how many."""
+        master, added = self.master, 0
+        room = self.options.max_subset_rows - len(master.subset_rows)
+        if room > 0:
+            known = {cut.triple for cut, _ in master.subset_rows}
+            for cut in separate_subset_rows(
+                master.routes, point.routes, self.n, max_cuts=min(room, 40), known=known
+            ):
+                master.add_subset_row(cut)
+                added += 1
+                self.stats["subset_rows"] += 1
+        if self.spec.partition and point.artificial < INTEGRAL_TOL:
+            known_sets = {cut.customers for cut, _ in master.capacity_cuts}
+            flow = master.arc_flows(point.routes)
+            for capacity_cut in separate_capacity(
+                flow, self.demands, self.instance.capacity, known=known_sets
+            ):
+                master.add_capacity_cut(capacity_cut)
+                added += 1
+                self.stats["capacity_cuts"] += 1
+        return added
+
+    def solve_node(self, node: _Node) -> _NodeLp:
+        """Column generation and cut rounds at one node."""
+        banned = np.zeros((self.n, self.n), dtype=bool)
+        for i, j in node.banned:
+            banned[i, j] = True
+        self.master.set_node(banned, node.fleet)
+        allowed = ~banned
+        np.fill_diagonal(allowed, False)
+        lp = self.column_generation(node, allowed)
+        rounds = 0
+        history = [lp.bound]
+        while (
+            lp.converged
+            and lp.point is not None
+            and rounds < self.options.cut_rounds
+            and not _integral(lp.point)
+            and time_left(self.deadline) > 0
+        ):
+            if not self.separate(lp.point):
+                break
+            rounds += 1
+            lp = self.column_generation(_Node(lp.bound, 0, node.banned, node.fleet), allowed)
+            history.append(lp.bound)
+            if len(history) >= 4 and history[-1] - history[-4] < 1e-4 * max(1.0, abs(history[-1])):
+                break  # tailing off: branch instead
+        return lp
+
+    # --- the tree ----------------------------------------------------------------------
+
+    def children(self, node: _Node, lp: _NodeLp) -> list[_Node]:
+        """Branch on the routes flown if fractional, else on the most fractional arc."""
+        assert lp.point is not None
+        x = lp.point.routes
+        flown = float(x.sum())
+        if abs(flown - round(flown)) > 1e-4:
+            low, high = math.floor(flown), math.ceil(flown)
+            return [
+                _Node(lp.bound, 0, node.banned, (node.fleet[0], float(low)), node.depth + 1),
+                _Node(lp.bound, 0, node.banned, (float(high), node.fleet[1]), node.depth + 1),
+            ]
+        flow = self.master.arc_flows(x)
+        np.fill_diagonal(flow, 0.0)
+        score = np.abs(flow - 0.5)
+        score[(flow < 1e-6) | (flow > 1.0 - 1e-6)] = np.inf
+        where = np.unravel_index(int(np.argmin(score)), score.shape)
+        i, j = int(where[0]), int(where[1])
+        if not math.isfinite(score[i, j]):
+            return []  # integral flows on fractional routes: cannot happen on a partition
+        forced = set(node.banned)
+        for k in range(self.n):
+            if i != 0 and k != j:
+                forced.add((i, k))
+            if j != 0 and k != i:
+                forced.add((k, j))
+        return [
+            _Node(lp.bound, 0, node.banned | {(i, j)}, node.fleet, node.depth + 1),
+            _Node(lp.bound, 0, frozenset(forced), node.fleet, node.depth + 1),
+        ]
+
+    def run(self) -> tuple[float | None, bool]:
+        """The search; the level's bound (None when there is none) and whether it is exact."""
+        counter = 0
+        root = _Node(-math.inf, 0, frozenset(), (-math.inf, math.inf))
+        heap = [root]
+        milp_due = 0
+        while heap and time_left(self.deadline) > 0:
+            if self.stats["nodes"] >= self.options.node_limit:
+                break
+            node = heapq.heappop(heap)
+            if self.prunes(node.bound):
+                continue
+            self.stats["nodes"] += 1
+            lp = self.solve_node(node)
+            if lp.point is not None and lp.converged and lp.point.value >= self.master.big_m:
+                continue  # no solution at this node
+            if lp.point is not None and lp.converged and _integral(lp.point):
+                self.offer([self.master.routes[k] for k in np.flatnonzero(lp.point.routes > 0.5)])
+                continue
+            if self.prunes(lp.bound):
+                continue
+            if not lp.converged or lp.point is None:
+                node.bound = lp.bound
+                heapq.heappush(heap, node)  # unfinished: it stays open with its bound
+                break
+            if self.stats["nodes"] >= milp_due:
+                self.master_milp()
+                milp_due = self.stats["nodes"] + self.options.master_milp_every
+                if self.prunes(lp.bound):
+                    continue
+            for child in self.children(node, lp):
+                counter += 1
+                child.order = counter
+                heapq.heappush(heap, child)
+        self.stats["open_nodes"] = len(heap)
+        if not heap:
+            return (self.best_value if self.best_routes is not None else math.inf), True
+        bound = min(n.bound for n in heap)
+        return (bound if math.isfinite(bound) else None), False
+
+
+def cost_grain(instance: RoutingInstance) -> float | None:
+    """The step of which every route set's cost is a multiple, if the arc and vehicle costs
+    are multiples of 1, 0.1, 0.01 or 0.001 (Solomon's truncated distances: 0.1).
+
+    A bound then rounds up to the next multiple, which closes the last fraction of the
+    gap without pricing it.
+    """
+    values = np.append(instance.cost.ravel(), instance.fixed_vehicle_cost)
+    for grain in (1.0, 0.1, 0.01, 0.001):
+        scaled = values / grain
+        if np.all(np.abs(scaled - np.round(scaled)) < 1e-9 * np.maximum(1.0, np.abs(scaled))):
+            return grain
+    return None
+
+
+def _cheapest_arcs(arc_reduced: np.ndarray, allowed: np.ndarray, k: int) -> np.ndarray:
+    """The allowed arcs among each node's k cheapest out-arcs in reduced cost, and every
+    allowed arc back to the depot: the graph of a heuristic pricing pass."""
+    masked = np.where(allowed, arc_reduced, np.inf)
+    masked[:, 0] = np.inf
+    order = np.argsort(masked, axis=1, kind="stable")[:, :k]
+    keep = np.zeros_like(allowed)
+    np.put_along_axis(keep, order, True, axis=1)
+    keep &= allowed
+    keep[:, 0] = allowed[:, 0]
+    return keep
+
+
+def _integral(point: LpPoint) -> bool:
+    x = point.routes
+    return point.artificial < INTEGRAL_TOL and bool(
+        np.all((x < INTEGRAL_TOL) | (x > 1.0 - INTEGRAL_TOL))
+    )
+
+
+def _instance_cost(instance: RoutingInstance, route: tuple[int, ...]) -> float:
+    nodes = (0, *route, 0)
+    return instance.fixed_vehicle_cost + float(
+        sum(instance.cost[a, b] for a, b in itertools.pairwise(nodes))
+    )
+
+
+class _BpcLevels:
+    """Each level searched by branch-price-and-cut (a :class:`LevelSolve`)."""
+
+    def __init__(
+        self,
+        instance: RoutingInstance,
+        customers: list[int],
+        options: BranchPriceCutOptions,
+        details: dict[str, Any],
+    ) -> None:
+        self.instance = instance
+        self.customers = customers
+        self.options = options
+        self.details = details
+        self.data = LabellingData.of(instance, customers, options.ng_size)
+        self.alone = served_alone(instance)
+        self.pool: dict[tuple[int, ...], float] = {
+            (j,): _instance_cost(instance, (j,)) for j in customers if j in self.alone
+        }
+
+    def settled(
+        self, kind: LevelKind, targets: LevelTargets, incumbent: Routes | None
+    ) -> LevelOutcome | None:
+        """Every customer served when each can have a vehicle of its own, fleet unlimited."""
+        n = len(self.customers)
+        cap = self.instance.max_vehicles
+        if kind is not LevelKind.SERVED or (cap is not None and cap < n):
+            return None
+        if not set(self.customers) <= self.alone:
+            return None
+        return LevelOutcome(float(n), float(n), incumbent, None, proven=True)
+
+    def solve(
+        self, kind: LevelKind, targets: LevelTargets, deadline: float, incumbent: Routes | None
+    ) -> LevelOutcome:
+        start = time.perf_counter()
+        spec = level_spec(self.instance, kind, targets, len(self.customers))
+        search = _Search(
+            self.instance, self.customers, spec, self.data, self.pool, self.options, deadline
+        )
+        search.offer(incumbent)
+        bound, closed = search.run()
+        self.details[f"bpc_{spec.name}"] = {
+            **search.stats,
+            "columns": len(search.master.routes),
+            "seconds": round(time.perf_counter() - start, 3),
+        }
+        value = search.best_value if search.best_routes is not None else None
+        if closed and value is None:
+            info = SolveInfo(f"bpc-{spec.name}", Termination.INFEASIBLE, SolutionStatus.NONE)
+            return LevelOutcome(None, None, [], info, infeasible=True)
+        sign = -1.0 if spec.name == "served" else 1.0
+        own_value = None if value is None else sign * value
+        own_bound = None if bound is None else sign * bound
+        if closed:
+            own_bound = own_value
+        proven = kind.meets(own_value, kind.integral_bound(own_bound))
+        if proven:
+            termination = Termination.OPTIMAL
+        elif time_left(deadline) <= 0:
+            termination = Termination.TIME_LIMIT
+        else:
+            termination = Termination.COMPLETED  # a node or label budget
+        info = SolveInfo(
+            f"bpc-{spec.name}",
+            termination,
+            SolutionStatus.FEASIBLE if value is not None else SolutionStatus.NONE,
+            own_value,
+            own_bound,
+            kind.gap(own_value, own_bound),
+            time.perf_counter() - start,
+        )
+        return LevelOutcome(
+            own_value, own_bound, search.best_routes or incumbent, info, proven=proven
+        )
+
+
+def solve_branch_price_cut(
+    instance: RoutingInstance,
+    options: BranchPriceCutOptions | None = None,
+    warm_start: RoutingSolution | None = None,
+    *,
+    started: float | None = None,
+) -> RoutingSolution:
+    """Branch-price-and-cut, level by level; see the module docstring.
+
+    ``started``: when the caller's clock started (its warm start counts against the limit).
+    """
+    options = options or BranchPriceCutOptions()
+    clock = RunClock.start(options.time_limit_s, started)
+    unreachable = unreachable_customers(instance)
+    customers = [j for j in instance.customers if j not in unreachable]
+    details: dict[str, Any] = {
+        "unreachable": {str(j): r for j, r in unreachable.items()},
+        "ng_size": options.ng_size,
+    }
+    if instance.objective == "cost" and unreachable:
+        return finish_unservable(
+            instance, list(unreachable), method=METHOD, clock=clock, details=details
+        )
+    if not customers:
+        return nothing_to_route(instance, METHOD, clock.started, details)
+    levels = _BpcLevels(instance, customers, options, details)
+    incumbent: Routes | None = None
+    if warm_start is not None and warm_start.value.feasible:
+        incumbent = [tuple(r) for r in warm_start.routes]
+        for r in incumbent:
+            levels.pool[r] = _instance_cost(instance, r)
+    return solve_levels(
+        instance,
+        levels,
+        incumbent,
+        method=METHOD,
+        clock=clock,
+        details=details,
+        min_level_s=None,
+        share_time=True,
+    )

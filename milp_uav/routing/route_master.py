@@ -1,0 +1,232 @@
+"""The route master LP of branch-price-and-cut: columns are routes, rows grow with cuts.
+
+One LP per lexicographic level, held by HiGHS (:class:`milp_uav.solve.LpMaster`) for
+the whole tree: a node only changes bounds (its banned arcs fix the columns that use
+them to 0; its fleet branch moves the fleet row's bounds). Rows, in this order:
+
+- one per customer: covered exactly once (``partition``) or at most once [P4SP.cover];
+- the fleet row: routes flown, within the level's limit and the node's branch
+  [P4SP.limit] [BPC.branch.fleet];
+- with ``min_served``: customers served, at least that many [P4SP.lex];
+- the cuts (:mod:`milp_uav.routing.cuts`), added as they are separated [BPC.src] [BPC.rcc].
+
+Every customer has an artificial column (cost ``big_m``, covers it, no vehicle) so that
+every node's LP is feasible; the artificials only relax the master, so every bound
+stays valid, and a node whose LP optimum is at least ``big_m`` (more than any solution
+costs) has no solution [BPC.artificial].
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from milp_uav.problems.routing import RoutingInstance
+from milp_uav.routing.cuts import CapacityCut, SubsetRowCut
+from milp_uav.solve import LpMaster
+
+Route = tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class MasterSpec:
+    """One level's master: its objective (``served``, ``fleet`` or ``cost``) and rows."""
+
+    name: str
+    partition: bool
+    min_served: int | None = None
+    vehicle_cap: int | None = None
+
+
+@dataclass
+class LpPoint:
+    """A master LP optimum: value, route column values, row duals."""
+
+    value: float
+    routes: NDArray[np.float64]  # one per route column, in the master's order
+    artificial: float  # total value of the artificial columns
+    duals: NDArray[np.float64]
+
+
+@dataclass
+class PricingTerms:
+    """The reduced cost of a route, split as the pricer takes it."""
+
+    arc_reduced: NDArray[np.float64]
+    src_penalties: NDArray[np.float64]
+
+
+@dataclass
+class RouteMaster:
+    instance: RoutingInstance
+    customers: list[int]
+    spec: MasterSpec
+    log: bool = False
+    routes: list[Route] = field(default_factory=list)
+    costs: list[float] = field(default_factory=list)
+    subset_rows: list[tuple[SubsetRowCut, int]] = field(default_factory=list)
+    capacity_cuts: list[tuple[CapacityCut, int]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        inst, spec = self.instance, self.spec
+        self.n = inst.n_nodes
+        self.row_of = {j: k for k, j in enumerate(self.customers)}
+        lower = [1.0 if spec.partition else -math.inf] * len(self.customers)
+        upper = [1.0] * len(self.customers)
+        self.fleet_row = len(lower)
+        lower.append(-math.inf)
+        upper.append(float(spec.vehicle_cap) if spec.vehicle_cap is not None else math.inf)
+        self.served_row: int | None = None
+        if spec.min_served is not None:
+            self.served_row = len(lower)
+            lower.append(float(spec.min_served))
+            upper.append(math.inf)
+        self.lp = LpMaster(lower, upper, log=self.log)
+        self.arc_objective = self._arc_objective()
+        self.big_m = self._big_m()
+        self.n_artificial = 0
+        if spec.partition or spec.min_served is not None:
+            for j in self.customers:
+                rows, values = [self.row_of[j]], [1.0]
+                if self.served_row is not None:
+                    rows.append(self.served_row)
+                    values.append(1.0)
+                self.lp.add_column(self.big_m, rows, values)
+                self.n_artificial += 1
+        self.arc_i: list[NDArray[np.int64]] = []
+        self.arc_j: list[NDArray[np.int64]] = []
+        self.index: dict[Route, int] = {}
+
+    def _arc_objective(self) -> NDArray[np.float64]:
+        """The level's column cost split over the arcs of a route."""
+        inst, n = self.instance, self.instance.n_nodes
+        out = np.zeros((n, n))
+        if self.spec.name == "cost":
+            out += inst.cost
+            out[0, 1:] += inst.fixed_vehicle_cost
+        elif self.spec.name == "fleet":
+            out[0, 1:] += 1.0
+        else:  # served: minimise minus the customers served
+            out[:, 1:] -= 1.0
+        return out
+
+    def _big_m(self) -> float:
+        """More than the level's objective of any elementary route set, plus one."""
+        if self.spec.name == "fleet":
+            return float(len(self.customers) + 1)
+        if self.spec.name == "served":
+            return 1.0
+        into = self.arc_objective.copy()
+        np.fill_diagonal(into, -np.inf)
+        worst = into[:, self.customers].max(axis=0).clip(min=0.0).sum()
+        back = max(float(into[self.customers, 0].max()), 0.0)
+        return float(1.0 + worst + len(self.customers) * back)
+
+    def route_cost(self, route: Route) -> float:
+        nodes = (0, *route, 0)
+        return float(sum(self.arc_objective[a, b] for a, b in itertools.pairwise(nodes)))
+
+    def add_route(self, route: Route) -> int:
+        """The route as a new column (its index among the route columns)."""
+        if route in self.index:
+            return self.index[route]
+        counts: dict[int, float] = {}
+        for j in route:
+            counts[self.row_of[j]] = counts.get(self.row_of[j], 0.0) + 1.0
+        rows, values = list(counts), list(counts.values())
+        rows.append(self.fleet_row)
+        values.append(1.0)
+        if self.served_row is not None:
+            rows.append(self.served_row)
+            values.append(float(len(route)))
+        for cuts in (self.subset_rows, self.capacity_cuts):
+            for cut, row in cuts:
+                a = cut.coefficient(route)
+                if a:
+                    rows.append(row)
+                    values.append(float(a))
+        cost = self.route_cost(route)
+        self.lp.add_column(cost, rows, values)
+        nodes = np.array((0, *route, 0))
+        self.arc_i.append(nodes[:-1])
+        self.arc_j.append(nodes[1:])
+        self.routes.append(route)
+        self.costs.append(cost)
+        self.index[route] = len(self.routes) - 1
+        return self.index[route]
+
+    def _add_cut_row(self, cut: SubsetRowCut | CapacityCut, lower: float, upper: float) -> int:
+        columns, values = [], []
+        for k, route in enumerate(self.routes):
+            a = cut.coefficient(route)
+            if a:
+                columns.append(self.n_artificial + k)
+                values.append(float(a))
+        return self.lp.add_row(lower, upper, columns, values)
+
+    def add_subset_row(self, cut: SubsetRowCut) -> None:
+        self.subset_rows.append((cut, self._add_cut_row(cut, -math.inf, 1.0)))
+
+    def add_capacity_cut(self, cut: CapacityCut) -> None:
+        self.capacity_cuts.append((cut, self._add_cut_row(cut, float(cut.rhs), math.inf)))
+
+    def set_node(self, banned: NDArray[np.bool_], fleet: tuple[float, float]) -> None:
+        """Fix to 0 the columns over banned arcs (free the others); the fleet row's bounds."""
+        if self.routes:
+            uses = np.array(
+                [banned[i, j].any() for i, j in zip(self.arc_i, self.arc_j, strict=True)]
+            )
+            columns = self.n_artificial + np.arange(len(self.routes))
+            self.lp.set_uppers(columns, np.where(uses, 0.0, np.inf))
+        cap = self.spec.vehicle_cap
+        upper = min(fleet[1], float(cap)) if cap is not None else fleet[1]
+        self.lp.set_row_bounds(self.fleet_row, fleet[0], upper)
+
+    def solve(self, time_limit_s: float) -> LpPoint | None:
+        if self.lp.n_columns == 0:  # HiGHS calls an empty model no LP: its optimum is 0
+            rows = int(self.lp.h.getNumRow())
+            return LpPoint(0.0, np.zeros(0), 0.0, np.zeros(rows))
+        _status, z, x, y = self.lp.solve(time_limit_s)
+        if z is None:
+            return None
+        a = self.n_artificial
+        return LpPoint(float(z), np.asarray(x[a:]), float(np.sum(x[:a])), np.asarray(y))
+
+    def pricing_terms(self, duals: NDArray[np.float64]) -> PricingTerms:
+        """Reduced cost of an arc (and the subset-row penalties) under HiGHS's duals.
+
+        A column's reduced cost is c - A^T y: each visit to j takes y_j (and y_served), each
+        route y_fleet, each entry into a capacity cut's set its y, each second visit to a
+        subset-row cut's triple its y (<= 0, so a penalty -y >= 0).
+        """
+        arc = self.arc_objective.copy()
+        prize = np.zeros(self.n)
+        for j, row in self.row_of.items():
+            prize[j] = duals[row]
+        if self.served_row is not None:
+            prize[self.customers] += duals[self.served_row]
+        arc -= prize[None, :]
+        arc[0, 1:] -= duals[self.fleet_row]
+        for cut, row in self.capacity_cuts:
+            if duals[row] != 0.0:
+                arc[cut.arcs(self.n)] -= duals[row]
+        penalties = np.array([max(-duals[row], 0.0) for _, row in self.subset_rows])
+        return PricingTerms(arc, penalties)
+
+    def src_arrays(self) -> tuple[NDArray[np.int32], NDArray[np.bool_] | None]:
+        """The subset-row cuts' triples and memories as the pricer takes them."""
+        sets = np.array([cut.triple for cut, _ in self.subset_rows], dtype=np.int32).reshape(-1, 3)
+        memory = np.zeros((len(self.subset_rows), self.n), dtype=bool)
+        for k, (cut, _) in enumerate(self.subset_rows):
+            memory[k, list(cut.memory)] = True
+        return sets, memory
+
+    def arc_flows(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        flow = np.zeros((self.n, self.n))
+        for k in np.flatnonzero(values > 1e-9):
+            np.add.at(flow, (self.arc_i[k], self.arc_j[k]), values[k])
+        return flow

@@ -1,0 +1,234 @@
+"""Branch-price-and-cut and the `exact` router against exhaustive search, its cuts against
+every feasible route set, its bounds against published optima and its limits."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from routing_bruteforce import optimum
+from test_routing_agreement import invalid_bounds, random_instance
+
+from milp_uav.datasets import find_data_dir
+from milp_uav.errors import InputError
+from milp_uav.problems.routing import RoutingInstance, evaluate_route, evaluate_routes
+from milp_uav.problems.solomon import read_solomon
+from milp_uav.routing import route
+from milp_uav.routing.branch_price_cut import BranchPriceCutOptions, solve_branch_price_cut
+from milp_uav.routing.cuts import (
+    CapacityCut,
+    SubsetRowCut,
+    least_demands,
+    separate_capacity,
+    separate_subset_rows,
+)
+
+TIME_LIMIT_S = 60.0
+
+
+def _agrees(inst: RoutingInstance, sol: object) -> list[str]:
+    info = sol.info  # type: ignore[attr-defined]
+    routes = sol.routes  # type: ignore[attr-defined]
+    try:
+        served, vehicles, cost, _ = optimum(inst)
+    except ValueError:
+        ok = info.termination == "infeasible" and not info.has_solution
+        return [] if ok else [f"{info.summary()} on an infeasible instance"]
+    out = invalid_bounds(info.details, (served, vehicles, cost))
+    value = evaluate_routes(inst, routes)
+    if not value.feasible:
+        out.append(f"infeasible routes {value.violations[:2]}")
+    if not info.proven_optimal:
+        out.append(f"not proven: {info.summary()}")
+    same = value.served == served and np.isclose(value.cost, cost, rtol=1e-6, atol=1e-9)
+    if inst.objective == "lexicographic":
+        same = same and value.vehicles == vehicles
+    if not same:
+        out.append(
+            f"{(value.served, value.vehicles, value.cost)} against {(served, vehicles, cost)}"
+        )
+    return out
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(24))
+def test_bpc_agrees_with_exhaustive_search(seed: int) -> None:
+    """Small ng-sets and no cuts force branching on some seeds; the default on others."""
+    inst = random_instance(1000 + seed)
+    options = (
+        BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, ng_size=2, cut_rounds=0)
+        if seed % 2
+        else BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S)
+    )
+    assert _agrees(inst, solve_branch_price_cut(inst, options)) == []
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(8))
+@pytest.mark.parametrize("max_routes", [1, 200_000])
+def test_exact_router_agrees_either_way(seed: int, max_routes: int) -> None:
+    """With a budget of one route the enumeration stops and BPC decides."""
+    inst = random_instance(2000 + seed)
+    sol = route(inst, "exact", time_limit_s=TIME_LIMIT_S, max_routes=max_routes)
+    assert _agrees(inst, sol) == []
+    path = sol.info.details["exact_path"]
+    if inst.n_nodes > 2 and max_routes == 1 and "branch-price" not in path:
+        # one route can be the whole list only when a single route is feasible
+        assert len({r for r in sol.routes}) <= 1
+
+
+# --- the cuts hold for every feasible route set --------------------------------------
+
+
+def _all_route_sets(inst: RoutingInstance) -> list[list[tuple[int, ...]]]:
+    """Every set of feasible elementary routes that serves every customer exactly once."""
+    customers = list(inst.customers)
+    feasible = [
+        order
+        for size in range(1, len(customers) + 1)
+        for subset in itertools.combinations(customers, size)
+        for order in itertools.permutations(subset)
+        if evaluate_route(inst, order).feasible
+    ]
+    by_first: dict[int, list[tuple[int, ...]]] = {}
+    for r in feasible:
+        by_first.setdefault(min(r), []).append(r)
+    out: list[list[tuple[int, ...]]] = []
+
+    def extend(left: frozenset[int], chosen: list[tuple[int, ...]]) -> None:
+        if not left:
+            out.append(list(chosen))
+            return
+        first = min(left)
+        for r in by_first.get(first, []):
+            if set(r) <= left:
+                extend(left - set(r), [*chosen, r])
+
+    extend(frozenset(customers), [])
+    return out
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_no_feasible_route_set_violates_a_cut(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    inst = random_instance(3000 + seed)
+    sets = _all_route_sets(inst)
+    customers = list(inst.customers)
+    demands = least_demands(inst.resource)
+    checked = 0
+    for route_set in sets[:200]:
+        for triple in itertools.combinations(customers, 3):
+            extra = rng.choice(customers, size=int(rng.integers(0, len(customers) + 1)))
+            cut = SubsetRowCut(triple, frozenset(triple) | {int(j) for j in extra})
+            assert sum(cut.coefficient(r) for r in route_set) <= 1
+            checked += 1
+        for size in range(1, len(customers) + 1):
+            for subset in itertools.combinations(customers, size):
+                rhs = math.ceil(demands[list(subset)].sum() / inst.capacity - 1e-9)
+                entries = CapacityCut(frozenset(subset), rhs)
+                assert sum(entries.coefficient(r) for r in route_set) >= rhs
+                checked += 1
+    assert checked or not sets or len(customers) < 3
+
+
+def test_a_subset_row_cut_counts_by_its_memory() -> None:
+    cut = SubsetRowCut((1, 2, 3), frozenset({1, 2, 3, 4}))
+    assert cut.coefficient((1, 4, 2)) == 1  # 4 is remembered: the two visits count
+    assert cut.coefficient((1, 5, 2)) == 0  # 5 is not: the count restarts
+    assert cut.coefficient((1, 2, 3, 1, 2)) == 2  # an ng-route may revisit
+    assert SubsetRowCut((1, 2, 3), frozenset({1, 2, 3})).coefficient((3, 2)) == 1
+
+
+def test_separation_returns_violated_cuts_only() -> None:
+    # three routes, each over two of the triple, at 1/2: the subset-row cut has lhs 3/2
+    routes = [(1, 2), (2, 3), (1, 3), (4,)]
+    values = np.array([0.5, 0.5, 0.5, 1.0])
+    cuts = separate_subset_rows(routes, values, 5)
+    assert [c.triple for c in cuts] == [(1, 2, 3)]
+    lhs = sum(v * cuts[0].coefficient(r) for r, v in zip(routes, values, strict=True))
+    assert lhs == pytest.approx(1.5)
+    # one vehicle's flow into {1, 2} of 1/2 each way, demands 6 + 6 with capacity 10
+    flow = np.zeros((4, 4))
+    flow[0, 1] = flow[1, 2] = flow[2, 0] = 1.0
+    flow[0, 3] = flow[3, 0] = 1.0
+    demands = np.array([0.0, 6.0, 6.0, 1.0])
+    found = separate_capacity(0.5 * flow, demands, 10.0)
+    assert any(c.customers == frozenset({1, 2}) and c.rhs == 2 for c in found)
+    for c in found:
+        entering = sum(
+            0.5 * flow[i, j] for i in range(4) for j in c.customers if i not in c.customers
+        )
+        assert entering < c.rhs
+
+
+# --- limits and bad input ------------------------------------------------------------
+
+
+def test_bad_options_are_one_line_errors() -> None:
+    with pytest.raises(InputError, match="ng_size"):
+        BranchPriceCutOptions(ng_size=0)
+    with pytest.raises(InputError, match="node_limit"):
+        BranchPriceCutOptions(node_limit=0)
+    with pytest.raises(InputError, match="cut_rounds"):
+        BranchPriceCutOptions(cut_rounds=-1)
+
+
+def _solomon(name: str, customers: int) -> RoutingInstance:
+    root = find_data_dir()
+    if root is None:
+        pytest.skip("the public benchmark data (../shared/data) is absent")
+    return read_solomon(root / "solomon" / f"{name}.txt", customers)
+
+
+def _published(name: str, customers: int) -> float:
+    import csv
+
+    root = find_data_dir()
+    assert root is not None
+    with (root / "solomon_optimal.csv").open() as handle:
+        for row in csv.DictReader(handle):
+            if row["instance"] == name and int(row["customers"]) == customers:
+                return float(row["optimal_distance"])
+    raise AssertionError(f"{name}/{customers} has no published optimum")
+
+
+@pytest.mark.data
+@pytest.mark.solver
+@pytest.mark.parametrize(("name", "limit"), [("R203", 2.0), ("RC204", 2.0), ("C101", 30.0)])
+def test_a_time_limit_returns_a_valid_bound(name: str, limit: float) -> None:
+    inst = _solomon(name, 25)
+    best = _published(name, 25)
+    sol = route(inst, "bpc", time_limit_s=limit)
+    info = sol.info
+    assert info.runtime_s <= limit + 5.0
+    if info.best_bound is not None:
+        assert info.best_bound <= best * (1 + 1e-6)
+    if sol.value.feasible and info.has_solution:
+        assert sol.value.cost >= best * (1 - 1e-6)  # truncated distances: the published value
+    if info.proven_optimal:
+        assert sol.value.cost == pytest.approx(best, rel=1e-6)
+    else:
+        assert info.termination in ("time_limit", "completed")
+
+
+@pytest.mark.solver
+def test_a_node_limit_keeps_the_bound_and_says_so() -> None:
+    """One node per level: valid bounds, feasible routes, 'completed' where not proven."""
+    stopped = 0
+    options = BranchPriceCutOptions(
+        time_limit_s=TIME_LIMIT_S, ng_size=2, cut_rounds=0, node_limit=1
+    )
+    for seed in range(30):
+        inst = random_instance(seed)
+        sol = solve_branch_price_cut(inst, options)
+        problems = _agrees(inst, sol)
+        if sol.info.proven_optimal or sol.info.termination == "infeasible":
+            assert problems == []
+            continue
+        stopped += 1
+        # unproven: its value may be worse than the optimum, never its bounds or routes
+        assert [p for p in problems if not p.startswith(("not proven", "("))] == []
+        assert sol.info.termination == "completed"
+    assert stopped  # some instance needs more than its root node
