@@ -904,8 +904,11 @@ class LpMaster:
         self.h.changeColBounds(int(column), 0.0, inf if not math.isfinite(upper) else float(upper))
 
     def solve(self, time_limit_s: float = 60.0) -> tuple[str, float | None, np.ndarray, np.ndarray]:
-        """(status, objective, column values, row duals) of the current master LP."""
-        self.h.setOptionValue("time_limit", float(max(time_limit_s, 0.1)))
+        """(status, objective, column values, row duals) of the current master LP.
+
+        ``time_limit_s`` is for this solve: HiGHS's own clock adds up every run of the
+        object, so the limit it gets is that total plus this one."""
+        self.h.setOptionValue("time_limit", self.h.getRunTime() + float(max(time_limit_s, 0.1)))
         self.h.run()
         _raise_if_interrupted(self.h)
         status = str(self.h.getModelStatus()).split(".")[-1]

@@ -40,6 +40,9 @@ ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS + PEER_ROUTERS
 # most this share of the exact router's time limit (which the warm start counts against).
 WARM_START_TIME_S = 2.0
 WARM_START_SHARE = 0.1
+# BPC finds its own incumbents (integral nodes, the restricted master as a MILP), and set
+# partitioning through 'exact' only runs where it proves fast: a short start is enough.
+SHORT_WARM_START_S = 0.5
 
 
 def route(
@@ -107,7 +110,8 @@ def route(
     else:
         exact_options = options_object(ArcMilpOptions, what, options)
     if warm_start is None and instance.n_nodes > 1:
-        budget = min(WARM_START_TIME_S, WARM_START_SHARE * exact_options.time_limit_s)
+        most = SHORT_WARM_START_S if router in ("bpc", "exact") else WARM_START_TIME_S
+        budget = min(most, WARM_START_SHARE * exact_options.time_limit_s)
         warm_start = route(instance, "gls", time_limit_s=budget)
     if router == "sp":
         return solve_set_partitioning(instance, exact_options, warm_start, started=started)

@@ -58,7 +58,7 @@ from milp_uav.routing.route_master import LpPoint, MasterSpec, RouteMaster
 from milp_uav.solve import SolverOptions
 
 METHOD = "bpc"
-RC_TOL = 1e-7
+NEGATIVE_RC = -1e-7
 # Out-arcs per node of the heuristic pricing passes, cheapest in reduced cost first.
 HEURISTIC_ARCS = (4, 8)
 INTEGRAL_TOL = 1e-6
@@ -73,7 +73,8 @@ class BranchPriceCutOptions(SolverOptions):
     ``max_labels``: of the complete one (hitting it leaves the node's bound unproven);
     ``cut_rounds``: separation rounds per node; ``max_subset_rows``: cuts of that family
     in the master; ``node_limit``: nodes per level; ``master_milp_every``: nodes between
-    two restricted-master MILPs.
+    two restricted-master MILPs; ``smoothing``: the weight of the best-bound duals in
+    the pricing's duals (0: none).
     """
 
     ng_size: int | None = 8
@@ -84,6 +85,7 @@ class BranchPriceCutOptions(SolverOptions):
     max_subset_rows: int = 200
     node_limit: int = 50_000
     master_milp_every: int = 25
+    smoothing: float = 0.0
     details: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -93,6 +95,8 @@ class BranchPriceCutOptions(SolverOptions):
         for name in ("heuristic_labels", "max_labels", "columns_per_iteration", "node_limit"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.smoothing < 1.0:
+            raise InputError(f"smoothing: must be in [0, 1), got {self.smoothing}")
         for name in ("cut_rounds", "max_subset_rows", "master_milp_every"):
             if getattr(self, name) < 0:
                 raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
@@ -218,21 +222,25 @@ class _Search:
         upper = min(fleet[1], float(cap)) if cap is not None else fleet[1]
         return float(min(upper, len(self.master.customers)))
 
-    def lagrangian(self, z: float, rc: float, fleet: tuple[float, float]) -> float:
+    def lagrangian(self, z: float | None, rc: float, fleet: tuple[float, float]) -> float | None:
+        """The node's bound from the rows' dual value z and a complete pricing's least
+        reduced cost rc at the same duals [BPC.bound]."""
+        if z is None:
+            return None
         rc = min(rc, 0.0)
         if self.spec.name == "fleet":
             return z / (1.0 - rc)  # Farley: every route costs 1, the artificials more
         return z + self.kappa(fleet) * rc
 
     def price(
-        self, point: LpPoint, allowed: np.ndarray
+        self, duals: np.ndarray, allowed: np.ndarray
     ) -> tuple[list[tuple[int, ...]], float | None]:
         """New routes of negative reduced cost, and the least reduced cost if proven.
 
         Heuristic passes first (each node's few cheapest arcs in reduced cost, within a
         small label budget), the complete labelling only when they find nothing new.
         """
-        terms = self.master.pricing_terms(point.duals)
+        terms = self.master.pricing_terms(duals)
         sets, memory = self.master.src_arrays()
         self.stats["pricings"] += 1
         passes = [
@@ -264,16 +272,41 @@ class _Search:
         return [], None
 
     def column_generation(self, node: _Node, allowed: np.ndarray) -> _NodeLp:
-        """Price the node's LP to convergence (or the deadline); its best bound."""
+        """Price the node's LP to convergence (or the deadline); its best bound.
+
+        Duals are smoothed towards the best-bound duals so far (Wentges 1997): the pricing
+        runs at alpha * centre + (1 - alpha) * LP duals, and again at the LP duals when
+        that finds no route of negative reduced cost there (a mispricing) [BPC.smooth].
+        """
         bound = node.bound
         point = None
+        centre: np.ndarray | None = None
+        centre_value = -math.inf
         while time_left(self.deadline) > 0:
             point = self.master.solve(max(time_left(self.deadline), 0.1))
             if point is None:
                 return _NodeLp(bound, None, False)
-            fresh, rc = self.price(point, allowed)
-            if rc is not None:
-                bound = max(bound, self.lagrangian(point.value, rc, node.fleet))
+            fresh: list[tuple[int, ...]] = []
+            rc: float | None = None
+            smooth = centre is not None and self.options.smoothing > 0.0
+            for alpha in (self.options.smoothing, 0.0) if smooth else (0.0,):
+                duals = point.duals
+                if alpha > 0.0 and centre is not None:
+                    duals = alpha * centre + (1.0 - alpha) * point.duals
+                fresh, rc = self.price(duals, allowed)
+                if rc is not None:
+                    value = self.lagrangian(self.master.dual_value(duals), rc, node.fleet)
+                    if alpha == 0.0 and value is None:
+                        value = self.lagrangian(point.value, rc, node.fleet)
+                    if value is not None:
+                        bound = max(bound, value)
+                        if value > centre_value:
+                            centre, centre_value = duals, value
+                if alpha > 0.0:
+                    now = self.master.pricing_terms(point.duals)
+                    fresh = [r for r in fresh if self.master.reduced_cost(r, now) < NEGATIVE_RC]
+                if fresh:
+                    break
             if self.prunes(bound):
                 return _NodeLp(bound, point, False)
             if not fresh:

@@ -86,6 +86,7 @@ class RouteMaster:
             lower.append(float(spec.min_served))
             upper.append(math.inf)
         self.lp = LpMaster(lower, upper, log=self.log)
+        self.row_lower, self.row_upper = lower, upper
         self.arc_objective = self._arc_objective()
         self.big_m = self._big_m()
         self.n_artificial = 0
@@ -166,6 +167,8 @@ class RouteMaster:
             if a:
                 columns.append(self.n_artificial + k)
                 values.append(float(a))
+        self.row_lower.append(lower)
+        self.row_upper.append(upper)
         return self.lp.add_row(lower, upper, columns, values)
 
     def add_subset_row(self, cut: SubsetRowCut) -> None:
@@ -185,6 +188,7 @@ class RouteMaster:
         cap = self.spec.vehicle_cap
         upper = min(fleet[1], float(cap)) if cap is not None else fleet[1]
         self.lp.set_row_bounds(self.fleet_row, fleet[0], upper)
+        self.row_lower[self.fleet_row], self.row_upper[self.fleet_row] = fleet[0], upper
 
     def solve(self, time_limit_s: float) -> LpPoint | None:
         if self.lp.n_columns == 0:  # HiGHS calls an empty model no LP: its optimum is 0
@@ -195,6 +199,28 @@ class RouteMaster:
             return None
         a = self.n_artificial
         return LpPoint(float(z), np.asarray(x[a:]), float(np.sum(x[:a])), np.asarray(y))
+
+    def dual_value(self, duals: NDArray[np.float64]) -> float | None:
+        """The rows' part of the Lagrangian at these duals: each row's active side times
+        its dual (None when a dual has the sign of an infinite side: no bound there)."""
+        total = 0.0
+        for y, low, up in zip(duals, self.row_lower, self.row_upper, strict=True):
+            if abs(y) <= 1e-12:
+                continue
+            side = low if y > 0 else up
+            if not math.isfinite(side):
+                return None
+            total += y * side
+        return total
+
+    def reduced_cost(self, route: Route, terms: PricingTerms) -> float:
+        """The reduced cost of a route under the duals the terms were made of."""
+        nodes = (0, *route, 0)
+        value = float(sum(terms.arc_reduced[a, b] for a, b in itertools.pairwise(nodes)))
+        for k, (cut, _) in enumerate(self.subset_rows):
+            if terms.src_penalties[k]:
+                value += terms.src_penalties[k] * cut.coefficient(route)
+        return value
 
     def pricing_terms(self, duals: NDArray[np.float64]) -> PricingTerms:
         """Reduced cost of an arc (and the subset-row penalties) under HiGHS's duals.
