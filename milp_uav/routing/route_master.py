@@ -101,6 +101,7 @@ class RouteMaster:
         self.arc_i: list[NDArray[np.int64]] = []
         self.arc_j: list[NDArray[np.int64]] = []
         self.index: dict[Route, int] = {}
+        self._flat: tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | None = None
 
     def _arc_objective(self) -> NDArray[np.float64]:
         """The level's column cost split over the arcs of a route."""
@@ -180,15 +181,22 @@ class RouteMaster:
     def set_node(self, banned: NDArray[np.bool_], fleet: tuple[float, float]) -> None:
         """Fix to 0 the columns over banned arcs (free the others); the fleet row's bounds."""
         if self.routes:
-            uses = np.array(
-                [banned[i, j].any() for i, j in zip(self.arc_i, self.arc_j, strict=True)]
-            )
+            flat_i, flat_j, starts = self._flat_arcs()
+            uses = np.logical_or.reduceat(banned[flat_i, flat_j], starts)
             columns = self.n_artificial + np.arange(len(self.routes))
             self.lp.set_uppers(columns, np.where(uses, 0.0, np.inf))
         cap = self.spec.vehicle_cap
         upper = min(fleet[1], float(cap)) if cap is not None else fleet[1]
         self.lp.set_row_bounds(self.fleet_row, fleet[0], upper)
         self.row_lower[self.fleet_row], self.row_upper[self.fleet_row] = fleet[0], upper
+
+    def _flat_arcs(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """Every route's arcs end to end, and where each route's start (cached)."""
+        if self._flat is None or len(self._flat[2]) != len(self.routes):
+            lengths = np.array([len(a) for a in self.arc_i])
+            starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+            self._flat = (np.concatenate(self.arc_i), np.concatenate(self.arc_j), starts)
+        return self._flat
 
     def solve(self, time_limit_s: float) -> LpPoint | None:
         if self.lp.n_columns == 0:  # HiGHS calls an empty model no LP: its optimum is 0

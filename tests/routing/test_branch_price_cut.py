@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -55,13 +56,11 @@ def _agrees(inst: RoutingInstance, sol: object) -> list[str]:
 @pytest.mark.solver
 @pytest.mark.parametrize("seed", range(24))
 def test_bpc_agrees_with_exhaustive_search(seed: int) -> None:
-    """Small ng-sets and no cuts force branching on some seeds; the default on others."""
+    """Small ng-sets and no cuts force branching on some seeds; dual smoothing runs on
+    others; the defaults on the rest."""
     inst = random_instance(1000 + seed)
-    options = (
-        BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, ng_size=2, cut_rounds=0)
-        if seed % 2
-        else BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S)
-    )
+    settings: list[dict[str, Any]] = [{}, {"ng_size": 2, "cut_rounds": 0}, {"smoothing": 0.6}]
+    options = BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, **settings[seed % 3])
     assert _agrees(inst, solve_branch_price_cut(inst, options)) == []
 
 

@@ -1,0 +1,130 @@
+"""Write benchmarks/bpc/README.md from the CSV files beside it (no solving).
+
+python benchmarks/bpc/report.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from common import markdown_table, read_meta, read_rows  # noqa: E402
+
+# The 25-customer instances that enumeration + set partitioning (benchmarks/p4_sp) did not
+# prove within 60 s: the issue's hard set.
+HARD_25 = ["C104", "C204", "R203", "R204", "R206", "R207", "R210", "R211", "RC202", "RC203", "RC204", "RC206", "RC207", "RC208"]
+
+
+def _runs(pattern: str) -> str:
+    out = []
+    for path in sorted(HERE.glob(pattern)):
+        meta = read_meta(path)
+        out.append(
+            f"- `{meta.get('command')}`: {meta.get('total_s')} s, peak memory "
+            f"{meta.get('peak_memory_mb')} MB, load at start {meta.get('load_at_start')}, "
+            f"{meta.get('date')}, HiGHS {meta.get('highs')}"
+        )
+    return "\n".join(out) or "- not run yet"
+
+
+def _proven(row: dict[str, str]) -> bool:
+    return row.get("status") == "optimal"
+
+
+def solomon_summary(rows: list[dict[str, str]]) -> str:
+    lines = []
+    for n in sorted({int(r["customers"]) for r in rows}):
+        for router in sorted({r["router"] for r in rows}):
+            mine = [r for r in rows if int(r["customers"]) == n and r["router"] == router]
+            if not mine:
+                continue
+            proven = [r for r in mine if _proven(r)]
+            wrong = [r for r in proven if r.get("matches_published") == "False"]
+            times = [float(r["time_s"]) for r in proven]
+            limit = mine[0].get("time_limit_s")
+            lines.append(
+                {
+                    "customers": n,
+                    "router": router,
+                    "instances": len(mine),
+                    "proven": len(proven),
+                    "proven, not the published value": len(wrong),
+                    "time limit s": limit,
+                    "median s (proven)": round(statistics.median(times), 2) if times else "",
+                    "max s (proven)": round(max(times), 2) if times else "",
+                }
+            )
+    columns = list(lines[0]) if lines else []
+    return markdown_table(lines, columns)
+
+
+def ratios(rows: list[dict[str, str]], ours: str, peer: str) -> str:
+    by = {(r["instance"], r["customers"], r["router"]): r for r in rows}
+    out = []
+    for name in HARD_25:
+        a, b = by.get((name, "25", ours)), by.get((name, "25", peer))
+        if a is None or b is None:
+            continue
+        ratio = float(a["time_s"]) / max(float(b["time_s"]), 1e-3)
+        out.append(
+            {
+                "instance": name,
+                f"{ours} status": a["status"],
+                f"{ours} s": a["time_s"],
+                f"{peer} status": b["status"],
+                f"{peer} s": b["time_s"],
+                "time ratio": round(ratio, 1),
+            }
+        )
+    if not out:
+        return "not run yet"
+    median = statistics.median(r["time ratio"] for r in out)
+    table = markdown_table(out, list(out[0]))
+    return f"{table}\n\nMedian time ratio {ours}/{peer} over these {len(out)}: {median:.1f}."
+
+
+def main() -> None:
+    solomon = read_rows(HERE / "solomon.csv")
+    uav = read_rows(HERE / "uav.csv")
+    parts = [
+        "# Exact P4 beyond enumeration: branch-price-and-cut beside the peer",
+        "",
+        "Produced by `benchmarks/bpc/run.py` (the commands below; rows in `solomon.csv` and "
+        "`uav.csv`, written as each run ends); this page by `python benchmarks/bpc/report.py`. "
+        "Two cores, shared with other work while these ran (the load at the start of each "
+        "run is given): times are wall-clock, one thread per solver. `bpc` is given its "
+        "0.5 s OR-Tools warm start inside the time limit; the peer `vrpsolver` "
+        "(VRPSolverEasy 0.1.3) starts from nothing. `matches_published`: the proven optimum "
+        "equals the published one.",
+        "",
+        "## Runs",
+        "",
+        _runs("solomon_*_run.json"),
+        _runs("uav_*_run.json"),
+        "",
+        "## Solomon: proven optima",
+        "",
+        solomon_summary(solomon) if solomon else "not run yet",
+        "",
+        "## Solomon 25: the instances set partitioning did not prove",
+        "",
+        ratios(solomon, "bpc", "vrpsolver"),
+        "",
+        "## Every Solomon row",
+        "",
+        markdown_table(solomon, list(solomon[0])) if solomon else "not run yet",
+        "",
+        "## UAV fields (d_th = 400 m)",
+        "",
+        markdown_table(uav, list(uav[0])) if uav else "not run yet",
+        "",
+    ]
+    (HERE / "README.md").write_text("\n".join(parts))
+
+
+if __name__ == "__main__":
+    main()
