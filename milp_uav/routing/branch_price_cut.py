@@ -153,7 +153,7 @@ class _Search:
         self.best_value = math.inf
         self.best_routes: Routes | None = None
         self.demands = least_demands(instance.resource)
-        self.stats = {
+        self.stats: dict[str, Any] = {
             "nodes": 0,
             "pricings": 0,
             "complete_pricings": 0,
@@ -389,7 +389,7 @@ class _Search:
         where = np.unravel_index(int(np.argmin(score)), score.shape)
         i, j = int(where[0]), int(where[1])
         if not math.isfinite(score[i, j]):
-            return []  # integral flows on fractional routes: cannot happen on a partition
+            return []  # integral arc flows on fractional routes: the caller stops, honestly
         forced = set(node.banned)
         for k in range(self.n):
             if i != 0 and k != j:
@@ -407,8 +407,13 @@ class _Search:
         root = _Node(-math.inf, 0, frozenset(), (-math.inf, math.inf))
         heap = [root]
         milp_due = 0
-        while heap and time_left(self.deadline) > 0:
+        self.stats["stop"] = "search closed"
+        while heap:
+            if time_left(self.deadline) <= 0:
+                self.stats["stop"] = "time limit"
+                break
             if self.stats["nodes"] >= self.options.node_limit:
+                self.stats["stop"] = f"node limit ({self.options.node_limit})"
                 break
             node = heapq.heappop(heap)
             if self.prunes(node.bound):
@@ -422,16 +427,24 @@ class _Search:
                 continue
             if self.prunes(lp.bound):
                 continue
-            if not lp.converged or lp.point is None:
+            children = self.children(node, lp) if lp.converged and lp.point is not None else []
+            if not children:
                 node.bound = lp.bound
                 heapq.heappush(heap, node)  # unfinished: it stays open with its bound
+                self.stats["stop"] = (
+                    "time limit"
+                    if time_left(self.deadline) <= 0
+                    else "label budget of a complete pricing"
+                    if not lp.converged
+                    else "no branching candidate"
+                )
                 break
             if self.stats["nodes"] >= milp_due:
                 self.master_milp()
                 milp_due = self.stats["nodes"] + self.options.master_milp_every
                 if self.prunes(lp.bound):
                     continue
-            for child in self.children(node, lp):
+            for child in children:
                 counter += 1
                 child.order = counter
                 heapq.heappush(heap, child)

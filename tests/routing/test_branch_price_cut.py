@@ -25,6 +25,7 @@ from milp_uav.routing.cuts import (
     separate_capacity,
     separate_subset_rows,
 )
+from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
 
 TIME_LIMIT_S = 60.0
 
@@ -73,9 +74,11 @@ def test_exact_router_agrees_either_way(seed: int, max_routes: int) -> None:
     sol = route(inst, "exact", time_limit_s=TIME_LIMIT_S, max_routes=max_routes)
     assert _agrees(inst, sol) == []
     path = sol.info.details["exact_path"]
-    if inst.n_nodes > 2 and max_routes == 1 and "branch-price" not in path:
-        # one route can be the whole list only when a single route is feasible
-        assert len({r for r in sol.routes}) <= 1
+    listed = len(enumerate_routes(inst, EnumerationBudget(max_routes=200_000)))
+    if max_routes == 1 and listed > 1:
+        assert path.startswith("branch-price-and-cut"), path
+    elif listed <= max_routes:
+        assert path.startswith("set partitioning"), path
 
 
 # --- the cuts hold for every feasible route set --------------------------------------
