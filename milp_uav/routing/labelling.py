@@ -1,0 +1,526 @@
+"""A compiled forward labelling that prices routes for column generation on P4.
+
+The pricing problem is an elementary (or ng-route relaxed) shortest path with time
+windows and a resource, over arc reduced costs the caller computes: the arc's cost, the
+duals of the customers and of any cuts, the vehicle's term on the arcs out of the depot.
+Subset-row cuts over triples of customers (optionally with limited memory, Pecin et al.
+2017) add their penalty to a route each time it completes a second visit in the cut's set.
+
+Semantics, as :func:`milp_uav.routing.column_generation.price`: a label's time is the
+service start at its node (waiting allowed); labels are pruned by the latest start and
+the least resource back to the depot (shortest paths, no triangle inequality assumed); a
+label closes into a route by the direct arc to the depot only when that arc is allowed
+and keeps the horizon and the capacity. The ng-memory at j is (memory at the
+predecessor ∩ N(j)) ∪ {j}, kept as bits over the positions of N(j), and moving to j is
+forbidden when j is in the memory; elementary pricing is the memory of every customer.
+
+A label dominates another at the same node when it is no later, has used no more
+resource, its memory is a subset and its reduced cost plus the penalties of the cuts
+where its state is 1 and the other's 0 is no larger. Labels are extended in order of
+time (a binary heap), so most dominated labels die before they are extended.
+``min_reduced_cost`` is exact over all ng-routes when the labelling completes; a stop by
+the label budget or the deadline gives None, never a partial minimum.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from milp_uav.errors import InputError
+from milp_uav.problems.routing import FEASIBILITY_TOL, RoutingInstance
+
+NEGATIVE = -1e-7  # a route is returned only when its reduced cost is below this
+_EPS = 1e-9  # dominance slack on time and resource, against floating-point noise
+_CLOCK_EVERY = 512  # labels extended between two looks at the clock
+_FIRST_CAPACITY = 4096  # labels stored before the first growth
+_MAX_MEMORY = 64  # customers an ng-memory (one 64-bit word) can hold
+
+U1 = np.uint64(1)
+U0 = np.uint64(0)
+
+
+@dataclass(frozen=True, eq=False)
+class LabellingData:
+    """Per-instance arrays the pricer needs, built once (fixed across BPC nodes).
+
+    ``ng[j, :ng_size[j]]``: the ng-neighbourhood N(j) (j first), padded with -1;
+    ``ng_position[j, k]``: the position of k in N(j), -1 when absent. ``shared``: every
+    N(j) is the same ordered set (elementary pricing), so memories need no remapping.
+    """
+
+    travel_time: NDArray[np.float64]
+    service: NDArray[np.float64]
+    ready: NDArray[np.float64]
+    latest: NDArray[np.float64]
+    resource: NDArray[np.float64]
+    back: NDArray[np.float64]
+    capacity: float
+    horizon: float
+    customers: NDArray[np.int64]
+    ng: NDArray[np.int32]
+    ng_size: NDArray[np.int32]
+    ng_position: NDArray[np.int32]
+    shared: bool
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.travel_time.shape[0])
+
+    @classmethod
+    def of(
+        cls, instance: RoutingInstance, customers: Sequence[int], ng_size: int | None = 8
+    ) -> LabellingData:
+        """The arrays of ``instance`` for routes over ``customers``; ``ng_size`` None:
+        elementary (at most 64 customers), else each N(j) is j and its ng_size - 1
+        nearest customers by travel time (as :func:`column_generation.ng_neighbourhoods`)."""
+        n = instance.n_nodes
+        chosen = [int(j) for j in customers]
+        if any(not 1 <= j < n for j in chosen) or len(set(chosen)) != len(chosen):
+            raise InputError(f"customers: expected distinct nodes in 1..{n - 1}")
+        if ng_size is None and len(chosen) > _MAX_MEMORY:
+            raise InputError(
+                f"elementary pricing holds at most {_MAX_MEMORY} customers, got {len(chosen)}"
+                "; give an ng_size"
+            )
+        if ng_size is not None and not 1 <= ng_size <= _MAX_MEMORY:
+            raise InputError(f"ng_size: must be in 1..{_MAX_MEMORY} or None, got {ng_size}")
+        sets = (
+            {j: chosen for j in chosen} if ng_size is None else _nearest(instance, chosen, ng_size)
+        )
+        width = max((len(s) for s in sets.values()), default=1)
+        ng = np.full((n, width), -1, dtype=np.int32)
+        sizes = np.zeros(n, dtype=np.int32)
+        position = np.full((n, n), -1, dtype=np.int32)
+        for j, members in sets.items():
+            ng[j, : len(members)] = members
+            sizes[j] = len(members)
+            position[j, members] = np.arange(len(members), dtype=np.int32)
+        return cls(
+            travel_time=np.ascontiguousarray(instance.travel_time, dtype=np.float64),
+            service=np.ascontiguousarray(instance.service, dtype=np.float64),
+            ready=np.ascontiguousarray(instance.ready, dtype=np.float64),
+            latest=np.ascontiguousarray(instance.latest_start, dtype=np.float64),
+            resource=np.ascontiguousarray(instance.resource, dtype=np.float64),
+            back=np.ascontiguousarray(instance.shortest_resources[:, 0], dtype=np.float64),
+            capacity=float(instance.capacity),
+            horizon=float(instance.horizon),
+            customers=np.array(chosen, dtype=np.int64),
+            ng=ng,
+            ng_size=sizes,
+            ng_position=position,
+            shared=ng_size is None,
+        )
+
+
+def _nearest(instance: RoutingInstance, customers: list[int], size: int) -> dict[int, list[int]]:
+    """N(j): j, then its size - 1 nearest customers (ties by node number)."""
+    out = {}
+    for j in customers:
+        others = sorted((instance.travel_time[j, k], k) for k in customers if k != j)
+        out[j] = [j, *(k for _, k in others[: size - 1])]
+    return out
+
+
+@dataclass(frozen=True)
+class PricingResult:
+    routes: list[tuple[tuple[int, ...], float]]  # (route, reduced cost), most negative first
+    min_reduced_cost: float | None  # None when the labelling hit its budget or deadline
+    labels: int
+
+
+def price_routes(
+    data: LabellingData,
+    arc_reduced: NDArray[np.float64],
+    allowed: NDArray[np.bool_],
+    src_sets: NDArray[np.int32],
+    src_penalties: NDArray[np.float64],
+    src_memory: NDArray[np.bool_] | None = None,
+    *,
+    max_labels: int = 2_000_000,
+    keep: int = 60,
+    deadline: float = math.inf,
+    bidirectional: bool | None = None,
+) -> PricingResult:
+    """Routes of least reduced cost: the sum of ``arc_reduced`` over the route's arcs plus,
+    per subset-row cut k, ``src_penalties[k]`` per second visit in ``src_sets[k]`` (the
+    count reset to 0 on moving to a node outside ``src_memory[k]``; the set is always in
+    its memory; None: full memory). Only arcs with ``allowed`` are used.
+
+    ``min_reduced_cost``: the least reduced cost of any ng-route (inf when there is none),
+    or None when ``max_labels`` or ``deadline`` (a ``time.perf_counter`` value) stopped
+    the labelling. Labelling is forward only: ``bidirectional`` True is refused.
+    """
+    if bidirectional:
+        raise InputError("bidirectional labelling is not implemented; use None or False")
+    n = data.n_nodes
+    arc_reduced = _matrix("arc_reduced", arc_reduced, n, np.float64)
+    allowed = _matrix("allowed", allowed, n, np.bool_)
+    cuts = _cuts(n, src_sets, src_penalties, src_memory)
+    network = (
+        data.travel_time,
+        data.service,
+        data.ready,
+        data.latest + FEASIBILITY_TOL,
+        data.resource,
+        data.back,
+        arc_reduced,
+        allowed,
+        data.customers,
+        data.capacity + FEASIBILITY_TOL,
+        data.horizon + FEASIBILITY_TOL,
+    )
+    memory = (data.ng, data.ng_size, data.ng_position, data.shared)
+    n_labels, complete, closed, nodes, parents = _label(
+        network, memory, cuts, max(int(max_labels), 1), float(deadline)
+    )
+    closed = closed[:n_labels]
+    best = float(closed.min()) if n_labels else math.inf
+    found = np.flatnonzero(closed < NEGATIVE)
+    order = found[np.argsort(closed[found], kind="stable")][: max(keep, 0)]
+    routes = [(_path(int(lid), nodes, parents), float(closed[lid])) for lid in order]
+    return PricingResult(routes, best if complete else None, int(n_labels))
+
+
+def _matrix(name: str, value: NDArray[Any], n: int, dtype: Any) -> NDArray[Any]:
+    a: NDArray[Any] = np.ascontiguousarray(value, dtype=dtype)
+    if a.shape != (n, n):
+        raise InputError(f"{name}: expected a {n} x {n} matrix, got shape {a.shape}")
+    return a
+
+
+def _cuts(
+    n: int,
+    src_sets: NDArray[np.integer[Any]],
+    penalties: NDArray[np.float64],
+    memory: NDArray[np.bool_] | None,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.uint64], NDArray[np.float64]]:
+    """The cuts of positive penalty as the kernel wants them: for each node the cuts whose
+    set holds it (``start``, ``index``), per node the bits of the cuts whose memory holds
+    it (``keeps``: states not reset there), and the penalties."""
+    sets = np.asarray(src_sets, dtype=np.int64).reshape(-1, 3)
+    penalties = np.asarray(penalties, dtype=np.float64).ravel()
+    if len(penalties) != len(sets):
+        raise InputError(f"src_penalties: expected {len(sets)} values, got {len(penalties)}")
+    if sets.size and (sets.min() < 1 or sets.max() >= n):
+        raise InputError(f"src_sets: customers must be in 1..{n - 1}")
+    if not np.all(penalties >= 0):
+        raise InputError("src_penalties: must be non-negative")
+    if memory is not None:
+        memory = np.asarray(memory, dtype=np.bool_)
+        if memory.shape != (len(sets), n):
+            raise InputError(f"src_memory: expected shape {(len(sets), n)}, got {memory.shape}")
+    active = np.flatnonzero(penalties > 0)
+    words = max(1, (len(active) + 63) // 64)
+    keeps = np.zeros((n, words), dtype=np.uint64)
+    members: list[list[int]] = [[] for _ in range(n)]
+    for bit, k in enumerate(active):
+        held = np.ones(n, dtype=bool) if memory is None else memory[k].copy()
+        held[sets[k]] = True
+        keeps[held, bit // 64] |= np.uint64(1) << np.uint64(bit % 64)
+        for j in set(sets[k].tolist()):
+            members[j].append(bit)
+    start = np.zeros(n + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(m) for m in members])
+    index = np.array([b for m in members for b in m], dtype=np.int64)
+    return start, index, keeps, np.ascontiguousarray(penalties[active])
+
+
+def _path(lid: int, nodes: NDArray[np.int64], parents: NDArray[np.int64]) -> tuple[int, ...]:
+    path = []
+    while lid > 0:
+        path.append(int(nodes[lid]))
+        lid = int(parents[lid])
+    return tuple(reversed(path))
+
+
+# --- the compiled kernel -------------------------------------------------------------
+# Array arguments are typed loosely: numba compiles each kernel for the dtypes it gets.
+_F = NDArray[np.float64]
+_I = NDArray[np.int64]
+_U = NDArray[np.uint64]
+_A = NDArray[Any]
+# store of labels: floats (time, resource, reduced cost), links (node, parent), ng-memory,
+# cut states, closing reduced cost, alive, the heap of label ids waiting to be extended
+_Store = tuple[_F, _I, _U, _U, _F, NDArray[np.bool_], _I]
+
+
+@numba.njit(cache=True)
+def _now() -> float:
+    with numba.objmode(now="float64"):
+        now = time.perf_counter()
+    return now
+
+
+@numba.njit(cache=True)
+def _grow_1d(a: _A, size: int) -> _A:
+    out = np.empty(size, dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@numba.njit(cache=True)
+def _grow_2d(a: _A, size: int) -> _A:
+    out = np.empty((size, a.shape[1]), dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@numba.njit(cache=True)
+def _new_store(size: int, words: int) -> _Store:
+    return (
+        np.empty((size, 3)),
+        np.empty((size, 2), dtype=np.int64),
+        np.empty(size, dtype=np.uint64),
+        np.zeros((size, words), dtype=np.uint64),
+        np.empty(size),
+        np.empty(size, dtype=np.bool_),
+        np.empty(size, dtype=np.int64),
+    )
+
+
+@numba.njit(cache=True)
+def _grown(store: _Store, size: int) -> _Store:
+    floats, links, mems, srcs, closed, alive, heap = store
+    return (
+        _grow_2d(floats, size),
+        _grow_2d(links, size),
+        _grow_1d(mems, size),
+        _grow_2d(srcs, size),
+        _grow_1d(closed, size),
+        _grow_1d(alive, size),
+        _grow_1d(heap, size),
+    )
+
+
+@numba.njit(cache=True)
+def _before(floats: _F, a: int, b: int) -> bool:
+    """Heap order: earlier time first, then the older label."""
+    return floats[a, 0] < floats[b, 0] or (floats[a, 0] == floats[b, 0] and a < b)
+
+
+@numba.njit(cache=True)
+def _heap_push(heap: _I, size: int, lid: int, floats: _F) -> None:
+    k = size
+    heap[k] = lid
+    while k > 0:
+        up = (k - 1) // 2
+        if _before(floats, heap[up], heap[k]):
+            break
+        heap[up], heap[k] = heap[k], heap[up]
+        k = up
+
+
+@numba.njit(cache=True)
+def _heap_pop(heap: _I, size: int, floats: _F) -> int:
+    """Remove and return the first label id; ``size`` is the count before the pop."""
+    top = heap[0]
+    size -= 1
+    heap[0] = heap[size]
+    k = 0
+    while True:
+        low = k
+        for child in (2 * k + 1, 2 * k + 2):
+            if child < size and _before(floats, heap[child], heap[low]):
+                low = child
+        if low == k:
+            return int(top)
+        heap[low], heap[k] = heap[k], heap[low]
+        k = low
+
+
+@numba.njit(cache=True)
+def _extra(mine: _U, theirs: _U, penalties: _F) -> float:
+    """The penalties of the cuts whose state is 1 in ``mine`` and 0 in ``theirs``."""
+    total = 0.0
+    for w in range(mine.shape[0]):
+        x = mine[w] & ~theirs[w]
+        bit = 0
+        while x != U0:
+            if x & U1:
+                total += penalties[w * 64 + bit]
+            x >>= U1
+            bit += 1
+    return total
+
+
+@numba.njit(cache=True)
+def _enter_front(
+    front: _I,
+    count: int,
+    label: tuple[float, float, float, Any],
+    src: _U,
+    store: _Store,
+    penalties: _F,
+) -> int:
+    """Is the new label (time, resource, reduced cost, memory) dominated by the front of its
+    node? If so -1; else retire the labels it dominates (compacting the front) and return
+    the new count."""
+    floats, _, mems, srcs, _, alive, _ = store
+    s, r, c, mem = label
+    for f in range(count):
+        o = front[f]
+        co = floats[o, 2]
+        if co > c or floats[o, 0] > s + _EPS or floats[o, 1] > r + _EPS:
+            continue
+        if mems[o] & ~mem == U0 and co + _extra(srcs[o], src, penalties) <= c:
+            return -1
+    kept = 0
+    for f in range(count):
+        o = front[f]
+        co = floats[o, 2]
+        if (
+            c <= co
+            and s <= floats[o, 0] + _EPS
+            and r <= floats[o, 1] + _EPS
+            and mem & ~mems[o] == U0
+            and c + _extra(src, srcs[o], penalties) <= co
+        ):
+            alive[o] = False
+        else:
+            front[kept] = o
+            kept += 1
+    return kept
+
+
+@numba.njit(cache=True)
+def _move_memory(mem: Any, i: int, j: int, ng: _A, ng_size: _A, position: _A, shared: bool) -> Any:
+    """The ng-memory at j of a label at i with memory ``mem``: (mem ∩ N(j)) ∪ {j}."""
+    out = U1 << np.uint64(position[j, j])
+    if shared:
+        return mem | out
+    for p in range(ng_size[i]):
+        if (mem >> np.uint64(p)) & U1:
+            q = position[j, ng[i, p]]
+            if q >= 0:
+                out |= U1 << np.uint64(q)
+    return out
+
+
+@numba.njit(cache=True)
+def _move_cuts(state: _U, j: int, cuts: tuple[_I, _I, _U, _F], out: _U) -> float:
+    """The cut states after moving to j (reset outside each memory, counted in each set),
+    written to ``out``; returns the penalties paid."""
+    start, index, keeps, penalties = cuts
+    paid = 0.0
+    for w in range(state.shape[0]):
+        out[w] = state[w] & keeps[j, w]
+    for e in range(start[j], start[j + 1]):
+        k = index[e]
+        word, bit = k // 64, U1 << np.uint64(k % 64)
+        if out[word] & bit:
+            out[word] &= ~bit
+            paid += penalties[k]
+        else:
+            out[word] |= bit
+    return paid
+
+
+# the instance and the duals: travel time, service, ready, latest start, resource, least
+# resource back, arc reduced costs, allowed arcs, customers, capacity, horizon
+_Network = tuple[_F, _F, _F, _F, _F, _F, _F, NDArray[np.bool_], _I, float, float]
+_Memory = tuple[_A, _A, _A, bool]  # ng, ng_size, ng_position, shared
+_Cuts = tuple[_I, _I, _U, _F]  # see _cuts
+
+
+@numba.njit(cache=True)
+def _extend(
+    lid: int,
+    n_labels: int,
+    store: _Store,
+    fronts: list[_I],
+    counts: _I,
+    network: _Network,
+    memory: _Memory,
+    cuts: _Cuts,
+    max_labels: int,
+) -> tuple[int, bool]:
+    """Extend label ``lid`` to every customer it may move to, into a store with room for
+    them; returns the new label count and False when ``max_labels`` stopped it."""
+    tt, svc, ready, latest, res, back, arc, allowed, customers, cap, horizon = network
+    floats, links, mems, srcs, closed, alive, _ = store
+    ng, ng_size, position, shared = memory
+    state = np.empty(srcs.shape[1], dtype=np.uint64)
+    i = links[lid, 0]
+    t, r, c, mem = floats[lid, 0], floats[lid, 1], floats[lid, 2], mems[lid]
+    leave = t + svc[i]
+    for j in customers:
+        if not allowed[i, j]:
+            continue
+        p = position[i, j]
+        if p >= 0 and (mem >> np.uint64(p)) & U1:
+            continue
+        s = max(leave + tt[i, j], ready[j])
+        rj = r + res[i, j]
+        if s > latest[j] or rj + back[j] > cap:
+            continue
+        mj = _move_memory(mem, i, j, ng, ng_size, position, shared)
+        cj = c + arc[i, j] + _move_cuts(srcs[lid], j, cuts, state)
+        kept = _enter_front(fronts[j], counts[j], (s, rj, cj, mj), state, store, cuts[3])
+        if kept < 0:
+            continue
+        counts[j] = kept
+        if n_labels >= max_labels:
+            return n_labels, False
+        new = n_labels
+        n_labels += 1
+        floats[new, 0], floats[new, 1], floats[new, 2] = s, rj, cj
+        links[new, 0], links[new, 1] = j, lid
+        mems[new], srcs[new], alive[new] = mj, state, True
+        home = allowed[j, 0] and rj + res[j, 0] <= cap and s + svc[j] + tt[j, 0] <= horizon
+        closed[new] = cj + arc[j, 0] if home else np.inf
+        if kept == fronts[j].shape[0]:
+            fronts[j] = _grow_1d(fronts[j], 2 * kept)
+        fronts[j][kept] = new
+        counts[j] = kept + 1
+    return n_labels, True
+
+
+@numba.njit(cache=True)
+def _label(
+    network: _Network, memory: _Memory, cuts: _Cuts, max_labels: int, deadline: float
+) -> tuple[int, bool, _F, _I, _I]:
+    """The labelling; returns (labels, complete, closing reduced cost per label, node per
+    label, parent per label). The latest starts, capacity and horizon include the
+    tolerance. Labels are extended in order of time."""
+    n, width = network[0].shape[0], len(network[8])  # a label has a child per customer at most
+    size = min(max_labels + 1, _FIRST_CAPACITY)
+    store = _new_store(size, cuts[2].shape[1])
+    floats, links, mems, srcs, closed, alive, heap = store
+    srcs[0] = U0
+    floats[0, 0], floats[0, 1], floats[0, 2] = network[2][0], 0.0, 0.0
+    links[0, 0], links[0, 1] = 0, -1
+    mems[0], closed[0], alive[0], heap[0] = U0, np.inf, True, 0
+    fronts = [np.empty(16, dtype=np.int64)]  # a loop: a comprehension here miscompiles
+    for _node in range(1, n):
+        fronts.append(np.empty(16, dtype=np.int64))
+    counts = np.zeros(n, dtype=np.int64)
+    n_labels, heap_size, extended = 1, 1, 0
+    while heap_size > 0:
+        lid = _heap_pop(store[6], heap_size, store[0])
+        heap_size -= 1
+        if not store[5][lid]:
+            continue
+        if extended % _CLOCK_EVERY == 0 and _now() > deadline:
+            return n_labels, False, store[4], store[1][:, 0], store[1][:, 1]
+        extended += 1
+        if n_labels + width > size and size <= max_labels:
+            size = min(max(2 * size, n_labels + width), max_labels + 1)
+            store = _grown(store, size)
+        before = n_labels
+        n_labels, within = _extend(
+            lid, n_labels, store, fronts, counts, network, memory, cuts, max_labels
+        )
+        if not within:
+            return n_labels, False, store[4], store[1][:, 0], store[1][:, 1]
+        for new in range(before, n_labels):
+            _heap_push(store[6], heap_size, new, store[0])
+            heap_size += 1
+    return n_labels, True, store[4], store[1][:, 0], store[1][:, 1]
