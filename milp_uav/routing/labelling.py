@@ -247,9 +247,9 @@ _F = NDArray[np.float64]
 _I = NDArray[np.int64]
 _U = NDArray[np.uint64]
 _A = NDArray[Any]
-# store of labels: floats (time, resource, reduced cost), links (node, parent), ng-memory,
-# cut states, closing reduced cost, alive, the heap of label ids waiting to be extended
-_Store = tuple[_F, _I, _U, _U, _F, NDArray[np.bool_], _I]
+# store of labels: floats (time, resource, reduced cost, closing reduced cost), links
+# (node, parent, alive), ng-memory, cut states, the heap of label ids waiting to be extended
+_Store = tuple[_F, _I, _U, _U, _I]
 
 
 @numba.njit(cache=True)
@@ -259,43 +259,43 @@ def _now() -> float:
     return now
 
 
+# growth copies by loops: a slice assignment compiles several times slower
 @numba.njit(cache=True)
 def _grow_1d(a: _A, size: int) -> _A:
     out = np.empty(size, dtype=a.dtype)
-    out[: a.shape[0]] = a
+    for k in range(a.shape[0]):
+        out[k] = a[k]
     return out
 
 
 @numba.njit(cache=True)
 def _grow_2d(a: _A, size: int) -> _A:
     out = np.empty((size, a.shape[1]), dtype=a.dtype)
-    out[: a.shape[0]] = a
+    for k in range(a.shape[0]):
+        for c in range(a.shape[1]):
+            out[k, c] = a[k, c]
     return out
 
 
 @numba.njit(cache=True)
 def _new_store(size: int, words: int) -> _Store:
     return (
-        np.empty((size, 3)),
-        np.empty((size, 2), dtype=np.int64),
+        np.empty((size, 4)),
+        np.empty((size, 3), dtype=np.int64),
         np.empty(size, dtype=np.uint64),
         np.zeros((size, words), dtype=np.uint64),
-        np.empty(size),
-        np.empty(size, dtype=np.bool_),
         np.empty(size, dtype=np.int64),
     )
 
 
 @numba.njit(cache=True)
 def _grown(store: _Store, size: int) -> _Store:
-    floats, links, mems, srcs, closed, alive, heap = store
+    floats, links, mems, srcs, heap = store
     return (
         _grow_2d(floats, size),
         _grow_2d(links, size),
         _grow_1d(mems, size),
         _grow_2d(srcs, size),
-        _grow_1d(closed, size),
-        _grow_1d(alive, size),
         _grow_1d(heap, size),
     )
 
@@ -363,7 +363,7 @@ def _enter_front(
     """Is the new label (time, resource, reduced cost, memory) dominated by the front of its
     node? If so -1; else retire the labels it dominates (compacting the front) and return
     the new count."""
-    floats, _, mems, srcs, _, alive, _ = store
+    floats, links, mems, srcs, _ = store
     s, r, c, mem = label
     for f in range(count):
         o = front[f]
@@ -383,7 +383,7 @@ def _enter_front(
             and mem & ~mems[o] == U0
             and c + _extra(src, srcs[o], penalties) <= co
         ):
-            alive[o] = False
+            links[o, 2] = 0
         else:
             front[kept] = o
             kept += 1
@@ -445,7 +445,7 @@ def _extend(
     """Extend label ``lid`` to every customer it may move to, into a store with room for
     them; returns the new label count and False when ``max_labels`` stopped it."""
     tt, svc, ready, latest, res, back, arc, allowed, customers, cap, horizon = network
-    floats, links, mems, srcs, closed, alive, _ = store
+    floats, links, mems, srcs, _ = store
     ng, ng_size, position, shared = memory
     state = np.empty(srcs.shape[1], dtype=np.uint64)
     i = links[lid, 0]
@@ -472,10 +472,10 @@ def _extend(
         new = n_labels
         n_labels += 1
         floats[new, 0], floats[new, 1], floats[new, 2] = s, rj, cj
-        links[new, 0], links[new, 1] = j, lid
-        mems[new], srcs[new], alive[new] = mj, state, True
+        links[new, 0], links[new, 1], links[new, 2] = j, lid, 1
+        mems[new], srcs[new] = mj, state
         home = allowed[j, 0] and rj + res[j, 0] <= cap and s + svc[j] + tt[j, 0] <= horizon
-        closed[new] = cj + arc[j, 0] if home else np.inf
+        floats[new, 3] = cj + arc[j, 0] if home else np.inf
         if kept == fronts[j].shape[0]:
             fronts[j] = _grow_1d(fronts[j], 2 * kept)
         fronts[j][kept] = new
@@ -493,23 +493,23 @@ def _label(
     n, width = network[0].shape[0], len(network[8])  # a label has a child per customer at most
     size = min(max_labels + 1, _FIRST_CAPACITY)
     store = _new_store(size, cuts[2].shape[1])
-    floats, links, mems, srcs, closed, alive, heap = store
-    srcs[0] = U0
-    floats[0, 0], floats[0, 1], floats[0, 2] = network[2][0], 0.0, 0.0
-    links[0, 0], links[0, 1] = 0, -1
-    mems[0], closed[0], alive[0], heap[0] = U0, np.inf, True, 0
+    floats, links, mems, srcs, heap = store
+    floats[0, 0], floats[0, 1], floats[0, 2], floats[0, 3] = network[2][0], 0.0, 0.0, np.inf
+    links[0, 0], links[0, 1], links[0, 2] = 0, -1, 1
+    mems[0], srcs[0], heap[0] = U0, U0, 0
     fronts = [np.empty(16, dtype=np.int64)]  # a loop: a comprehension here miscompiles
     for _node in range(1, n):
         fronts.append(np.empty(16, dtype=np.int64))
     counts = np.zeros(n, dtype=np.int64)
-    n_labels, heap_size, extended = 1, 1, 0
+    one: Any = np.int64(1)  # not the literal 1: that would compile the callees twice
+    n_labels, heap_size, extended = one, one, 0
     while heap_size > 0:
-        lid = _heap_pop(store[6], heap_size, store[0])
+        lid = _heap_pop(store[4], heap_size, store[0])
         heap_size -= 1
-        if not store[5][lid]:
+        if not store[1][lid, 2]:
             continue
         if extended % _CLOCK_EVERY == 0 and _now() > deadline:
-            return n_labels, False, store[4], store[1][:, 0], store[1][:, 1]
+            return n_labels, False, store[0][:, 3], store[1][:, 0], store[1][:, 1]
         extended += 1
         if n_labels + width > size and size <= max_labels:
             size = min(max(2 * size, n_labels + width), max_labels + 1)
@@ -519,8 +519,8 @@ def _label(
             lid, n_labels, store, fronts, counts, network, memory, cuts, max_labels
         )
         if not within:
-            return n_labels, False, store[4], store[1][:, 0], store[1][:, 1]
+            return n_labels, False, store[0][:, 3], store[1][:, 0], store[1][:, 1]
         for new in range(before, n_labels):
-            _heap_push(store[6], heap_size, new, store[0])
+            _heap_push(store[4], heap_size, new, store[0])
             heap_size += 1
-    return n_labels, True, store[4], store[1][:, 0], store[1][:, 1]
+    return n_labels, True, store[0][:, 3], store[1][:, 0], store[1][:, 1]
