@@ -368,20 +368,20 @@ def _enter_front(
     for f in range(count):
         o = front[f]
         co = floats[o, 2]
-        if co > c or floats[o, 0] > s + _EPS or floats[o, 1] > r + _EPS:
+        if co > c + _EPS or floats[o, 0] > s + _EPS or floats[o, 1] > r + _EPS:
             continue
-        if mems[o] & ~mem == U0 and co + _extra(srcs[o], src, penalties) <= c:
+        if mems[o] & ~mem == U0 and co + _extra(srcs[o], src, penalties) <= c + _EPS:
             return -1
     kept = 0
     for f in range(count):
         o = front[f]
         co = floats[o, 2]
         if (
-            c <= co
+            c <= co + _EPS
             and s <= floats[o, 0] + _EPS
             and r <= floats[o, 1] + _EPS
             and mem & ~mems[o] == U0
-            and c + _extra(src, srcs[o], penalties) <= co
+            and c + _extra(src, srcs[o], penalties) <= co + _EPS
         ):
             links[o, 2] = 0
         else:

@@ -179,9 +179,7 @@ def test_label_budget_and_deadline_give_no_minimum() -> None:
     assert full.min_reduced_cost is not None and full.labels > 2
     exact = price_routes(data, arc_rc, allowed, sets, penalties, memory, max_labels=full.labels)
     assert exact.min_reduced_cost == full.min_reduced_cost
-    short = price_routes(
-        data, arc_rc, allowed, sets, penalties, memory, max_labels=full.labels - 1
-    )
+    short = price_routes(data, arc_rc, allowed, sets, penalties, memory, max_labels=full.labels - 1)
     assert short.min_reduced_cost is None and short.labels == full.labels - 1
     late = price_routes(
         data, arc_rc, allowed, sets, penalties, memory, deadline=time.perf_counter() - 1.0
