@@ -352,41 +352,50 @@ def _extra(mine: _U, theirs: _U, penalties: _F) -> float:
 
 
 @numba.njit(cache=True)
+def _move_row(vals: _F, fmems: _U, source: int, target: int) -> None:
+    for c in range(4):
+        vals[target, c] = vals[source, c]
+    fmems[target] = fmems[source]
+
+
+@numba.njit(cache=True)
 def _enter_front(
-    front: _I,
+    vals: _F,
+    fmems: _U,
     count: int,
     label: tuple[float, float, float, Any],
     src: _U,
     store: _Store,
     penalties: _F,
 ) -> int:
-    """Is the new label (time, resource, reduced cost, memory) dominated by the front of its
-    node? If so -1; else retire the labels it dominates (compacting the front) and return
-    the new count."""
-    floats, links, mems, srcs, _ = store
+    """Enter a new label (time, resource, reduced cost, memory) in the front of its node,
+    kept contiguous (``vals``: time, resource, reduced cost, label id; ``fmems``: memory)
+    for a fast scan. One pass retires the labels the new one dominates (compacting the
+    front) until one dominates it. Returns the new count without the new label, negated
+    minus one when the new label is dominated (those retired before are dominated too)."""
+    links, srcs = store[1], store[3]
     s, r, c, mem = label
-    for f in range(count):
-        o = front[f]
-        co = floats[o, 2]
-        if co > c + _EPS or floats[o, 0] > s + _EPS or floats[o, 1] > r + _EPS:
-            continue
-        if mems[o] & ~mem == U0 and co + _extra(srcs[o], src, penalties) <= c + _EPS:
-            return -1
+    cuts = penalties.shape[0] > 0
     kept = 0
     for f in range(count):
-        o = front[f]
-        co = floats[o, 2]
-        if (
-            c <= co + _EPS
-            and s <= floats[o, 0] + _EPS
-            and r <= floats[o, 1] + _EPS
-            and mem & ~mems[o] == U0
-            and c + _extra(src, srcs[o], penalties) <= co + _EPS
-        ):
-            links[o, 2] = 0
-        else:
-            front[kept] = o
-            kept += 1
+        to, ro, co, mo = vals[f, 0], vals[f, 1], vals[f, 2], fmems[f]
+        if co <= c + _EPS and to <= s + _EPS and ro <= r + _EPS and mo & ~mem == U0:
+            o = int(vals[f, 3])
+            if not cuts or co + _extra(srcs[o], src, penalties) <= c + _EPS:
+                if kept == f:  # nothing retired: the front is as it was
+                    return -count - 1
+                for g in range(f, count):
+                    _move_row(vals, fmems, g, kept)
+                    kept += 1
+                return -kept - 1
+        if c <= co + _EPS and s <= to + _EPS and r <= ro + _EPS and mem & ~mo == U0:
+            o = int(vals[f, 3])
+            if not cuts or c + _extra(src, srcs[o], penalties) <= co + _EPS:
+                links[o, 2] = 0
+                continue
+        if kept != f:
+            _move_row(vals, fmems, f, kept)
+        kept += 1
     return kept
 
 
@@ -435,8 +444,7 @@ def _extend(
     lid: int,
     n_labels: int,
     store: _Store,
-    fronts: list[_I],
-    counts: _I,
+    fronts: tuple[list[_F], list[_U], _I],
     network: _Network,
     memory: _Memory,
     cuts: _Cuts,
@@ -463,8 +471,10 @@ def _extend(
             continue
         mj = _move_memory(mem, i, j, ng, ng_size, position, shared)
         cj = c + arc[i, j] + _move_cuts(srcs[lid], j, cuts, state)
-        kept = _enter_front(fronts[j], counts[j], (s, rj, cj, mj), state, store, cuts[3])
+        vals, fmems, counts = fronts[0][j], fronts[1][j], fronts[2]
+        kept = _enter_front(vals, fmems, counts[j], (s, rj, cj, mj), state, store, cuts[3])
         if kept < 0:
+            counts[j] = -kept - 1
             continue
         counts[j] = kept
         if n_labels >= max_labels:
@@ -476,9 +486,11 @@ def _extend(
         mems[new], srcs[new] = mj, state
         home = allowed[j, 0] and rj + res[j, 0] <= cap and s + svc[j] + tt[j, 0] <= horizon
         floats[new, 3] = cj + arc[j, 0] if home else np.inf
-        if kept == fronts[j].shape[0]:
-            fronts[j] = _grow_1d(fronts[j], 2 * kept)
-        fronts[j][kept] = new
+        if kept == fmems.shape[0]:
+            vals, fmems = _grow_2d(vals, 2 * kept), _grow_1d(fmems, 2 * kept)
+            fronts[0][j], fronts[1][j] = vals, fmems
+        vals[kept, 0], vals[kept, 1], vals[kept, 2], vals[kept, 3] = s, rj, cj, new
+        fmems[kept] = mj
         counts[j] = kept + 1
     return n_labels, True
 
@@ -497,10 +509,12 @@ def _label(
     floats[0, 0], floats[0, 1], floats[0, 2], floats[0, 3] = network[2][0], 0.0, 0.0, np.inf
     links[0, 0], links[0, 1], links[0, 2] = 0, -1, 1
     mems[0], srcs[0], heap[0] = U0, U0, 0
-    fronts = [np.empty(16, dtype=np.int64)]  # a loop: a comprehension here miscompiles
-    for _node in range(1, n):
-        fronts.append(np.empty(16, dtype=np.int64))
-    counts = np.zeros(n, dtype=np.int64)
+    # each node's front: (time, resource, reduced cost, id) rows, memories, count
+    values, memories = [np.empty((16, 4))], [np.empty(16, dtype=np.uint64)]
+    for _node in range(1, n):  # a loop: a comprehension here miscompiles
+        values.append(np.empty((16, 4)))
+        memories.append(np.empty(16, dtype=np.uint64))
+    fronts = (values, memories, np.zeros(n, dtype=np.int64))
     one: Any = np.int64(1)  # not the literal 1: that would compile the callees twice
     n_labels, heap_size, extended = one, one, 0
     while heap_size > 0:
@@ -515,9 +529,7 @@ def _label(
             size = min(max(2 * size, n_labels + width), max_labels + 1)
             store = _grown(store, size)
         before = n_labels
-        n_labels, within = _extend(
-            lid, n_labels, store, fronts, counts, network, memory, cuts, max_labels
-        )
+        n_labels, within = _extend(lid, n_labels, store, fronts, network, memory, cuts, max_labels)
         if not within:
             return n_labels, False, store[0][:, 3], store[1][:, 0], store[1][:, 1]
         for new in range(before, n_labels):
