@@ -39,6 +39,7 @@ from milp_uav.problems.routing import (
 )
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import RoutingSolution, nothing_to_route
+from milp_uav.routing.labelling import NEGATIVE, LabellingData, PricingResult, price_routes
 from milp_uav.routing.lexicographic import (
     LevelKind,
     LevelOutcome,
@@ -50,8 +51,6 @@ from milp_uav.routing.lexicographic import (
     time_left,
 )
 from milp_uav.solve import LpMaster, SolverOptions, solve_compiled
-
-NEGATIVE = -1e-7
 
 
 @dataclass(frozen=True)
@@ -73,13 +72,8 @@ class ColumnGenerationOptions(SolverOptions):
             raise InputError(f"max_labels: must be >= 100, got {self.max_labels}")
 
 
-@dataclass(frozen=True)
-class PricingResult:
-    routes: list[tuple[tuple[int, ...], float]]  # (route, reduced cost), most negative first
-    min_reduced_cost: float | None  # None when the labelling hit its budget
-    labels: int
-
-
+# a stopped pricing returns its keep best routes out of this many times keep, elementary first
+_STOPPED_POOL = 4
 _Label = tuple[float, float, float, int, int, int]  # time, resource, cost, memory, node, parent
 _EPS = 1e-9
 
@@ -121,6 +115,63 @@ def price(
     deadline: float = math.inf,
 ) -> PricingResult:
     """Routes of least reduced cost: vehicle_cost + arc costs (if ``arc_costs``) - duals.
+
+    The compiled labelling of :mod:`milp_uav.routing.labelling` (every arc allowed, no
+    cuts), with the semantics of :func:`price_reference`; elementary pricing (``ng``
+    None) of more than 64 customers, beyond its one-word memories, is left to the latter.
+    """
+    if ng is None and len(customers) > 64:
+        return price_reference(
+            instance,
+            customers,
+            duals,
+            vehicle_cost=vehicle_cost,
+            arc_costs=arc_costs,
+            ng=ng,
+            max_labels=max_labels,
+            keep=keep,
+            deadline=deadline,
+        )
+    sets = None if ng is None else {j: [k for k in customers if ng[j] >> k & 1] for j in customers}
+    data = LabellingData.of(instance, customers, None, neighbourhoods=sets)
+    n = instance.n_nodes
+    prizes = np.zeros(n)
+    for j, value in duals.items():
+        prizes[j] = value
+    arc = (instance.cost if arc_costs else np.zeros((n, n))) - prizes[None, :]
+    arc[0, :] += vehicle_cost
+    priced = price_routes(
+        data,
+        arc,
+        np.ones((n, n), dtype=bool),
+        np.zeros((0, 3), dtype=np.int32),
+        np.zeros(0),
+        max_labels=max_labels,
+        keep=_STOPPED_POOL * keep,
+        deadline=deadline,
+    )
+    routes = priced.routes
+    if priced.min_reduced_cost is None:
+        # a stopped labelling's most negative routes are often ng-cycles, which the
+        # integer master cannot use: the elementary ones go first
+        routes = sorted(routes, key=lambda item: not _elementary(item[0]))
+    return replace(priced, routes=routes[:keep])
+
+
+def price_reference(
+    instance: RoutingInstance,
+    customers: list[int],
+    duals: dict[int, float],
+    *,
+    vehicle_cost: float,
+    arc_costs: bool,
+    ng: dict[int, int] | None,
+    max_labels: int,
+    keep: int,
+    deadline: float = math.inf,
+) -> PricingResult:
+    """:func:`price` in pure Python: the reference the compiled labelling is tested
+    against, and elementary pricing of any number of customers.
 
     A forward labelling over (time, resource, reduced cost, memory): the memory is the set
     of customers visited (elementary) or, with ``ng`` (each customer's ng-neighbourhood as

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -76,25 +76,35 @@ class LabellingData:
 
     @classmethod
     def of(
-        cls, instance: RoutingInstance, customers: Sequence[int], ng_size: int | None = 8
+        cls,
+        instance: RoutingInstance,
+        customers: Sequence[int],
+        ng_size: int | None = 8,
+        *,
+        neighbourhoods: Mapping[int, Sequence[int]] | None = None,
     ) -> LabellingData:
         """The arrays of ``instance`` for routes over ``customers``; ``ng_size`` None:
         elementary (at most 64 customers), else each N(j) is j and its ng_size - 1
-        nearest customers by travel time (as :func:`column_generation.ng_neighbourhoods`)."""
+        nearest customers by travel time (as :func:`column_generation.ng_neighbourhoods`).
+        ``neighbourhoods`` (each customer's N(j), at most 64 customers) overrides
+        ``ng_size``."""
         n = instance.n_nodes
         chosen = [int(j) for j in customers]
         if any(not 1 <= j < n for j in chosen) or len(set(chosen)) != len(chosen):
             raise InputError(f"customers: expected distinct nodes in 1..{n - 1}")
-        if ng_size is None and len(chosen) > _MAX_MEMORY:
-            raise InputError(
-                f"elementary pricing holds at most {_MAX_MEMORY} customers, got {len(chosen)}"
-                "; give an ng_size"
-            )
-        if ng_size is not None and not 1 <= ng_size <= _MAX_MEMORY:
+        if neighbourhoods is not None:
+            sets = _given(neighbourhoods, chosen)
+        elif ng_size is None:
+            if len(chosen) > _MAX_MEMORY:
+                raise InputError(
+                    f"elementary pricing holds at most {_MAX_MEMORY} customers, got "
+                    f"{len(chosen)}; give an ng_size"
+                )
+            sets = {j: chosen for j in chosen}
+        elif not 1 <= ng_size <= _MAX_MEMORY:
             raise InputError(f"ng_size: must be in 1..{_MAX_MEMORY} or None, got {ng_size}")
-        sets = (
-            {j: chosen for j in chosen} if ng_size is None else _nearest(instance, chosen, ng_size)
-        )
+        else:
+            sets = _nearest(instance, chosen, ng_size)
         width = max((len(s) for s in sets.values()), default=1)
         ng = np.full((n, width), -1, dtype=np.int32)
         sizes = np.zeros(n, dtype=np.int32)
@@ -116,8 +126,24 @@ class LabellingData:
             ng=ng,
             ng_size=sizes,
             ng_position=position,
-            shared=ng_size is None,
+            shared=neighbourhoods is None and ng_size is None,
         )
+
+
+def _given(
+    neighbourhoods: Mapping[int, Sequence[int]], customers: list[int]
+) -> dict[int, list[int]]:
+    """Each customer's N(j) as given, j first; every member must be a customer."""
+    allowed = set(customers)
+    out = {}
+    for j in customers:
+        members = list(dict.fromkeys([j, *(int(k) for k in neighbourhoods.get(j, ()))]))
+        if not set(members) <= allowed or len(members) > _MAX_MEMORY:
+            raise InputError(
+                f"neighbourhoods[{j}]: expected at most {_MAX_MEMORY} of the customers priced"
+            )
+        out[j] = members
+    return out
 
 
 def _nearest(instance: RoutingInstance, customers: list[int], size: int) -> dict[int, list[int]]:

@@ -19,7 +19,7 @@ import pytest
 from milp_uav.errors import InputError
 from milp_uav.problems.routing import FEASIBILITY_TOL, RoutingInstance
 from milp_uav.problems.solomon import read_solomon
-from milp_uav.routing.column_generation import ng_neighbourhoods, price
+from milp_uav.routing.column_generation import ng_neighbourhoods, price, price_reference
 from milp_uav.routing.labelling import NEGATIVE, LabellingData, price_routes
 
 Cut = tuple[frozenset[int], float, frozenset[int] | None]  # set, penalty, memory (None: full)
@@ -222,7 +222,7 @@ def test_solomon_minimum_matches_the_python_pricer(data_dir: Path, name: str) ->
     data = LabellingData.of(inst, customers, 8)
     allowed = np.ones_like(arc_rc, dtype=bool)
     ours = price_routes(data, arc_rc, allowed, np.zeros((0, 3), np.int32), np.zeros(0))
-    theirs = price(
+    theirs = price_reference(
         inst,
         customers,
         duals,
@@ -236,3 +236,20 @@ def test_solomon_minimum_matches_the_python_pricer(data_dir: Path, name: str) ->
     assert ours.min_reduced_cost == pytest.approx(theirs.min_reduced_cost, abs=1e-7)
     assert ours.min_reduced_cost < NEGATIVE
     assert ours.routes[0][1] == pytest.approx(theirs.routes[0][1], abs=1e-7)
+
+
+@pytest.mark.parametrize("ng_size", [None, 3])
+@pytest.mark.parametrize("seed", range(6))
+def test_column_generation_pricing_matches_its_python_reference(
+    seed: int, ng_size: int | None
+) -> None:
+    rng = np.random.default_rng(200 + seed)
+    inst = random_instance(rng, 6 + seed % 4, metric=seed % 2 == 1)
+    customers = list(inst.customers)
+    duals = {j: float(rng.uniform(0, 30)) for j in customers}
+    ng = ng_neighbourhoods(inst, customers, ng_size) if ng_size else None
+    terms = {"vehicle_cost": float(rng.uniform(0, 5)), "arc_costs": seed % 3 != 0, "ng": ng}
+    ours = price(inst, customers, duals, max_labels=100_000, keep=10, **terms)
+    theirs = price_reference(inst, customers, duals, max_labels=100_000, keep=10, **terms)
+    assert ours.min_reduced_cost == pytest.approx(theirs.min_reduced_cost)
+    assert [rc for _, rc in ours.routes][:1] == pytest.approx([rc for _, rc in theirs.routes][:1])
