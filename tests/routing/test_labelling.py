@@ -253,3 +253,18 @@ def test_column_generation_pricing_matches_its_python_reference(
     theirs = price_reference(inst, customers, duals, max_labels=100_000, keep=10, **terms)
     assert ours.min_reduced_cost == pytest.approx(theirs.min_reduced_cost)
     assert [rc for _, rc in ours.routes][:1] == pytest.approx([rc for _, rc in theirs.routes][:1])
+
+
+def test_a_stopped_column_generation_pricing_puts_elementary_routes_first() -> None:
+    inst = random_instance(np.random.default_rng(0), 7, metric=False)
+    customers = list(inst.customers)
+    duals = {j: 15.0 for j in customers}
+    ng = ng_neighbourhoods(inst, customers, 1)  # ng-cycles abound
+    terms = {"vehicle_cost": 0.0, "arc_costs": True, "ng": ng, "keep": 5}
+    full = price(inst, customers, duals, max_labels=100_000, **terms)
+    assert full.min_reduced_cost is not None
+    stopped = price(inst, customers, duals, max_labels=full.labels // 2, **terms)
+    assert stopped.min_reduced_cost is None and len(stopped.routes) == 5
+    elementary = [len(set(r)) == len(r) for r, _ in stopped.routes]
+    assert elementary == sorted(elementary, reverse=True)
+    assert elementary[0] and not elementary[-1]
