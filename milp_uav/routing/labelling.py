@@ -6,7 +6,8 @@ duals of the customers and of any cuts, the vehicle's term on the arcs out of th
 Subset-row cuts over triples of customers (optionally with limited memory, Pecin et al.
 2017) add their penalty to a route each time it completes a second visit in the cut's set.
 
-Semantics, as :func:`milp_uav.routing.column_generation.price`: a label's time is the
+Semantics, as the Python labelling
+(:func:`~milp_uav.routing.column_generation.price_reference`): a label's time is the
 service start at its node (waiting allowed); labels are pruned by the latest start and
 the least resource back to the depot (shortest paths, no triangle inequality assumed); a
 label closes into a route by the direct arc to the depot only when that arc is allowed
@@ -16,7 +17,8 @@ forbidden when j is in the memory; elementary pricing is the memory of every cus
 
 A label dominates another at the same node when it is no later, has used no more
 resource, its memory is a subset and its reduced cost plus the penalties of the cuts
-where its state is 1 and the other's 0 is no larger. Labels are extended in order of
+where its state is 1 and the other's 0 is no larger (each comparison with a 1e-9 slack
+against floating-point noise, as the Python labelling). Labels are extended in order of
 time (a binary heap), so most dominated labels die before they are extended.
 ``min_reduced_cost`` is exact over all ng-routes when the labelling completes; a stop by
 the label budget or the deadline gives None, never a partial minimum.
