@@ -24,7 +24,7 @@ class RouterKeywords(SolverKeywords, total=False):
     ``mip_rel_gap``, ``threads``, ``log``, ``highs_options``. ``cg``: ``ng_size``,
     ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``details``.
     ``bpc``: ``ng_size``, ``heuristic_labels``, ``max_labels``, ``columns_per_iteration``,
-    ``cut_rounds``, ``max_subset_rows``, ``node_limit``, ``master_milp_every``,
+    ``cut_rounds``, ``max_subset_rows``, ``node_limit``, ``master_milp_every``, ``smoothing``,
     ``details``; ``exact``: those and ``max_routes``, ``enumeration_seconds``.
     ``vrpsolver`` (the peer): ``log``. The
     three exact routers share the solver settings of :class:`milp_uav.solve.SolverOptions`
@@ -57,4 +57,5 @@ class RouterKeywords(SolverKeywords, total=False):
     max_subset_rows: int
     node_limit: int
     master_milp_every: int
+    smoothing: float
     details: dict[str, Any]

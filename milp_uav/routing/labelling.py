@@ -44,6 +44,8 @@ _EPS = 1e-9  # dominance slack on time and resource, against floating-point nois
 _CLOCK_EVERY = 512  # labels extended between two looks at the clock
 _FIRST_CAPACITY = 4096  # labels stored before the first growth
 _MAX_MEMORY = 64  # customers an ng-memory (one 64-bit word) can hold
+_BUCKETS = 256  # time buckets of the completion bounds
+_PRUNE_SLACK = 1e-9  # relative: a label is pruned only when its bound is surely positive
 
 U1 = np.uint64(1)
 U0 = np.uint64(0)
@@ -176,15 +178,20 @@ def price_routes(
     keep: int = 60,
     deadline: float = math.inf,
     bidirectional: bool | None = None,
+    completion_bounds: bool = True,
 ) -> PricingResult:
     """Routes of least reduced cost: the sum of ``arc_reduced`` over the route's arcs plus,
     per subset-row cut k, ``src_penalties[k]`` per second visit in ``src_sets[k]`` (the
     count reset to 0 on moving to a node outside ``src_memory[k]``; the set is always in
     its memory; None: full memory). Only arcs with ``allowed`` are used.
 
-    ``min_reduced_cost``: the least reduced cost of any ng-route (inf when there is none),
-    or None when ``max_labels`` or ``deadline`` (a ``time.perf_counter`` value) stopped
-    the labelling. Labelling is forward only: ``bidirectional`` True is refused.
+    ``min_reduced_cost``: the least reduced cost of any ng-route when it is 0 or less; a
+    positive value (or inf) means only that no ng-route has a reduced cost of 0 or less;
+    None when ``max_labels`` or ``deadline`` (a ``time.perf_counter`` value) stopped the
+    labelling. With ``completion_bounds`` (the default) labels that cannot lead to a
+    route of reduced cost 0 or less are not made (:func:`_completion_bounds`); without,
+    the minimum is exact whatever its sign. Labelling is forward only:
+    ``bidirectional`` True is refused.
     """
     if bidirectional:
         raise InputError("bidirectional labelling is not implemented; use None or False")
@@ -206,8 +213,13 @@ def price_routes(
         data.horizon + FEASIBILITY_TOL,
     )
     memory = (data.ng, data.ng_size, data.ng_position, data.shared)
+    bounds = (
+        _completion_bounds(network, _BUCKETS)
+        if completion_bounds
+        else (np.full((n, 1), -np.inf), 0.0, 0.0)
+    )
     n_labels, complete, closed, nodes, parents = _label(
-        network, memory, cuts, max(int(max_labels), 1), float(deadline)
+        network, memory, cuts, max(int(max_labels), 1), float(deadline), bounds
     )
     closed = closed[:n_labels]
     best = float(closed.min()) if n_labels else math.inf
@@ -465,6 +477,65 @@ def _move_cuts(state: _U, j: int, cuts: tuple[_I, _I, _U, _F], out: _U) -> float
 _Network = tuple[_F, _F, _F, _F, _F, _F, _F, NDArray[np.bool_], _I, float, float]
 _Memory = tuple[_A, _A, _A, bool]  # ng, ng_size, ng_position, shared
 _Cuts = tuple[_I, _I, _U, _F]  # see _cuts
+_Bounds = tuple[_F, float, float]  # completion bound per node and time bucket, t0, 1 / width
+
+
+@numba.njit(cache=True)
+def _completion_bounds(network: _Network, buckets: int) -> _Bounds:
+    """A lower bound on the reduced cost of every way back to the depot from each customer,
+    per time bucket of its service start (the bucket's earliest time).
+
+    The ways back are relaxed: no ng-memory, no capacity, no subset-row penalty (all >= 0),
+    so each bound is at most the least reduced cost of any feasible completion. Later
+    starts leave fewer completions, so the bound at a bucket's start holds for the whole
+    bucket; a move to the same bucket is settled by Bellman-Ford, and a negative cycle
+    inside one bucket leaves that bucket unbounded (-inf: no pruning there).
+    """
+    tt, svc, ready, latest, _, _, arc, allowed, customers, _, horizon = network
+    n = tt.shape[0]
+    t0 = ready[0]
+    width = max((horizon - t0) / buckets, 1e-12)
+    per_bucket = 1.0 / width
+    f = np.full((n, buckets), np.inf)
+    for b in range(buckets - 1, -1, -1):
+        tb = t0 + b * width
+        for j in customers:
+            if tb > latest[j]:
+                continue
+            best = np.inf
+            if allowed[j, 0] and tb + svc[j] + tt[j, 0] <= horizon:
+                best = arc[j, 0]
+            for k in customers:
+                if k == j or not allowed[j, k]:
+                    continue
+                tk = max(tb + svc[j] + tt[j, k], ready[k])
+                if tk > latest[k]:
+                    continue
+                bk = min(int((tk - t0) * per_bucket), buckets - 1)
+                if bk > b and arc[j, k] + f[k, bk] < best:
+                    best = arc[j, k] + f[k, bk]
+            f[j, b] = best
+        changed = True
+        rounds = 0
+        while changed and rounds <= n:
+            changed = False
+            rounds += 1
+            for j in customers:
+                if tb > latest[j]:
+                    continue
+                for k in customers:
+                    if k == j or not allowed[j, k]:
+                        continue
+                    tk = max(tb + svc[j] + tt[j, k], ready[k])
+                    if tk > latest[k] or min(int((tk - t0) * per_bucket), buckets - 1) != b:
+                        continue
+                    if arc[j, k] + f[k, b] < f[j, b] - 1e-12:
+                        f[j, b] = arc[j, k] + f[k, b]
+                        changed = True
+        if changed:
+            for j in customers:
+                f[j, b] = -np.inf
+    return f, t0, per_bucket
 
 
 @numba.njit(cache=True)
@@ -477,10 +548,15 @@ def _extend(
     memory: _Memory,
     cuts: _Cuts,
     max_labels: int,
+    bounds: _Bounds,
 ) -> tuple[int, bool]:
     """Extend label ``lid`` to every customer it may move to, into a store with room for
-    them; returns the new label count and False when ``max_labels`` stopped it."""
+    them; returns the new label count and False when ``max_labels`` stopped it. A label
+    whose reduced cost plus the completion bound at its node and time is positive is not
+    made: no route through it has a reduced cost of 0 or less."""
     tt, svc, ready, latest, res, back, arc, allowed, customers, cap, horizon = network
+    completion, t0, per_bucket = bounds
+    last_bucket = completion.shape[1] - 1
     floats, links, mems, srcs, _ = store
     ng, ng_size, position, shared = memory
     state = np.empty(srcs.shape[1], dtype=np.uint64)
@@ -499,6 +575,9 @@ def _extend(
             continue
         mj = _move_memory(mem, i, j, ng, ng_size, position, shared)
         cj = c + arc[i, j] + _move_cuts(srcs[lid], j, cuts, state)
+        bucket = min(int((s - t0) * per_bucket), last_bucket)
+        if cj + completion[j, max(bucket, 0)] > _PRUNE_SLACK * (1.0 + abs(cj)):
+            continue
         vals, fmems, counts = fronts[0][j], fronts[1][j], fronts[2]
         kept = _enter_front(vals, fmems, counts[j], (s, rj, cj, mj), state, store, cuts[3])
         if kept < 0:
@@ -525,7 +604,12 @@ def _extend(
 
 @numba.njit(cache=True)
 def _label(
-    network: _Network, memory: _Memory, cuts: _Cuts, max_labels: int, deadline: float
+    network: _Network,
+    memory: _Memory,
+    cuts: _Cuts,
+    max_labels: int,
+    deadline: float,
+    bounds: _Bounds,
 ) -> tuple[int, bool, _F, _I, _I]:
     """The labelling; returns (labels, complete, closing reduced cost per label, node per
     label, parent per label). The latest starts, capacity and horizon include the
@@ -557,7 +641,9 @@ def _label(
             size = min(max(2 * size, n_labels + width), max_labels + 1)
             store = _grown(store, size)
         before = n_labels
-        n_labels, within = _extend(lid, n_labels, store, fronts, network, memory, cuts, max_labels)
+        n_labels, within = _extend(
+            lid, n_labels, store, fronts, network, memory, cuts, max_labels, bounds
+        )
         if not within:
             return n_labels, False, store[0][:, 3], store[1][:, 0], store[1][:, 1]
         for new in range(before, n_labels):

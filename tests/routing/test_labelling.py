@@ -135,12 +135,28 @@ def cuts_of(sets: np.ndarray, penalties: np.ndarray, memory: np.ndarray | None) 
     ]
 
 
+@pytest.mark.parametrize("completion_bounds", [True, False])
 @pytest.mark.parametrize("ng_size", [None, 1, 2, 4])
 @pytest.mark.parametrize("seed", range(14))
-def test_minimum_and_routes_match_the_enumeration(seed: int, ng_size: int | None) -> None:
+def test_minimum_and_routes_match_the_enumeration(
+    seed: int, ng_size: int | None, completion_bounds: bool
+) -> None:
+    """Exact minimum without completion bounds; with them, exact whenever it is 0 or less
+    (every fourth case has its duals shrunk so that some minima are positive)."""
     inst, customers, arc_rc, allowed, sets, penalties, memory = random_case(seed)
+    if seed % 4 == 3:
+        arc_rc = arc_rc + 12.0
     data = LabellingData.of(inst, customers, ng_size)
-    result = price_routes(data, arc_rc, allowed, sets, penalties, memory, keep=1000)
+    result = price_routes(
+        data,
+        arc_rc,
+        allowed,
+        sets,
+        penalties,
+        memory,
+        keep=1000,
+        completion_bounds=completion_bounds,
+    )
     truth = enumerate_routes(
         inst,
         customers,
@@ -149,8 +165,12 @@ def test_minimum_and_routes_match_the_enumeration(seed: int, ng_size: int | None
         allowed,
         cuts_of(sets, penalties, memory),
     )
+    least = min(truth.values(), default=math.inf)
     assert result.min_reduced_cost is not None
-    assert result.min_reduced_cost == pytest.approx(min(truth.values(), default=math.inf))
+    if completion_bounds and least > 0:
+        assert result.min_reduced_cost > 0
+    else:
+        assert result.min_reduced_cost == pytest.approx(least)
     stated = [rc for _, rc in result.routes]
     assert stated == sorted(stated)
     assert len({r for r, _ in result.routes}) == len(result.routes)
