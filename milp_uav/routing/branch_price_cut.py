@@ -4,12 +4,14 @@ Each lexicographic level (served, vehicles, cost; or cost alone) is solved by a 
 search over the route master (:mod:`milp_uav.routing.route_master`):
 
 - at a node, column generation prices routes with the duals by the compiled ng-route
-  labelling (:mod:`milp_uav.routing.labelling`): a cheap pass with a small label budget
-  first, the complete one when it finds nothing. Each complete pricing gives a valid
-  bound on the node (Lasdon's, or Farley's at the fleet level); at convergence the LP
-  optimum is the node's bound [BPC.bound];
+  labelling (:mod:`milp_uav.routing.labelling`): cheap passes over each node's cheapest arcs
+  first, the complete one when it finds nothing; completion bounds prune the labels
+  that cannot lead to a negative reduced cost [BPC.price] [BPC.completion]. Each
+  complete pricing gives a valid bound on the node (Lasdon's, or Farley's at the fleet
+  level); at convergence the LP optimum is the node's bound [BPC.bound];
 - once converged, violated subset-row cuts (limited memory) and rounded capacity cuts
-  are added and the node is priced again, while the bound still rises [BPC.cuts];
+  are added and the node is priced again, while the bound still rises [BPC.src]
+  [BPC.rcc];
 - a fractional node branches on the number of routes, then on the arc whose flow is
   nearest 1/2 (banned in one child; in the other, every other arc out of its tail and
   into its head is banned) [BPC.branch.fleet] [BPC.branch.arc]; the children inherit
