@@ -26,7 +26,6 @@ so every bound reported is one: the least over the open nodes.
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -38,12 +37,17 @@ from milp_uav.errors import InputError
 from milp_uav.problems.routing import (
     RoutingInstance,
     evaluate_routes,
-    served_alone,
-    unreachable_customers,
 )
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
-from milp_uav.routing.base import RoutingSolution, nothing_to_route
-from milp_uav.routing.column_generation import LevelSpec, _integer_master, level_spec
+from milp_uav.routing.base import RoutingSolution
+from milp_uav.routing.column_generation import (
+    LevelSpec,
+    RoutePoolLevels,
+    _integer_master,
+    level_spec,
+    route_cost,
+    start_route_method,
+)
 from milp_uav.routing.cuts import least_demands, separate_capacity, separate_subset_rows
 from milp_uav.routing.labelling import LabellingData, price_routes
 from milp_uav.routing.lexicographic import (
@@ -51,8 +55,6 @@ from milp_uav.routing.lexicographic import (
     LevelOutcome,
     LevelTargets,
     Routes,
-    RunClock,
-    finish_unservable,
     solve_levels,
     time_left,
 )
@@ -317,7 +319,7 @@ class _Search:
                     return _NodeLp(bound, point, False)
                 return _NodeLp(max(bound, point.value), point, True)
             for route in fresh:
-                self.pool.setdefault(route, _instance_cost(self.instance, route))
+                self.pool.setdefault(route, route_cost(self.instance, route))
                 self.master.add_route(route)
         return _NodeLp(bound, point, False)
 
@@ -492,14 +494,7 @@ def _integral(point: LpPoint) -> bool:
     )
 
 
-def _instance_cost(instance: RoutingInstance, route: tuple[int, ...]) -> float:
-    nodes = (0, *route, 0)
-    return instance.fixed_vehicle_cost + float(
-        sum(instance.cost[a, b] for a, b in itertools.pairwise(nodes))
-    )
-
-
-class _BpcLevels:
+class _BpcLevels(RoutePoolLevels):
     """Each level searched by branch-price-and-cut (a :class:`LevelSolve`)."""
 
     def __init__(
@@ -509,27 +504,9 @@ class _BpcLevels:
         options: BranchPriceCutOptions,
         details: dict[str, Any],
     ) -> None:
-        self.instance = instance
-        self.customers = customers
+        super().__init__(instance, customers, details)
         self.options = options
-        self.details = details
         self.data = LabellingData.of(instance, customers, options.ng_size)
-        self.alone = served_alone(instance)
-        self.pool: dict[tuple[int, ...], float] = {
-            (j,): _instance_cost(instance, (j,)) for j in customers if j in self.alone
-        }
-
-    def settled(
-        self, kind: LevelKind, targets: LevelTargets, incumbent: Routes | None
-    ) -> LevelOutcome | None:
-        """Every customer served when each can have a vehicle of its own, fleet unlimited."""
-        n = len(self.customers)
-        cap = self.instance.max_vehicles
-        if kind is not LevelKind.SERVED or (cap is not None and cap < n):
-            return None
-        if not set(self.customers) <= self.alone:
-            return None
-        return LevelOutcome(float(n), float(n), incumbent, None, proven=True)
 
     def solve(
         self, kind: LevelKind, targets: LevelTargets, deadline: float, incumbent: Routes | None
@@ -588,25 +565,13 @@ def solve_branch_price_cut(
     ``started``: when the caller's clock started (its warm start counts against the limit).
     """
     options = options or BranchPriceCutOptions()
-    clock = RunClock.start(options.time_limit_s, started)
-    unreachable = unreachable_customers(instance)
-    customers = [j for j in instance.customers if j not in unreachable]
-    details: dict[str, Any] = {
-        "unreachable": {str(j): r for j, r in unreachable.items()},
-        "ng_size": options.ng_size,
-    }
-    if instance.objective == "cost" and unreachable:
-        return finish_unservable(
-            instance, list(unreachable), method=METHOD, clock=clock, details=details
-        )
-    if not customers:
-        return nothing_to_route(instance, METHOD, clock.started, details)
-    levels = _BpcLevels(instance, customers, options, details)
-    incumbent: Routes | None = None
-    if warm_start is not None and warm_start.value.feasible:
-        incumbent = [tuple(r) for r in warm_start.routes]
-        for r in incumbent:
-            levels.pool[r] = _instance_cost(instance, r)
+    start = start_route_method(instance, options, warm_start, started, METHOD)
+    if start.finished is not None:
+        return start.finished
+    clock, details, incumbent = start.clock, start.details, start.incumbent
+    levels = _BpcLevels(instance, start.customers, options, details)
+    for r in incumbent or []:
+        levels.pool[r] = route_cost(instance, r)
     return solve_levels(
         instance,
         levels,

@@ -256,7 +256,8 @@ def ng_neighbourhoods(instance: RoutingInstance, customers: list[int], size: int
     return out
 
 
-def _route_cost(instance: RoutingInstance, route: tuple[int, ...]) -> float:
+def route_cost(instance: RoutingInstance, route: tuple[int, ...]) -> float:
+    """The route's cost: the fixed vehicle cost and its arcs'."""
     nodes = (0, *route, 0)
     return instance.fixed_vehicle_cost + float(
         sum(instance.cost[a, b] for a, b in itertools.pairwise(nodes))
@@ -460,7 +461,7 @@ def price_level(
                 converged = complete
                 break
         for route in new:
-            cost = pool.setdefault(route, _route_cost(instance, route))
+            cost = pool.setdefault(route, route_cost(instance, route))
             master.add(route, cost, phase_one)
             in_master.add(route)
     if converged and lp_value is not None:
@@ -485,27 +486,15 @@ def solve_column_generation(
     ``started``: when the caller's clock started (its warm start counts against the limit).
     """
     options = options or ColumnGenerationOptions()
-    clock = RunClock.start(options.time_limit_s, started)
-    unreachable = unreachable_customers(instance)
-    customers = [j for j in instance.customers if j not in unreachable]
-    details: dict[str, Any] = {
-        "unreachable": {str(j): r for j, r in unreachable.items()},
-        "ng_size": options.ng_size,
-    }
-    if instance.objective == "cost" and unreachable:
-        details["columns"] = 0
-        return finish_unservable(
-            instance, list(unreachable), method=METHOD, clock=clock, details=details
-        )
-    if not customers:
-        return nothing_to_route(instance, METHOD, clock.started, details)
+    start = start_route_method(instance, options, warm_start, started, METHOD)
+    if start.finished is not None:
+        return start.finished
+    clock, customers, details = start.clock, start.customers, start.details
     ng = ng_neighbourhoods(instance, customers, options.ng_size) if options.ng_size else None
     level_solve = _CgLevels(instance, customers, ng, options, details)
-    incumbent: list[tuple[int, ...]] | None = None
-    if warm_start is not None and warm_start.value.feasible:
-        incumbent = [tuple(r) for r in warm_start.routes]
-        for r in incumbent:
-            level_solve.pool[r] = _route_cost(instance, r)
+    incumbent = start.incumbent
+    for r in incumbent or []:
+        level_solve.pool[r] = route_cost(instance, r)
     details["columns"] = len(level_solve.pool)
     return solve_levels(
         instance,
@@ -520,6 +509,48 @@ def solve_column_generation(
 
 
 METHOD = "cg"
+
+
+@dataclass(frozen=True)
+class RouteMethodStart:
+    """The common start of a route-based method: its clock, the reachable customers, the
+    details record, the warm start's routes; ``finished`` when nothing is left to solve."""
+
+    clock: RunClock
+    customers: list[int]
+    details: dict[str, Any]
+    incumbent: Routes | None
+    finished: RoutingSolution | None = None
+
+
+def start_route_method(
+    instance: RoutingInstance,
+    options: SolverOptions,
+    warm_start: RoutingSolution | None,
+    started: float | None,
+    method: str,
+) -> RouteMethodStart:
+    """Unreachable customers set aside (a 'cost' instance with one is infeasible, one with
+    none to serve is solved), the warm start kept if feasible."""
+    clock = RunClock.start(options.time_limit_s, started)
+    unreachable = unreachable_customers(instance)
+    customers = [j for j in instance.customers if j not in unreachable]
+    details: dict[str, Any] = {
+        "unreachable": {str(j): r for j, r in unreachable.items()},
+        "ng_size": getattr(options, "ng_size", None),
+    }
+    finished = None
+    if instance.objective == "cost" and unreachable:
+        details["columns"] = 0
+        finished = finish_unservable(
+            instance, list(unreachable), method=method, clock=clock, details=details
+        )
+    elif not customers:
+        finished = nothing_to_route(instance, method, clock.started, details)
+    incumbent = None
+    if warm_start is not None and warm_start.value.feasible:
+        incumbent = [tuple(r) for r in warm_start.routes]
+    return RouteMethodStart(clock, customers, details, incumbent, finished)
 
 
 def level_spec(
@@ -541,26 +572,20 @@ def level_spec(
     return LevelSpec("cost", everyone, min_served, limit)
 
 
-class _CgLevels:
-    """One level priced to a bound, then its integer master (a :class:`LevelSolve`)."""
+class RoutePoolLevels:
+    """What the route-based exact methods (column generation, branch-price-and-cut) share
+    across levels: the reachable customers, a pool of every route known with its cost
+    (each level's master starts from it) and the served level settled without a solve."""
 
     def __init__(
-        self,
-        instance: RoutingInstance,
-        customers: list[int],
-        ng: dict[int, int] | None,
-        options: ColumnGenerationOptions,
-        details: dict[str, Any],
+        self, instance: RoutingInstance, customers: list[int], details: dict[str, Any]
     ) -> None:
         self.instance = instance
         self.customers = customers
-        self.ng = ng
-        self.options = options
         self.details = details
         self.alone = served_alone(instance)
-        # every route generated or known, with its cost: each level's master starts from it
         self.pool: dict[tuple[int, ...], float] = {
-            (j,): _route_cost(instance, (j,)) for j in customers if j in self.alone
+            (j,): route_cost(instance, (j,)) for j in customers if j in self.alone
         }
 
     def settled(
@@ -575,6 +600,22 @@ class _CgLevels:
         if not set(self.customers) <= self.alone:
             return None
         return LevelOutcome(float(n), float(n), incumbent, None, proven=True)
+
+
+class _CgLevels(RoutePoolLevels):
+    """One level priced to a bound, then its integer master (a :class:`LevelSolve`)."""
+
+    def __init__(
+        self,
+        instance: RoutingInstance,
+        customers: list[int],
+        ng: dict[int, int] | None,
+        options: ColumnGenerationOptions,
+        details: dict[str, Any],
+    ) -> None:
+        super().__init__(instance, customers, details)
+        self.ng = ng
+        self.options = options
 
     def solve(
         self, kind: LevelKind, targets: LevelTargets, deadline: float, incumbent: Routes | None
@@ -659,7 +700,7 @@ def _integer_master(
 ) -> tuple[list[tuple[int, ...]] | None, float | None, SolveInfo]:
     """The level's MILP over the elementary columns (and the incumbent's routes)."""
     elementary = list(dict.fromkeys([*(r for r in columns if _elementary(r)), *(incumbent or [])]))
-    costs = [pool.setdefault(r, _route_cost(instance, r)) for r in elementary]
+    costs = [pool.setdefault(r, route_cost(instance, r)) for r in elementary]
     objective = {"served": "served", "fleet": "fleet", "cost": "total_cost"}[spec.name]
     compiled = sp_matrices(
         elementary,
