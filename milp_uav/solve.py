@@ -815,7 +815,8 @@ def _unique_row_names(rows: list[Any]) -> list[str]:
 class LpMaster:
     """An LP held by HiGHS that grows by columns: the restricted master of column generation.
 
-    Rows are fixed at construction (bounds per row); columns are added with their cost
+    Rows are fixed at construction (bounds per row, changed by :meth:`set_row_bounds`);
+    columns are added with their cost
     and their (row, coefficient) entries; :meth:`solve` returns the objective, the
     column values and the row duals (HiGHS's signs: reduced cost = c - A^T y).
     """
@@ -873,9 +874,30 @@ class LpMaster:
         inf = self._highspy.kHighsInf
         self.h.changeColBounds(int(column), 0.0, inf if not math.isfinite(upper) else float(upper))
 
+    def set_uppers(self, columns: np.ndarray, uppers: np.ndarray) -> None:
+        """Upper bounds of many columns at once (infinite ones as HiGHS's infinity)."""
+        if len(columns) == 0:
+            return
+        inf = self._highspy.kHighsInf
+        upper = np.where(np.isfinite(uppers), uppers, inf).astype(float)
+        self.h.changeColsBounds(
+            len(columns), np.asarray(columns, dtype=np.int32), np.zeros(len(columns)), upper
+        )
+
+    def set_row_bounds(self, row: int, lower: float, upper: float) -> None:
+        inf = self._highspy.kHighsInf
+        self.h.changeRowBounds(
+            int(row),
+            -inf if not math.isfinite(lower) else float(lower),
+            inf if not math.isfinite(upper) else float(upper),
+        )
+
     def solve(self, time_limit_s: float = 60.0) -> tuple[str, float | None, np.ndarray, np.ndarray]:
-        """(status, objective, column values, row duals) of the current master LP."""
-        self.h.setOptionValue("time_limit", float(max(time_limit_s, 0.1)))
+        """(status, objective, column values, row duals) of the current master LP.
+
+        ``time_limit_s`` is for this solve: HiGHS's own clock adds up every run of the
+        object, so the limit it gets is that total plus this one."""
+        self.h.setOptionValue("time_limit", self.h.getRunTime() + float(max(time_limit_s, 0.1)))
         self.h.run()
         _raise_if_interrupted(self.h)
         status = str(self.h.getModelStatus()).split(".")[-1]

@@ -13,6 +13,7 @@ from milp_uav.cli.outputs import file_outputs
 def add_parser(sub: Any) -> None:
     from milp_uav.clustering.baselines import DEFAULT_LINKAGE, HCA_LINKAGES
     from milp_uav.clustering.exact import ExactClusteringOptions
+    from milp_uav.clustering.options import ALGORITHMS
     from milp_uav.clustering.relocation import DEFAULT_RELOCATION, RELOCATION_METHODS
 
     p = sub.add_parser(
@@ -33,6 +34,13 @@ def add_parser(sub: Any) -> None:
         time_limit_help="time limit of the MILP in seconds, both levels together "
         f"(default {ExactClusteringOptions.time_limit_s:g})",
         with_threads=True,
+    )
+    p.add_argument(
+        "--exact-algorithm",
+        choices=ALGORITHMS,
+        default=ExactClusteringOptions.algorithm,
+        help="how milp solves the assignment model: the compact MILP on HiGHS (milp) or "
+        f"branch-and-price (branch_price); default {ExactClusteringOptions.algorithm}",
     )
     p.add_argument(
         "--linkage",
@@ -63,6 +71,8 @@ def method_options(args: argparse.Namespace) -> dict[str, object]:
             "linking": args.linking,
             "log": args.verbose,
         }
+        if args.exact_algorithm != "milp":  # the default is left to the options
+            opts["algorithm"] = args.exact_algorithm
         if args.threads is not None:
             opts["threads"] = args.threads
         opts.update(opt.solver_choice(args, True, "milp"))

@@ -145,6 +145,8 @@ def solve_assignment(
         return _infeasible(instance, uncovered)
     start = time.perf_counter()
     deadline = start + options.time_limit_s if deadline is None else deadline
+    if options.algorithm == "branch_price":
+        return _branch_price_assignment(instance, options, warm_start, deadline)
 
     def left() -> float:
         return deadline - time.perf_counter()
@@ -221,6 +223,70 @@ def solve_assignment(
         method=options.solver,
     )
     return _result(instance, assignment, info, (level1, level2), start)
+
+
+def _branch_price_assignment(
+    instance: ClusteringInstance,
+    options: ExactClusteringOptions,
+    warm_start: NDArray[np.int64] | None,
+    deadline: float,
+) -> AssignmentResult:
+    """:func:`solve_assignment` by branch-and-price: the p-median mode in one search,
+    P2 in two (level 1 with ``level1_share`` of the time, level 2 with the rest)."""
+    from milp_uav.clustering.branch_price import branch_and_price
+
+    start = time.perf_counter()
+    if instance.n_medians is None and options.objective == "weighted":
+        raise InputError(
+            "algorithm 'branch_price' solves the lexicographic objective and the p-median "
+            "mode; use algorithm='milp' for objective='weighted'"
+        )
+
+    def run(mode: str, until: float, ws: Any, max_sites: int | None = None) -> Any:
+        limit = max(until - time.perf_counter(), MIN_SOLVE_S)
+        return branch_and_price(
+            instance,
+            mode,
+            options.for_solve(limit),
+            max_sites=max_sites,
+            node_limit=options.node_limit,
+            warm_start=ws,
+            deadline=until,
+        )
+
+    if instance.n_medians is not None:
+        only = run("cost", deadline, warm_start)
+        found = only.assignment if only.info.has_solution else None
+        return _result(instance, found, only.info, (only.info,), start)
+    level1 = run("count", start + options.level1_share * (deadline - start), warm_start)
+    if not level1.info.has_solution:
+        return _result(instance, None, level1.info, (level1.info,), start)
+    k_best = round(level1.info.objective or 0)
+    assignment = level1.assignment
+    level2 = not_run(
+        "branch-price-level2", "no time left for level 2 (the sum of squared distances)"
+    )
+    if deadline - time.perf_counter() >= MIN_SOLVE_S:
+        second = run("cost", deadline, level1.assignment, max_sites=k_best)
+        level2 = second.info
+        if level2.has_solution:
+            assignment = second.assignment
+    sum_sq = float(((instance.points - instance.sites[assignment]) ** 2).sum())
+    k_bound = math.ceil(float(instance.demands.sum()) / instance.capacity - 1e-9)
+    if level1.info.best_bound is not None:
+        k_bound = max(k_bound, math.ceil(level1.info.best_bound - 1e-6))
+    info = _lexicographic_record(
+        level1.info,
+        level2,
+        k_best,
+        k_bound,
+        sum_sq,
+        level2.best_bound,
+        start,
+        options.time_limit_s,
+        method="branch-price",
+    )
+    return _result(instance, assignment, info, (level1.info, level2), start)
 
 
 def _infeasible(instance: ClusteringInstance, uncovered: NDArray[np.int64]) -> AssignmentResult:
@@ -340,6 +406,8 @@ def exact_clustering(
     if len(field.sensors) == 0:
         raise InputError("field.n_sensors: the field has no sensors to cluster")
     formulation = options.formulation
+    if options.algorithm == "branch_price":  # it scales by columns: no switch to the cover
+        formulation = "assignment"
     if formulation == "auto" and len(field.sensors) > AUTO_COVER_SENSORS:
         formulation = "cover"
     if formulation == "cover":
@@ -368,6 +436,7 @@ def exact_clustering(
             "pairs": len(instance.pairs),
             "grid_step_m": options.grid_step_m,
             "linking": options.linking,
+            "algorithm": options.algorithm,
             "warm_start": warm_start.method if warm_start is not None else None,
         }
     )

@@ -19,7 +19,7 @@ class ClusteringKeywords(SolverKeywords, total=False):
     'stepwise') and ``step_m`` for the move towards the dock (``algo1-short`` accepts
     and ignores them). ``hca``: ``linkage``. ``milp``: the fields of
     :class:`~milp_uav.clustering.exact.ExactClusteringOptions` (``grid_step_m``,
-    ``formulation``, ``linking``, ``threads``, ``mip_rel_gap``, ``log``, ...).
+    ``formulation``, ``algorithm``, ``linking``, ``threads``, ``mip_rel_gap``, ``log``, ...).
     """
 
     # Algorithm 1 and K-means
@@ -41,6 +41,8 @@ class ClusteringKeywords(SolverKeywords, total=False):
     level1_share: float
     formulation: str
     bound_share: float
+    algorithm: str
+    node_limit: int
 
 
 class ClusteringOptions(ClusteringKeywords, total=False):

@@ -16,6 +16,9 @@ from milp_uav.solve import SolverOptions
 
 OBJECTIVE_MODES = ("lexicographic", "weighted")
 FORMULATIONS = ("auto", "assignment", "cover")
+# How the assignment formulation is solved: the compact MILP on HiGHS, or
+# branch-and-price over (site, sensor set) columns (milp_uav.clustering.branch_price).
+ALGORITHMS = ("milp", "branch_price")
 # Above this many sensors, or sensor-site pairs, 'auto' uses the cover decomposition
 # (the assignment model's root LP no longer finishes in minutes at the paper's scale).
 AUTO_COVER_SENSORS = 500
@@ -42,6 +45,8 @@ class ExactClusteringOptions(SolverOptions):
     level1_share: float = 0.75
     formulation: str = "auto"
     bound_share: float = 0.375  # cover: share of the time for the continuous LP bound
+    algorithm: str = "milp"
+    node_limit: int = 1_000_000  # branch_price: most nodes of each level's search tree
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -63,6 +68,19 @@ class ExactClusteringOptions(SolverOptions):
                 f"objective {self.objective!r} not understood; use one of "
                 f"{', '.join(OBJECTIVE_MODES)}"
             )
+        if self.algorithm not in ALGORITHMS:
+            raise InputError(
+                f"algorithm {self.algorithm!r} not understood; use one of {', '.join(ALGORITHMS)}"
+            )
+        if self.algorithm == "branch_price" and self.formulation == "cover":
+            raise InputError(
+                "algorithm 'branch_price' solves the assignment formulation; use "
+                "formulation='assignment' or 'auto' with it"
+            )
+        if isinstance(self.node_limit, bool) or not (
+            isinstance(self.node_limit, int) and self.node_limit >= 1
+        ):
+            raise InputError(f"node_limit: must be a positive integer, got {self.node_limit!r}")
         if not 0 < self.level1_share <= 1:
             raise InputError(f"level1_share: must be in (0, 1], got {self.level1_share!r}")
 
