@@ -8,7 +8,9 @@
 - ``kmeans``: the K-means method of Alfattani et al. 2019;
 - ``hca``: hierarchical clustering cut to meet range and capacity;
 - ``milp``: the exact capacitated assignment MILP on HiGHS, warm-started from Algorithm 1;
-  its time limit bounds the whole call, warm start included.
+  its time limit bounds the whole call, warm start included. ``algorithm="branch_price"``
+  solves the same assignment model by branch-and-price instead
+  (:mod:`milp_uav.clustering.branch_price`).
 
 A range beyond the field's diagonal reaches every sensor from anywhere in the area: it
 is replaced by the diagonal (the same clusterings, finite arithmetic). An area larger

@@ -34,7 +34,9 @@ LEVEL2_SHARE = 0.1
 @dataclass(frozen=True)
 class ExactClusteringOptions(SolverOptions):
     """The solver settings of the exact P2 solve (``time_limit_s`` bounds both levels
-    together) and its model options."""
+    together) and its model options. ``algorithm="branch_price"`` solves the assignment
+    formulation by branch-and-price (never the cover decomposition), each level's search
+    stopping after ``node_limit`` nodes at most."""
 
     time_limit_s: float = 120.0
     grid_step_m: float = 100.0

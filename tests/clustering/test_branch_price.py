@@ -232,3 +232,16 @@ def test_what_the_pricing_cannot_take_is_refused_in_one_line() -> None:
     assert "\n" not in str(err.value)
     with pytest.raises(InputError, match="mode 'bogus' not understood"):
         branch_and_price(inst, "bogus", SolverOptions())
+
+
+def test_the_command_line_chooses_branch_and_price(capsys: pytest.CaptureFixture[str]) -> None:
+    from milp_uav.cli import EXIT_OK, main
+
+    args = ["cluster", "--method", "milp", "--time-limit", "20"]
+    args += ["--set", "n_sensors=40", "--set", "width_m=800", "--set", "height_m=800"]
+    args += ["--set", "range_m=250", "--set", "capacity=12"]
+    assert main([*args, "--exact-algorithm", "branch_price"]) == EXIT_OK
+    out = capsys.readouterr().out
+    assert "milp:" in out and "CHs" in out
+    assert main([*args, "--exact-algorithm", "bogus"]) != EXIT_OK
+    assert "invalid choice: 'bogus'" in capsys.readouterr().err
