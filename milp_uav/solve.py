@@ -884,6 +884,11 @@ class LpMaster:
             len(columns), np.asarray(columns, dtype=np.int32), np.zeros(len(columns)), upper
         )
 
+    @property
+    def run_time_s(self) -> float:
+        """HiGHS's total run time of this master so far (its clock for ``time_limit``)."""
+        return float(self.h.getRunTime())
+
     def set_row_bounds(self, row: int, lower: float, upper: float) -> None:
         inf = self._highspy.kHighsInf
         self.h.changeRowBounds(
@@ -895,9 +900,9 @@ class LpMaster:
     def solve(self, time_limit_s: float = 60.0) -> tuple[str, float | None, np.ndarray, np.ndarray]:
         """(status, objective, column values, row duals) of the current master LP.
 
-        ``time_limit_s`` is for this solve: HiGHS's own clock adds up every run of the
-        object, so the limit it gets is that total plus this one."""
-        self.h.setOptionValue("time_limit", self.h.getRunTime() + float(max(time_limit_s, 0.1)))
+        ``time_limit_s`` is on HiGHS's clock, which adds up every run of this object
+        (:attr:`run_time_s`): for a limit on this solve alone, add that to it."""
+        self.h.setOptionValue("time_limit", float(max(time_limit_s, 0.1)))
         self.h.run()
         _raise_if_interrupted(self.h)
         status = str(self.h.getModelStatus()).split(".")[-1]

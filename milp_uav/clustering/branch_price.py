@@ -447,7 +447,7 @@ def column_generation(
         left = deadline - time.perf_counter()
         if left <= 0:
             return _NodeOutcome(bound, None, False)
-        status, _, values, duals = bp.lp.solve(left)
+        status, _, values, duals = bp.lp.solve(bp.lp.run_time_s + left)  # this solve: left
         if status != "kOptimal":
             return _NodeOutcome(bound, None, False)
         trials = (
