@@ -119,6 +119,7 @@ class BranchAndPrice:
         self.big = self.trivial_upper + 1.0
         self.rc_tol = RC_TOL * max(1.0, float(costs.max(initial=0.0)))
         self.card_row = self.n + self.s
+        # rows: BP.point (>= 1, see the formulation), BP.site (<= 1), BP.card
         self.lp = LpMaster(
             [1.0] * self.n + [0.0] * self.s + [self.card_lower],
             [math.inf] * self.n + [1.0] * self.s + [self.card_upper],
