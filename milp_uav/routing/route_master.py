@@ -202,7 +202,8 @@ class RouteMaster:
         if self.lp.n_columns == 0:  # HiGHS calls an empty model no LP: its optimum is 0
             rows = int(self.lp.h.getNumRow())
             return LpPoint(0.0, np.zeros(0), 0.0, np.zeros(rows))
-        _status, z, x, y = self.lp.solve(time_limit_s)
+        # HiGHS's clock adds up every run of the master: the limit is on this run alone
+        _status, z, x, y = self.lp.solve(self.lp.run_time_s + time_limit_s)
         if z is None:
             return None
         a = self.n_artificial
