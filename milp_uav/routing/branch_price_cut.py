@@ -164,7 +164,6 @@ class _Search:
             "subset_rows": 0,
             "capacity_cuts": 0,
         }
-        self.complete_pricing = True
 
     # --- incumbents ------------------------------------------------------------------
 
@@ -315,7 +314,6 @@ class _Search:
                 return _NodeLp(bound, point, False)
             if not fresh:
                 if rc is None:
-                    self.complete_pricing = False
                     return _NodeLp(bound, point, False)
                 return _NodeLp(max(bound, point.value), point, True)
             for route in fresh:
