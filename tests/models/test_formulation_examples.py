@@ -65,3 +65,44 @@ def test_p2_tiny_instance_and_its_lp_bounds() -> None:
         m = build_p2_model(tiny_instance(), linking=linking, cover_rows=cover, objective="count")
         m.fewest_sites.deactivate()
         assert solve_lp_relaxation(m).objective == pytest.approx(bound)
+
+
+def three_customer_triangle():  # type: ignore[no-untyped-def]
+    """formulations/p4-branch-price-cut.md: every arc costs 1, demands 1, capacity 2."""
+    from milp_uav.problems.routing import RoutingInstance
+
+    ones = np.ones((4, 4)) - np.eye(4)
+    resource = ones.copy()
+    resource[:, 0] = 0.0
+    return RoutingInstance(
+        name="triangle",
+        travel_time=ones,
+        cost=ones,
+        resource=resource,
+        capacity=2.0,
+        ready=np.zeros(4),
+        due=np.full(4, 100.0),
+        service=np.zeros(4),
+        horizon=100.0,
+        objective="cost",
+    )
+
+
+@pytest.mark.solver
+def test_bpc_tiny_lp_4_5_then_5_with_a_cut() -> None:
+    from milp_uav.routing.branch_price_cut import BranchPriceCutOptions, solve_branch_price_cut
+    from milp_uav.routing.cuts import SubsetRowCut
+    from milp_uav.routing.route_master import MasterSpec, RouteMaster
+
+    inst = three_customer_triangle()
+    master = RouteMaster(inst, [1, 2, 3], MasterSpec("cost", partition=True))
+    for route in [(1,), (2,), (3,), (1, 2), (2, 3), (1, 3)]:
+        master.add_route(route)
+    point = master.solve(10.0)
+    assert point is not None and point.value == pytest.approx(4.5)
+    master.add_subset_row(SubsetRowCut((1, 2, 3), frozenset({1, 2, 3})))
+    point = master.solve(10.0)
+    assert point is not None and point.value == pytest.approx(5.0)
+    sol = solve_branch_price_cut(inst, BranchPriceCutOptions(time_limit_s=30))
+    assert sol.info.proven_optimal and sol.value.cost == pytest.approx(5.0)
+    assert sol.info.details["bpc_cost"]["nodes"] == 1
