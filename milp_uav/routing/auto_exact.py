@@ -4,6 +4,8 @@ At the paper's scale every feasible route can be enumerated quickly and set
 partitioning over them is the fastest proof (:mod:`milp_uav.routing.set_partitioning`).
 Where routes hold many customers the enumeration explodes; branch-price-and-cut
 (:mod:`milp_uav.routing.branch_price_cut`) then gets the time left, with the warm start.
+Set partitioning is taken when the enumeration completes within its budget and lists at
+most :data:`SP_MAX_ROUTES` routes.
 Either way the result carries a valid bound and an honest status within the limit; its
 ``details["exact_path"]`` says which way was taken and why.
 """
@@ -18,11 +20,19 @@ from milp_uav.problems.routing import RoutingInstance
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.branch_price_cut import BranchPriceCutOptions, solve_branch_price_cut
 from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
-from milp_uav.routing.set_partitioning import SetPartitioningOptions, solve_set_partitioning
+from milp_uav.routing.set_partitioning import (
+    HUGE_MODEL_COLUMNS,
+    SetPartitioningOptions,
+    solve_set_partitioning,
+)
 from milp_uav.solve import SolverOptions
 
 # The enumeration gets at most this share of the time limit before BPC takes over.
 ENUMERATION_SHARE = 0.25
+# Set partitioning only up to this many routes: beyond, HiGHS's MIP does not keep the time
+# limit (measured: 163 s for a 120 s limit on 156,856 routes of a 128-CH field, d_th =
+# 400 m, 100 s deadline), so BPC gets the instance instead.
+SP_MAX_ROUTES = HUGE_MODEL_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -54,7 +64,7 @@ def solve_exact(
     left = options.time_limit_s - (time.perf_counter() - started)
     seconds = max(min(options.enumeration_seconds, ENUMERATION_SHARE * left), 0.01)
     route_set = enumerate_routes(instance, EnumerationBudget(options.max_routes, seconds))
-    if route_set.complete:
+    if route_set.complete and len(route_set) <= SP_MAX_ROUTES:
         sp = SetPartitioningOptions(
             **_solver_fields(options),  # type: ignore[arg-type]
             max_routes=options.max_routes,
@@ -67,6 +77,11 @@ def solve_exact(
             **{f.name: getattr(options, f.name) for f in dataclasses.fields(BranchPriceCutOptions)}
         )
         solution = solve_branch_price_cut(instance, bpc, warm_start, started=started)
-        why = f"branch-price-and-cut: the route enumeration stopped ({route_set.stop_reason})"
+        why = (
+            f"branch-price-and-cut: the route enumeration stopped ({route_set.stop_reason})"
+            if not route_set.complete
+            else f"branch-price-and-cut: {len(route_set)} routes are too many for set "
+            f"partitioning (more than {SP_MAX_ROUTES})"
+        )
     solution.info.details["exact_path"] = why
     return solution
