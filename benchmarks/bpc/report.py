@@ -16,7 +16,22 @@ from common import markdown_table, read_meta, read_rows  # noqa: E402
 
 # The 25-customer instances that enumeration + set partitioning (benchmarks/p4_sp) did not
 # prove within 60 s: the hard set.
-HARD_25 = ["C104", "C204", "R203", "R204", "R206", "R207", "R210", "R211", "RC202", "RC203", "RC204", "RC206", "RC207", "RC208"]
+HARD_25 = [
+    "C104",
+    "C204",
+    "R203",
+    "R204",
+    "R206",
+    "R207",
+    "R210",
+    "R211",
+    "RC202",
+    "RC203",
+    "RC204",
+    "RC206",
+    "RC207",
+    "RC208",
+]
 
 
 def _runs(pattern: str) -> str:
@@ -103,6 +118,15 @@ def main() -> None:
         "",
         "## Runs",
         "",
+        "The machine facts of the Solomon 25 and 50 runs of `bpc` were overwritten by the "
+        "next run of the script (fixed since: the file name now holds the sizes); their "
+        "commands were `python benchmarks/bpc/run.py --part solomon --customers 25 "
+        "--routers bpc --resume` (17:08 UTC) and `python benchmarks/bpc/run.py --part "
+        "solomon --customers 50 --routers bpc --time-limit 100 --resume` (17:10 UTC), on "
+        "the code of 3c20896 (completion bounds) with the other runs sharing the cores. The "
+        "UAV row of the 128-CH field at 100 s was rerun after `exact` stopped choosing set "
+        "partitioning beyond 100,000 routes (its first run: 163 s for the 120 s limit).",
+        "",
         _runs("solomon_*_run.json"),
         _runs("uav_*_run.json"),
         "",
@@ -119,6 +143,10 @@ def main() -> None:
         markdown_table(solomon, list(solomon[0])) if solomon else "not run yet",
         "",
         "## UAV fields (d_th = 400 m)",
+        "",
+        "`exact` with 120 s per run (the issue's target is 600 s: not run at that length). "
+        "`uavs_bound` is the vehicles level's bound; `energy_bound_kj` is given only when "
+        "the vehicles level is proven.",
         "",
         markdown_table(uav, list(uav[0])) if uav else "not run yet",
         "",

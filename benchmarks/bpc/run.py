@@ -209,6 +209,8 @@ def main() -> None:
     info["total_s"] = round(time.perf_counter() - started, 1)
     info["peak_memory_mb"] = peak_memory_mb()
     suffix = "_".join(args.routers)
+    if args.part == "solomon":
+        suffix += "_" + "_".join(str(n) for n in args.customers)
     (HERE / f"{args.part}_{suffix}_run.json").write_text(json.dumps(info, indent=1) + "\n")
 
 
