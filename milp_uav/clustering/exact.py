@@ -208,9 +208,7 @@ def solve_assignment(
         else float(((instance.points - instance.sites[first]) ** 2).sum())
     )
     # P2.min holds whatever HiGHS proved in its time
-    k_bound = math.ceil(float(instance.demands.sum()) / instance.capacity - 1e-9)
-    if level1.best_bound is not None:
-        k_bound = max(k_bound, math.ceil(level1.best_bound - 1e-6))
+    k_bound = _site_count_bound(instance, level1.best_bound)
     info = _lexicographic_record(
         level1,
         level2,
@@ -272,9 +270,7 @@ def _branch_price_assignment(
         if level2.has_solution:
             assignment = second.assignment
     sum_sq = float(((instance.points - instance.sites[assignment]) ** 2).sum())
-    k_bound = math.ceil(float(instance.demands.sum()) / instance.capacity - 1e-9)
-    if level1.info.best_bound is not None:
-        k_bound = max(k_bound, math.ceil(level1.info.best_bound - 1e-6))
+    k_bound = _site_count_bound(instance, level1.info.best_bound)
     info = _lexicographic_record(
         level1.info,
         level2,
@@ -287,6 +283,14 @@ def _branch_price_assignment(
         method="branch-price",
     )
     return _result(instance, assignment, info, (level1.info, level2), start)
+
+
+def _site_count_bound(instance: ClusteringInstance, level1_bound: float | None) -> int:
+    """The fewest sites: the capacity's round-up, or level 1's proven bound if higher."""
+    k_bound = math.ceil(float(instance.demands.sum()) / instance.capacity - 1e-9)
+    if level1_bound is not None:
+        k_bound = max(k_bound, math.ceil(level1_bound - 1e-6))
+    return k_bound
 
 
 def _infeasible(instance: ClusteringInstance, uncovered: NDArray[np.int64]) -> AssignmentResult:
