@@ -41,9 +41,8 @@ from milp_uav.problems.routing import (
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.column_generation import (
-    LevelSpec,
     RoutePoolLevels,
-    _integer_master,
+    integer_master,
     level_spec,
     route_cost,
     start_route_method,
@@ -58,7 +57,7 @@ from milp_uav.routing.lexicographic import (
     solve_levels,
     time_left,
 )
-from milp_uav.routing.route_master import LpPoint, MasterSpec, RouteMaster
+from milp_uav.routing.route_master import LevelSpec, LpPoint, RouteMaster
 from milp_uav.solve import SolverOptions
 
 METHOD = "bpc"
@@ -146,7 +145,7 @@ class _Search:
         self.master = RouteMaster(
             instance,
             customers,
-            MasterSpec(spec.name, spec.partition, spec.min_served, spec.vehicle_cap),
+            spec,
             log=options.log,
         )
         for route in pool:
@@ -172,22 +171,9 @@ class _Search:
         if routes is None:
             return
         value = evaluate_routes(self.instance, routes)
-        spec = self.spec
-        if not value.feasible:
+        if not self.spec.admits(value, len(self.master.customers)):
             return
-        if spec.vehicle_cap is not None and value.vehicles > spec.vehicle_cap:
-            return
-        if spec.min_served is not None and value.served < spec.min_served:
-            return
-        if spec.partition and value.served != len(self.master.customers):
-            return
-        level = (
-            -float(value.served)
-            if spec.name == "served"
-            else float(value.vehicles)
-            if spec.name == "fleet"
-            else float(value.cost)
-        )
+        level = self.spec.minimised(value)
         if level < self.best_value - 1e-9:
             self.best_value = level
             self.best_routes = [tuple(r) for r in routes]
@@ -206,7 +192,7 @@ class _Search:
         if left < 0.2:
             return
         solver = self.options.for_solve(min(max(0.1 * left, 0.2), 20.0))
-        routes, _, _ = _integer_master(
+        routes, _, _ = integer_master(
             self.instance,
             self.spec,
             self.pool,

@@ -50,6 +50,7 @@ from milp_uav.routing.lexicographic import (
     solve_levels,
     time_left,
 )
+from milp_uav.routing.route_master import LevelSpec
 from milp_uav.solve import LpMaster, SolverOptions, solve_compiled
 
 
@@ -117,8 +118,10 @@ def price(
     """Routes of least reduced cost: vehicle_cost + arc costs (if ``arc_costs``) - duals.
 
     The compiled labelling of :mod:`milp_uav.routing.labelling` (every arc allowed, no
-    cuts), with the semantics of :func:`price_reference`; elementary pricing (``ng``
-    None) of more than 64 customers, beyond its one-word memories, is left to the latter.
+    cuts), with the semantics of :func:`price_reference`, except that its completion
+    bounds report a positive least reduced cost only as positive (every bound here uses
+    min(0, it)); elementary pricing (``ng`` None) of more than 64 customers, beyond its
+    one-word memories, is left to the latter.
     """
     if ng is None and len(customers) > 64:
         return price_reference(
@@ -266,25 +269,6 @@ def route_cost(instance: RoutingInstance, route: tuple[int, ...]) -> float:
 
 def _elementary(route: tuple[int, ...]) -> bool:
     return len(set(route)) == len(route)
-
-
-@dataclass(frozen=True)
-class LevelSpec:
-    """One level's master: its objective and the rows that fix the earlier levels.
-
-    ``name``: 'served' (maximise customers served), 'fleet' (minimise vehicles) or
-    'cost'. ``partition``: every customer covered exactly once (else at most once).
-    ``vehicle_cap``: the fleet limit and the earlier vehicles level, whichever is less.
-    """
-
-    name: str
-    partition: bool
-    min_served: int | None = None
-    vehicle_cap: int | None = None
-
-    @property
-    def kind(self) -> LevelKind:
-        return LevelKind.VEHICLES if self.name == "fleet" else LevelKind(self.name)
 
 
 @dataclass
@@ -665,7 +649,7 @@ def _level(
         info = SolveInfo(f"cg-{spec.name}", Termination.INFEASIBLE, SolutionStatus.NONE)
         return LevelOutcome(None, None, [], info, infeasible=True)
     solver = options.for_solve(max(time_left(deadline), 0.1))
-    routes, value, info = _integer_master(
+    routes, value, info = integer_master(
         instance, spec, pool, lp.columns, incumbent, solver, len(customers)
     )
     kind = spec.kind
@@ -689,7 +673,7 @@ def _level(
     return LevelOutcome(value, bound, routes, level_info, proven=proven)
 
 
-def _integer_master(
+def integer_master(
     instance: RoutingInstance,
     spec: LevelSpec,
     pool: dict[tuple[int, ...], float],
@@ -722,36 +706,16 @@ def _integer_master(
         method=f"cg-{spec.name}-integer-master",
     )
     routes = [elementary[k] for k in np.flatnonzero(values > 0.5)] if values is not None else None
-    key = _level_key(spec.name)
     best = None
     for candidate in (routes, incumbent):
         if candidate is None:
             continue
         value = evaluate_routes(instance, candidate)
-        fits = (
-            value.feasible
-            and (spec.vehicle_cap is None or value.vehicles <= spec.vehicle_cap)
-            and (spec.min_served is None or value.served >= spec.min_served)
-            and (not spec.partition or value.served == n_customers)
-        )
-        if fits and (best is None or key(value) < key(best[1])):
+        if spec.admits(value, n_customers) and (
+            best is None or spec.minimised(value) < spec.minimised(best[1])
+        ):
             best = (list(candidate), value)
     if best is None:
         return None, None, info
-    value = best[1]
-    level_value = (
-        float(value.served)
-        if spec.name == "served"
-        else float(value.vehicles)
-        if spec.name == "fleet"
-        else float(value.cost)
-    )
+    level_value = spec.level_value(best[1])
     return best[0], level_value, info
-
-
-def _level_key(name: str) -> Any:
-    if name == "served":
-        return lambda v: -v.served
-    if name == "fleet":
-        return lambda v: v.vehicles
-    return lambda v: v.cost

@@ -164,7 +164,7 @@ def separate_capacity(
     """
     n = len(demands)
     both = arc_flow + arc_flow.T
-    found: dict[frozenset[int], float] = {}
+    found: dict[frozenset[int], tuple[float, int]] = {}  # violation, rhs
     for seed in range(1, n):
         members = [seed]
         inside = np.zeros(n, dtype=bool)
@@ -183,8 +183,6 @@ def separate_capacity(
             violation = rhs - entering
             key = frozenset(members)
             if violation > VIOLATION_TOL and (known is None or key not in known):
-                found[key] = max(found.get(key, 0.0), violation)
-    ranked = sorted(found.items(), key=lambda item: -item[1])[:max_cuts]
-    return [
-        CapacityCut(s, int(np.ceil(demands[list(s)].sum() / capacity - 1e-9))) for s, _ in ranked
-    ]
+                found[key] = max(found.get(key, (0.0, rhs)), (violation, rhs))
+    ranked = sorted(found.items(), key=lambda item: -item[1][0])[:max_cuts]
+    return [CapacityCut(s, rhs) for s, (_, rhs) in ranked]

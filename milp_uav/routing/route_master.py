@@ -25,21 +25,51 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.routing import RouteSetValue, RoutingInstance
 from milp_uav.routing.cuts import CapacityCut, SubsetRowCut
+from milp_uav.routing.lexicographic import LevelKind
 from milp_uav.solve import LpMaster
 
 Route = tuple[int, ...]
 
 
 @dataclass(frozen=True)
-class MasterSpec:
-    """One level's master: its objective (``served``, ``fleet`` or ``cost``) and rows."""
+class LevelSpec:
+    """One level's master: its objective and the rows that fix the earlier levels.
+
+    ``name``: 'served' (maximise customers served), 'fleet' (minimise vehicles) or
+    'cost'. ``partition``: every customer covered exactly once (else at most once).
+    ``vehicle_cap``: the fleet limit and the earlier vehicles level, whichever is less.
+    """
 
     name: str
     partition: bool
     min_served: int | None = None
     vehicle_cap: int | None = None
+
+    @property
+    def kind(self) -> LevelKind:
+        return LevelKind.VEHICLES if self.name == "fleet" else LevelKind(self.name)
+
+    def admits(self, value: RouteSetValue, n_customers: int) -> bool:
+        """Whether evaluated routes are a solution of this level (of ``n_customers``)."""
+        return (
+            value.feasible
+            and (self.vehicle_cap is None or value.vehicles <= self.vehicle_cap)
+            and (self.min_served is None or value.served >= self.min_served)
+            and (not self.partition or value.served == n_customers)
+        )
+
+    def level_value(self, value: RouteSetValue) -> float:
+        """The level's own value of evaluated routes: served, vehicles or cost."""
+        if self.name == "served":
+            return float(value.served)
+        return float(value.vehicles) if self.name == "fleet" else float(value.cost)
+
+    def minimised(self, value: RouteSetValue) -> float:
+        """The level's value in the masters' minimising sense (minus the served)."""
+        own = self.level_value(value)
+        return -own if self.name == "served" else own
 
 
 @dataclass
@@ -64,12 +94,13 @@ class PricingTerms:
 class RouteMaster:
     instance: RoutingInstance
     customers: list[int]
-    spec: MasterSpec
+    spec: LevelSpec
     log: bool = False
     routes: list[Route] = field(default_factory=list)
     costs: list[float] = field(default_factory=list)
     subset_rows: list[tuple[SubsetRowCut, int]] = field(default_factory=list)
     capacity_cuts: list[tuple[CapacityCut, int]] = field(default_factory=list)
+    capacity_arcs: list[NDArray[np.bool_]] = field(default_factory=list)  # into each set
 
     def __post_init__(self) -> None:
         inst, spec = self.instance, self.spec
@@ -129,8 +160,7 @@ class RouteMaster:
         return float(1.0 + worst + len(self.customers) * back)
 
     def route_cost(self, route: Route) -> float:
-        nodes = (0, *route, 0)
-        return float(sum(self.arc_objective[a, b] for a, b in itertools.pairwise(nodes)))
+        return _along(self.arc_objective, route)
 
     def add_route(self, route: Route) -> int:
         """The route as a new column (its index among the route columns)."""
@@ -177,6 +207,7 @@ class RouteMaster:
 
     def add_capacity_cut(self, cut: CapacityCut) -> None:
         self.capacity_cuts.append((cut, self._add_cut_row(cut, float(cut.rhs), math.inf)))
+        self.capacity_arcs.append(cut.arcs(self.n))
 
     def set_node(self, banned: NDArray[np.bool_], fleet: tuple[float, float]) -> None:
         """Fix to 0 the columns over banned arcs (free the others); the fleet row's bounds."""
@@ -224,8 +255,7 @@ class RouteMaster:
 
     def reduced_cost(self, route: Route, terms: PricingTerms) -> float:
         """The reduced cost of a route under the duals the terms were made of."""
-        nodes = (0, *route, 0)
-        value = float(sum(terms.arc_reduced[a, b] for a, b in itertools.pairwise(nodes)))
+        value = _along(terms.arc_reduced, route)
         for k, (cut, _) in enumerate(self.subset_rows):
             if terms.src_penalties[k]:
                 value += terms.src_penalties[k] * cut.coefficient(route)
@@ -246,9 +276,9 @@ class RouteMaster:
             prize[self.customers] += duals[self.served_row]
         arc -= prize[None, :]
         arc[0, 1:] -= duals[self.fleet_row]
-        for cut, row in self.capacity_cuts:
+        for (_, row), into in zip(self.capacity_cuts, self.capacity_arcs, strict=True):
             if duals[row] != 0.0:
-                arc[cut.arcs(self.n)] -= duals[row]
+                arc[into] -= duals[row]
         penalties = np.array([max(-duals[row], 0.0) for _, row in self.subset_rows])
         return PricingTerms(arc, penalties)
 
@@ -265,3 +295,9 @@ class RouteMaster:
         for k in np.flatnonzero(values > 1e-9):
             np.add.at(flow, (self.arc_i[k], self.arc_j[k]), values[k])
         return flow
+
+
+def _along(matrix: NDArray[np.float64], route: Route) -> float:
+    """The sum of an arc matrix over the route's arcs, depot to depot."""
+    nodes = (0, *route, 0)
+    return float(sum(matrix[a, b] for a, b in itertools.pairwise(nodes)))

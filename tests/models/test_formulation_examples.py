@@ -92,10 +92,10 @@ def three_customer_triangle():  # type: ignore[no-untyped-def]
 def test_bpc_tiny_lp_4_5_then_5_with_a_cut() -> None:
     from milp_uav.routing.branch_price_cut import BranchPriceCutOptions, solve_branch_price_cut
     from milp_uav.routing.cuts import SubsetRowCut
-    from milp_uav.routing.route_master import MasterSpec, RouteMaster
+    from milp_uav.routing.route_master import LevelSpec, RouteMaster
 
     inst = three_customer_triangle()
-    master = RouteMaster(inst, [1, 2, 3], MasterSpec("cost", partition=True))
+    master = RouteMaster(inst, [1, 2, 3], LevelSpec("cost", partition=True))
     for route in [(1,), (2,), (3,), (1, 2), (2, 3), (1, 3)]:
         master.add_route(route)
     point = master.solve(10.0)
