@@ -106,8 +106,12 @@ def test_assignment_path_honours_its_time_limit() -> None:
         n_sensors=300, width_m=2000.0, height_m=2000.0, capacity=30, range_m=300.0
     )
     c, elapsed, field = _timed_milp(scenario, 1.5, grid_step_m=50.0)
-    assert elapsed < 1.5 + 1.5
     assert c.info is not None and c.info.details["formulation"] == "assignment"
+    # What the levels were given is exact; the wall clock only catches gross overruns
+    # (a loaded 2-core machine once took 6 s here with every level within its share).
+    given = [c.info.details[level].get("time_limit_s") or 0.0 for level in ("level1", "level2")]
+    assert sum(given) <= 1.5
+    assert elapsed < 1.5 + 6.0
     assert check_solution(clustering_document(scenario, field, c)) == []
 
 
