@@ -41,6 +41,7 @@ import numpy as np
 from milp_uav import check_physics as phys
 from milp_uav.field import generate_field
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.scenario import Scenario
 from milp_uav.solution import RouteRecord, SolutionDocument, field_sha256
 
 # Relative and absolute tolerances when comparing a reported number with the recomputed one.
@@ -48,6 +49,8 @@ REL_TOL = 1e-6
 ABS_TOL = 1e-6
 # How far (m) a hover point may be from where it should be before it counts as misplaced.
 POSITION_TOL_M = 1e-6
+# relative slack on a leg's speed against its limits (the solver's speeds are rounded)
+SPEED_RTOL = 1e-9
 # The trajectory check samples every slot; beyond these sizes it refuses (and says so)
 # rather than run for hours: slots of the longest mission, and UAV pairs x slots.
 MAX_TRAJECTORY_SLOTS = 10_000_000
@@ -114,17 +117,16 @@ def route_timing(
     sc = doc.scenario
     positions = _ch_positions(doc) if ch_positions is None else ch_positions
     route = doc.routes[route_index]
-    speed = sc.uav.speed_mps
-    fly_w = phys.propulsion_power_w(speed, sc.rotor)
+    speeds = list(route.leg_speeds_mps) or [sc.uav.speed_mps] * (len(route.chs) + 1)
     hover_w = phys.hover_power_w(sc.rotor)
     here = doc.dock
     t = route.departure_s  # waiting on the ground before take-off uses no energy
     energy = 0.0
     stops = []
-    for ch_id, hover in zip(route.chs, route.hover_points, strict=True):
+    for ch_id, hover, speed in zip(route.chs, route.hover_points, speeds, strict=False):
         leg = phys.flight_time_s(_distance(here, hover), speed)
         t += leg
-        energy += phys.energy_j(fly_w, leg)
+        energy += phys.energy_j(phys.propulsion_power_w(speed, sc.rotor), leg)
         arrival = t
         ch = positions.get(ch_id)
         offset = _distance(hover, ch) if ch is not None else 0.0
@@ -133,9 +135,9 @@ def route_timing(
         energy += phys.energy_j(hover_w, collect)
         stops.append(StopTiming(ch_id, arrival, collect, t, energy))
         here = hover
-    leg = phys.flight_time_s(_distance(here, doc.dock), speed)
+    leg = phys.flight_time_s(_distance(here, doc.dock), speeds[-1])
     t += leg
-    energy += phys.energy_j(fly_w, leg)
+    energy += phys.energy_j(phys.propulsion_power_w(speeds[-1], sc.rotor), leg)
     return RouteTiming(tuple(stops), t, energy)
 
 
@@ -368,7 +370,7 @@ def _check_route(
     """Hover radius, deadline, battery and reported times of every stop; return and energy."""
     sc = doc.scenario
     usable = phys.usable_energy_j(sc.uav)
-    out = []
+    out = _check_leg_speeds(sc, r, where)
     for k, (stop, point) in enumerate(zip(timing.stops, r.hover_points, strict=True)):
         at = f"{where}, stop {k} (CH {stop.ch})"
         offset = _distance(point, positions[stop.ch])
@@ -421,6 +423,27 @@ def _check_route(
         out.append(_misreport(where, "return time", r.return_time_s, timing.return_time_s, "s"))
     if not _close(r.energy_j, timing.energy_j):
         out.append(_misreport(where, "energy", r.energy_j, timing.energy_j, "J"))
+    return out
+
+
+def _check_leg_speeds(sc: Scenario, r: RouteRecord, where: str) -> list[Violation]:
+    """Each leg's speed: v_u with the paper's fixed profile; else within [v_min, v_max]."""
+    out = []
+    fixed = sc.uav.speed_profile == "fixed"
+    low = sc.uav.speed_mps if fixed else sc.uav.min_speed_mps
+    high = sc.uav.speed_mps if fixed else sc.uav.max_speed_mps
+    for k, v in enumerate(r.leg_speeds_mps):
+        if low * (1 - SPEED_RTOL) <= v <= high * (1 + SPEED_RTOL):
+            continue
+        allowed = (
+            f"the fixed profile flies every leg at v_u = {low:g} m/s"
+            if fixed
+            else f"allowed {low:g} to {high:g} m/s (P1.e)"
+        )
+        limit = low if v < low else high
+        out.append(
+            Violation("speed", f"{where}, leg {k}", f"flies {v:.4f} m/s, {allowed}", v, limit)
+        )
     return out
 
 

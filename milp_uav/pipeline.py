@@ -31,6 +31,7 @@ class PipelineResult:
     timings_s: dict[str, float] = dataclasses.field(default_factory=dict)
     instance: RoutingInstance | None = None
     routing: RoutingSolution | None = None
+    stages: tuple[Any, ...] = ()  # the best plan's stages (milp_uav.best_plan.Stage)
 
 
 def cluster_heads_of(clustering: Clustering) -> tuple[ClusterHead, ...]:
@@ -59,6 +60,7 @@ def route_records(
                 ),
                 return_time_s=float(ev.return_time),
                 energy_j=float(ev.resource_used),
+                leg_speeds_mps=ev.leg_speeds,
             )
         )
     return records
@@ -148,18 +150,50 @@ def run_pipeline(
                 instance, router, time_limit_s=routing_time_limit_s, **(routing_options or {})
             )
             records = route_records(instance, solution.routes)
+    result = plan_result(
+        scenario,
+        sensor_field,
+        clustering,
+        instance,
+        solution,
+        records,
+        router,
+        notes=notes,
+        field_s=timings["field"],
+    )
+    timings["routing"] = time.perf_counter() - start
+    result.timings_s.update(timings)
+    return result
+
+
+def plan_result(
+    scenario: Scenario,
+    sensor_field: SensorField,
+    clustering: Clustering,
+    instance: RoutingInstance,
+    solution: RoutingSolution,
+    records: list[RouteRecord],
+    router: str,
+    *,
+    notes: list[str] | None = None,
+    field_s: float = 0.0,
+    field_source: str = "generated",
+) -> PipelineResult:
+    """The document of a clustering and its routes: departures staggered (P1.d), a solve
+    record per stage, unvisited CHs listed."""
+    notes = list(notes or [])
+    assert clustering.info is not None
     departures = stagger_departures(scenario, clustering.ch_positions, records)
     records = [r for r in departures.routes if r.chs]
     routing_info = _with_departures(solution.info, departures, records)
     if departures.message:
         notes.append(departures.message)
-    timings["routing"] = time.perf_counter() - start
     solver = {
         "field": SolveInfo(
-            "uniform",
+            "uniform" if field_source == "generated" else "file",
             Termination.COMPLETED,
             SolutionStatus.FEASIBLE,
-            runtime_s=timings["field"],
+            runtime_s=field_s,
             message=f"{sensor_field.n_sensors} sensors, seed {scenario.seed}",
         ),
         "clustering": clustering.info,
@@ -179,9 +213,9 @@ def run_pipeline(
         + [Unvisited(ch, departures.reason) for ch in departures.dropped],
         solver=solver,
         notes=notes,
-        field_source="generated",
+        field_source=field_source,
     )
-    return PipelineResult(scenario, sensor_field, clustering, doc, timings, instance, solution)
+    return PipelineResult(scenario, sensor_field, clustering, doc, {}, instance, solution)
 
 
 def _with_departures(

@@ -92,5 +92,9 @@ def print_run_summary(result: PipelineResult) -> None:
         print(f"{stage}: {info.summary()}")
         if info.details.get("gap_level"):
             print(f"  gap open at the '{info.details['gap_level']}' level")
+    stage_lines = {stage.line for stage in result.stages}
+    for stage in result.stages:
+        print(f"best plan, {stage.name} ({stage.seconds:.1f} s): {stage.line}")
     for note in doc.notes:
-        print(f"note: {note}")
+        if not any(line in note for line in stage_lines):
+            print(f"note: {note}")

@@ -281,6 +281,19 @@ class UavParams(_Group):
         le=MAX_HOVER_RADIUS_M,
     )
     safety_distance_m: float = param(0.0, "least separation between UAVs d_safe (P1.d), m", ge=0)
+    speed_profile: str = param(
+        "fixed",
+        "'fixed': every leg at the cruise speed v_u (the paper); 'optimal': each leg's speed "
+        "chosen between uav.min_speed_mps and v_max for the least energy that keeps the "
+        "deadlines (formulations/speed.md)",
+        choices=("fixed", "optimal"),
+    )
+    min_speed_mps: float = param(
+        10.0,
+        "least flight speed with speed_profile 'optimal', m/s; at least the power curve's "
+        "inflection point (about 4.1 m/s), where P(v) turns convex",
+        gt=0,
+    )
 
     def _check_relations(self) -> None:
         if self.reserve_mah >= self.battery_mah:
@@ -289,12 +302,34 @@ class UavParams(_Group):
                 f"battery capacity ({self.battery_mah:g} mAh)",
                 key="uav.reserve_mah",
             )
+        if self.speed_profile == "optimal":
+            self._check_optimal_speeds()
         if self.speed_mps > self.max_speed_mps:
             raise ScenarioError(
                 f"uav.speed_mps: the cruise speed ({self.speed_mps:g} m/s) exceeds "
                 f"uav.max_speed_mps ({self.max_speed_mps:g} m/s)",
                 key="uav.speed_mps",
             )
+
+    def _check_optimal_speeds(self) -> None:
+        if self.min_speed_mps > self.max_speed_mps:
+            raise ScenarioError(
+                f"uav.min_speed_mps: the least speed ({self.min_speed_mps:g} m/s) exceeds "
+                f"uav.max_speed_mps ({self.max_speed_mps:g} m/s)",
+                key="uav.min_speed_mps",
+            )
+        # Both would need the speed profile inside their own searches (hover points, and
+        # departures that keep d_safe); until then they stay with the paper's fixed speed.
+        for key, value in (
+            ("hover_radius_m", self.hover_radius_m),
+            ("safety_distance_m", self.safety_distance_m),
+        ):
+            if value > 0:
+                raise ScenarioError(
+                    f"uav.speed_profile: 'optimal' needs uav.{key} = 0 (got {value:g}); "
+                    "use speed_profile 'fixed' with it",
+                    key="uav.speed_profile",
+                )
 
     @property
     def battery_j(self) -> float:

@@ -24,6 +24,12 @@ def scenario_routing_instance(
     from milp_uav.field import generate_field
     from milp_uav.problems.uav import ch_subset, subset_routing_instance
 
+    if scenario.uav.speed_profile != "fixed":
+        # a model file or a matrix file holds arc costs, which least-energy speeds are not
+        raise InputError(
+            "uav.speed_profile: 'optimal' speeds are no arc costs, so no arc model or "
+            "instance file expresses them; write them with speed_profile 'fixed'"
+        )
     clustering = cluster(scenario, generate_field(scenario), clustering_method)
     if chs is None:
         picked = np.arange(clustering.n_chs)

@@ -29,11 +29,12 @@ from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
 FORMAT_NAME = "milp-uav-solution"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 # Version 1 had no "field" record; every version-1 document's field was generated from
 # the scenario's seed, so it is read as such (and checked against the regeneration).
 # Version 3 added a route's "departure_s"; older documents' UAVs all leave at time 0.
-SUPPORTED_VERSIONS = (1, 2, 3)
+# Version 4 added a route's "leg_speeds_mps"; older documents fly every leg at v_u.
+SUPPORTED_VERSIONS = (1, 2, 3, 4)
 FIELD_SOURCES = ("generated", "given")
 STAGES = ("field", "clustering", "routing")
 
@@ -76,7 +77,9 @@ class RouteRecord:
     ``completion_times_s[i]`` is when that collection ends, counted from the mission
     start; ``return_time_s`` is the landing time at the dock; ``energy_j`` the energy
     of the whole mission (eq. 17). ``departure_s`` is the take-off time: a UAV may wait on
-    the ground (no energy) to keep d_safe from the others (P1.d).
+    the ground (no energy) to keep d_safe from the others (P1.d). ``leg_speeds_mps`` is the
+    speed of each leg (dock -> first CH, ..., last CH -> dock) when speeds are decisions
+    (``uav.speed_profile = 'optimal'``); empty: every leg at the cruise speed v_u.
     """
 
     uav: int
@@ -86,6 +89,7 @@ class RouteRecord:
     return_time_s: float
     energy_j: float
     departure_s: float = 0.0
+    leg_speeds_mps: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -205,6 +209,7 @@ class SolutionDocument:
                     "completion_times_s": list(r.completion_times_s),
                     "return_time_s": r.return_time_s,
                     "energy_j": r.energy_j,
+                    "leg_speeds_mps": list(r.leg_speeds_mps),
                 }
                 for r in self.routes
             ],
@@ -355,7 +360,7 @@ def _read_route(raw: Any, where: str) -> RouteRecord:
     r = _Reader(raw, where)
     r.only(
         "uav", "departure_s", "chs", "hover_points", "completion_times_s", "return_time_s",
-        "energy_j",
+        "energy_j", "leg_speeds_mps",
     )  # fmt: skip
     chs = tuple(r.int_list("chs"))
     points = tuple(
@@ -370,6 +375,14 @@ def _read_route(raw: Any, where: str) -> RouteRecord:
     departure = r.number("departure_s") if "departure_s" in r.data else 0.0
     if not departure >= 0:
         raise DocumentError(f"{where}.departure_s: must be at least 0, got {departure!r}")
+    speeds = tuple(r.number_list("leg_speeds_mps")) if "leg_speeds_mps" in r.data else ()
+    if speeds and len(speeds) != len(chs) + 1:
+        raise DocumentError(
+            f"{where}.leg_speeds_mps: needs one speed per leg ({len(chs) + 1} for "
+            f"{len(chs)} stops), got {len(speeds)}"
+        )
+    if any(not (math.isfinite(v) and v > 0) for v in speeds):
+        raise DocumentError(f"{where}.leg_speeds_mps: every speed must be a number > 0")
     return RouteRecord(
         r.get("uav", int),
         chs,
@@ -378,6 +391,7 @@ def _read_route(raw: Any, where: str) -> RouteRecord:
         r.number("return_time_s"),
         r.number("energy_j"),
         departure,
+        speeds,
     )
 
 

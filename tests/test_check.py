@@ -494,3 +494,65 @@ def test_the_checker_never_raises_on_a_readable_document(
     except DocumentError:
         return
     assert isinstance(check_solution(doc), list)
+
+
+# -- per-leg speeds (uav.speed_profile = 'optimal') -------------------------------------
+
+
+def _power_by_hand(v: float, sc: Scenario) -> float:
+    r = sc.rotor
+    w = v**2 / (2 * r.mean_induced_velocity_mps**2)
+    induced = r.induced_power_w * math.sqrt(math.sqrt(1 + w * w) - w)
+    drag = r.fuselage_drag_ratio * r.air_density_kgpm3 * r.rotor_solidity * r.rotor_disc_area_m2
+    return r.blade_profile_power_w * (1 + 3 * v**2 / r.tip_speed_mps**2) + induced + drag * v**3 / 2
+
+
+def _with_leg_speeds(doc: SolutionDocument, speeds: tuple[float, ...]) -> SolutionDocument:
+    """Route 1 (dock -> C -> dock, 300 m each way) flown at the given two speeds."""
+    sc = doc.scenario
+    out, back = 300 / speeds[0], 300 / speeds[1]
+    r1 = replace(
+        doc.routes[1],
+        leg_speeds_mps=speeds,
+        completion_times_s=(out + COLLECT_S,),
+        return_time_s=out + COLLECT_S + back,
+        energy_j=_power_by_hand(speeds[0], sc) * out
+        + _power_by_hand(speeds[1], sc) * back
+        + HOVER_W * COLLECT_S,
+    )
+    return rebuilt(doc, routes=(doc.routes[0], r1))
+
+
+def test_leg_speeds_are_timed_and_costed_by_the_checker(tiny_document: SolutionDocument) -> None:
+    doc = with_scenario(tiny_document, speed_profile="optimal")
+    slow = _with_leg_speeds(doc, (18.0, 12.0))
+    assert check_solution(slow) == []
+    assert route_timing(slow, 1).return_time_s == pytest.approx(300 / 18 + COLLECT_S + 25.0)
+    again = SolutionDocument.from_json(slow.to_json())
+    assert again.routes[1].leg_speeds_mps == (18.0, 12.0) and check_solution(again) == []
+    wrong = replace(slow, routes=(slow.routes[0], replace(slow.routes[1], energy_j=1.0)))
+    assert kinds(wrong) == {"report"}
+
+
+def test_leg_speeds_outside_their_limits_are_violations(tiny_document: SolutionDocument) -> None:
+    doc = with_scenario(tiny_document, speed_profile="optimal")
+    assert "speed" in kinds(_with_leg_speeds(doc, (31.0, 18.0)))  # above v_max
+    assert "speed" in kinds(_with_leg_speeds(doc, (18.0, 9.0)))  # below uav.min_speed_mps
+    # the paper's fixed profile flies every leg at v_u
+    assert "speed" in kinds(_with_leg_speeds(tiny_document, (18.0, 18.0)))
+    assert check_solution(_with_leg_speeds(tiny_document, (30.0, 30.0))) == []
+
+
+def test_leg_speeds_must_match_the_legs_in_a_file(tiny_document: SolutionDocument) -> None:
+    data = json.loads(_with_leg_speeds(tiny_document, (30.0, 30.0)).to_json())
+    data["routes"][1]["leg_speeds_mps"] = [30.0]
+    with pytest.raises(DocumentError, match=r"routes\[1\].leg_speeds_mps: needs one speed per leg"):
+        SolutionDocument.from_dict(data)
+    data["routes"][1]["leg_speeds_mps"] = [30.0, -1.0]
+    with pytest.raises(DocumentError, match="leg_speeds_mps"):
+        SolutionDocument.from_dict(data)
+    data["version"] = 3
+    del data["routes"][1]["leg_speeds_mps"]
+    for r in data["routes"]:
+        r.pop("leg_speeds_mps", None)
+    assert SolutionDocument.from_dict(data).routes[1].leg_speeds_mps == ()

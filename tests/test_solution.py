@@ -12,7 +12,7 @@ import pytest
 
 from milp_uav.errors import DocumentError
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
-from milp_uav.solution import SolutionDocument, Unvisited
+from milp_uav.solution import FORMAT_VERSION, SolutionDocument, Unvisited
 
 
 def test_round_trip_is_exact(tiny_document: SolutionDocument, tmp_path: Path) -> None:
@@ -89,7 +89,7 @@ def test_unvisited_records_survive(tiny_document: SolutionDocument) -> None:
         (lambda d: d.pop("version"), "version: missing"),
         (lambda d: d.update(version=0), "version: 0 is not a version of the format"),
         (lambda d: d.update(version=-1), "version: -1 is not a version of the format"),
-        (lambda d: d.update(version=4), "version: 4 is newer than this milp-uav reads"),
+        (lambda d: d.update(version=FORMAT_VERSION + 1), "is newer than this milp-uav reads"),
         (lambda d: d.update(version="2"), "version: expected int"),
         (lambda d: d.update(version=True), "version: expected int"),
         (lambda d: d.pop("field"), "missing key 'field'"),

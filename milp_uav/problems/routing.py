@@ -27,6 +27,8 @@ nodes.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -36,10 +38,60 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import InstanceError
+from milp_uav.physics.speed import SpeedModel
 
 OBJECTIVES = ("lexicographic", "cost")
 # Absolute slack when comparing times and resources, against floating-point noise.
 FEASIBILITY_TOL = 1e-7
+
+
+@dataclass(frozen=True, eq=False)
+class LegSpeeds:
+    """Each leg's speed as a decision (formulations/speed.md): the instance then holds, in
+    ``travel_time``, each arc at ``model.max_speed_mps`` (time feasibility is decided at
+    the fastest speed) and, in ``cost`` and ``resource``, the least energy of each arc
+    (flown at the free speed), a lower bound. A route's cost and resource are those sums
+    plus the same extra energy of its least-energy speeds over the free speed; the
+    speeds depend on the whole route's deadlines, so they are no sum over arcs.
+
+    ``at_max_speed`` is each arc's extra energy at the maximum speed: the instance with it
+    added is the fixed-speed instance any router can solve (a restriction: every route
+    feasible there is feasible here, at no less energy).
+    """
+
+    model: SpeedModel
+    distance: NDArray[np.float64]
+    at_max_speed: NDArray[np.float64]
+
+    def extra_j(self, route: tuple[int, ...], speeds: NDArray[np.float64]) -> float:
+        """The route's flight energy at these speeds less its energy at the free speed."""
+        d = np.array([self.distance[i, j] for i, j in _legs(route)])
+        free = self.model.energy_per_metre_j(self.model.free_speed_mps)
+        return self.model.flight_energy_j(d, speeds) - float(free * d.sum())
+
+    def speeds_of(
+        self, instance: RoutingInstance, route: tuple[int, ...]
+    ) -> NDArray[np.float64] | None:
+        """The route's least-energy speed per leg (depot first, return last); None if even
+        the maximum speed misses a deadline or the horizon."""
+        available = []
+        collected = float(instance.service[0])
+        for j in route:
+            available.append(float(instance.due[j]) - instance.ready[0] - collected)
+            collected += float(instance.service[j])
+        available.append(instance.horizon - instance.ready[0] - collected)
+        d = np.array([self.distance[i, j] for i, j in _legs(route)])
+        for slack in (0.0, FEASIBILITY_TOL):  # the windows are kept up to the tolerance
+            try:
+                return self.model.least_energy_speeds(d, np.array(available) + slack)
+            except ValueError:
+                continue
+        return None
+
+
+def _legs(route: tuple[int, ...]) -> list[tuple[int, int]]:
+    nodes = (0, *route, 0)
+    return list(itertools.pairwise(nodes))
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,9 +114,27 @@ class RoutingInstance:
     coordinates: NDArray[np.float64] | None = None
     labels: tuple[int, ...] = ()  # external id of each node (CH id; -1 for the depot)
     details: dict[str, Any] = field(default_factory=dict)
+    speeds: LegSpeeds | None = None  # None: every arc at the one speed of travel_time
 
     def __post_init__(self) -> None:
         _validate(self)
+
+    def with_free_speeds(self) -> RoutingInstance:
+        """A relaxation: every arc at its least energy, a plain sum (itself without ``speeds``).
+
+        Every route feasible here at the maximum speed's times costs no more here than
+        with its least-energy speeds, so bounds of this instance bound the speed model.
+        """
+        return self if self.speeds is None else dataclasses.replace(self, speeds=None)
+
+    def at_fixed_speed(self) -> RoutingInstance:
+        """The instance with every leg at the maximum speed (itself without ``speeds``)."""
+        if self.speeds is None:
+            return self
+        extra = self.speeds.at_max_speed
+        return dataclasses.replace(
+            self, cost=self.cost + extra, resource=self.resource + extra, speeds=None
+        )
 
     @property
     def n_nodes(self) -> int:
@@ -146,10 +216,25 @@ def _validate(inst: RoutingInstance) -> None:
         object.__setattr__(
             inst, "coordinates", _float_array("coordinates", inst.coordinates, (n, 2))
         )
+    if inst.speeds is not None:
+        _validate_speeds(inst, n)
     if not inst.labels:
         object.__setattr__(inst, "labels", (-1, *range(1, n)))
     if len(inst.labels) != n:
         raise InstanceError(f"labels: needs one entry per node ({n}), has {len(inst.labels)}")
+
+
+def _validate_speeds(inst: RoutingInstance, n: int) -> None:
+    speeds = inst.speeds
+    assert speeds is not None
+    for name in ("distance", "at_max_speed"):
+        a = _float_array(f"speeds.{name}", getattr(speeds, name), (n, n))
+        _at_least(f"speeds.{name}", a, 0.0)
+        object.__setattr__(speeds, name, a)
+    if np.any(inst.ready != 0.0):
+        # earliest times would make waiting or flying slower than the free speed useful:
+        # the block rule of formulations/speed.md assumes every node is ready at 0
+        raise InstanceError("speeds: per-leg speeds need every ready time to be 0")
 
 
 def _float_array(name: str, value: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
@@ -208,6 +293,7 @@ class RouteEvaluation:
     resource_used: float
     cost: float
     violations: tuple[str, ...]
+    leg_speeds: tuple[float, ...] = ()  # per leg, with instance.speeds; () otherwise
 
     @property
     def feasible(self) -> bool:
@@ -249,9 +335,38 @@ def evaluate_route(
         violations.append(
             f"back at the depot at {back:.6g} after the horizon {instance.horizon:.6g}"
         )
+    if instance.speeds is not None and route and not violations:
+        return _at_least_energy(instance, route, used, cost)
     if used > instance.capacity + FEASIBILITY_TOL:
         violations.append(f"uses {used:.6g} of the capacity {instance.capacity:.6g}")
     return RouteEvaluation(route, tuple(starts), back, used, cost, tuple(violations))
+
+
+def _at_least_energy(
+    instance: RoutingInstance, route: tuple[int, ...], used: float, cost: float
+) -> RouteEvaluation:
+    """A route that keeps its windows at the maximum speed, flown at its least-energy speeds."""
+    speeds = instance.speeds
+    assert speeds is not None
+    v = speeds.speeds_of(instance, route)
+    assert v is not None  # the windows hold at the maximum speed
+    extra = speeds.extra_j(route, v)
+    t = float(instance.ready[0])
+    starts = []
+    prev = 0
+    for (i, j), vl in zip(_legs(route)[:-1], v[:-1], strict=True):
+        d = speeds.distance[i, j]
+        t += float(instance.service[prev]) + (d / vl if d > 0 else 0.0)
+        starts.append(t)
+        prev = j
+    back = t + float(instance.service[prev]) + speeds.distance[prev, 0] / v[-1]
+    used += extra
+    violations = []
+    if used > instance.capacity + FEASIBILITY_TOL:
+        violations.append(f"uses {used:.6g} of the capacity {instance.capacity:.6g}")
+    return RouteEvaluation(
+        route, tuple(starts), back, used, cost + extra, tuple(violations), tuple(map(float, v))
+    )
 
 
 @dataclass(frozen=True)

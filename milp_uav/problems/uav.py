@@ -16,8 +16,9 @@ from numpy.typing import NDArray
 from milp_uav.physics.collection import collection_time_s
 from milp_uav.physics.energy import hover_power_w, propulsion_power_w
 from milp_uav.physics.flight import flight_time_s
+from milp_uav.physics.speed import speed_model
 from milp_uav.problems.clustering import Clustering
-from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.routing import LegSpeeds, RoutingInstance
 from milp_uav.scenario import Scenario
 
 
@@ -39,13 +40,24 @@ def uav_routing_instance(
     dock = np.asarray(scenario.field.dock, dtype=float)
     points = np.vstack([dock, hover])
     distance = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
-    travel = flight_time_s(distance, scenario.uav.speed_mps)
+    model = speed_model(scenario)
+    # with per-leg speeds, time feasibility is decided at v_max and the arcs' energies
+    # are their least (at the free speed); LegSpeeds adds each route's speed-up
+    fly_speed = scenario.uav.speed_mps if model is None else model.max_speed_mps
+    travel = flight_time_s(distance, fly_speed)
     service = np.concatenate(
         [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario)]
     )
-    fly_w = float(propulsion_power_w(scenario.uav.speed_mps, scenario.rotor))
+    fly_w = float(propulsion_power_w(fly_speed, scenario.rotor))
     with np.errstate(over="ignore", invalid="ignore"):
-        energy = fly_w * travel + hover_power_w(scenario.rotor) * service[None, :]
+        flight = fly_w * travel
+        hover_j = hover_power_w(scenario.rotor) * service[None, :]
+        speeds = None
+        if model is not None:
+            free_per_m = float(model.energy_per_metre_j(model.free_speed_mps))
+            faster = np.maximum(flight - free_per_m * distance, 0.0)
+            flight = free_per_m * distance
+        energy = flight + hover_j
     np.fill_diagonal(energy, 0.0)
     # Extreme physics (no radio link, a flight longer than a float holds) gives infinite
     # times or energies: any finite value beyond the mission time or the battery makes
@@ -54,6 +66,10 @@ def uav_routing_instance(
     travel = _finite_beyond(travel, 2.0 * horizon + 1.0)
     service = _finite_beyond(service, 2.0 * horizon + 1.0)
     energy = _finite_beyond(energy, 2.0 * scenario.uav.usable_energy_j + 1.0)
+    if model is not None:
+        np.fill_diagonal(faster, 0.0)
+        faster = _finite_beyond(faster, 2.0 * scenario.uav.usable_energy_j + 1.0)
+        speeds = LegSpeeds(model, _finite_beyond(distance, 1e300), faster)
     n = len(points)
     due = scenario.mission.deadline_s - service
     due[0] = scenario.mission.mission_time_s
@@ -72,6 +88,7 @@ def uav_routing_instance(
         coordinates=points,
         labels=(-1, *ids),
         details={"hover_points": hover, "ch_positions": chs},
+        speeds=speeds,
     )
 
 

@@ -36,6 +36,9 @@ OTHER_HEURISTICS = ("pyvrp",)
 # exact routers of other projects, to hold ours against: optional, and no warm start
 PEER_ROUTERS = ("vrpsolver",)
 ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS + PEER_ROUTERS
+# the routers that price a route at its least-energy speeds (instance.speeds); the others
+# plan every leg at v_max and their routes are re-timed (milp_uav.routing.retiming)
+SPEED_ROUTERS = ("sp", "exact")
 # Budget of the metaheuristic that warm-starts the exact routers: at most this, and at
 # most this share of the exact router's time limit (which the warm start counts against).
 WARM_START_TIME_S = 2.0
@@ -64,6 +67,17 @@ def route(
     """
     if router not in ROUTERS:
         raise InputError(f"router {router!r} not understood; use one of {', '.join(ROUTERS)}")
+    if instance.speeds is not None and router not in SPEED_ROUTERS:
+        from milp_uav.routing.retiming import retimed
+
+        restriction = instance.at_fixed_speed()
+        start = (
+            None
+            if warm_start is None
+            else RoutingSolution.of(restriction, warm_start.routes, warm_start.info)
+        )
+        fixed = route(restriction, router, time_limit_s=time_limit_s, warm_start=start, **options)
+        return retimed(instance, fixed)
     what = f"router {router!r}"
     if router == "pyvrp":
         from milp_uav.routing.pyvrp_router import PyvrpOptions, solve_pyvrp

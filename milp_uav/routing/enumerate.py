@@ -20,6 +20,16 @@ subset: dominance only drops labels whose every completion is matched by a compl
 of the dominating label at no more cost (times only grow along a route, the resource
 is additive and so is the cost).
 
+With per-leg speeds (``instance.speeds``) a route's energy is no sum over its arcs (its
+least-energy speeds depend on all its deadlines), so the labels carry two energies: the
+least (every leg at the free speed, the instance's matrices) and the most (every leg at
+the maximum speed). A label is pruned by its least energy, and dominated only by one with
+the same customers and last customer that arrives no later (at the maximum speed) and
+whose *most* energy is at most the other's *least*: whatever the other's completion, the
+dominating label can fly the same completion on the same schedule at no more energy.
+Every closed label is then flown at its least-energy speeds, and per subset the cheapest
+order within the battery is kept; so the route set is again complete.
+
 A budget (routes kept and seconds) stops the enumeration early; the result then says
 that it is incomplete, and what was found is only a restriction of the route set.
 """
@@ -34,7 +44,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import InputError
-from milp_uav.problems.routing import FEASIBILITY_TOL, RoutingInstance, unreachable_customers
+from milp_uav.problems.routing import (
+    FEASIBILITY_TOL,
+    RoutingInstance,
+    evaluate_route,
+    unreachable_customers,
+)
 
 DEFAULT_MAX_ROUTES = 200_000
 DEFAULT_MAX_SECONDS = 60.0
@@ -92,6 +107,8 @@ def enumerate_routes(
 ) -> RouteSet:
     """List every feasible elementary route (cheapest order per subset) within the budget."""
     budget = budget or EnumerationBudget()
+    if instance.speeds is not None:
+        return _enumerate_with_speeds(instance, budget)
     start = time.perf_counter()
     unreachable = unreachable_customers(instance)
     customers = [j for j in instance.customers if j not in unreachable]
@@ -215,3 +232,112 @@ def _route_set(
         stop_reason=stop,
         unreachable=unreachable,
     )
+
+
+def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget) -> RouteSet:
+    """The enumeration of the module docstring when every leg's speed is a decision."""
+    speeds = instance.speeds
+    assert speeds is not None
+    start = time.perf_counter()
+    unreachable = unreachable_customers(instance)
+    customers = [j for j in instance.customers if j not in unreachable]
+    latest = instance.latest_start
+    back = instance.shortest_resources[:, 0]
+    horizon = instance.horizon + FEASIBILITY_TOL
+    cap = instance.capacity + FEASIBILITY_TOL
+    tt, svc = instance.travel_time, instance.service
+    least, most = instance.resource, instance.resource + speeds.at_max_speed
+    paths: list[tuple[int, int]] = [(-1, 0)]
+    closed: dict[int, list[int]] = {}  # mask -> ids of the labels that close into a route
+    level: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
+    t0 = float(instance.ready[0] + svc[0])
+    for j in customers:
+        s = t0 + tt[0, j]
+        if s > latest[j] + FEASIBILITY_TOL or least[0, j] + back[j] > cap:
+            continue
+        paths.append((0, j))
+        level[(1 << j, j)] = [(s, least[0, j], most[0, j], len(paths) - 1)]
+    created = len(paths) - 1
+    length = 1
+    stop = "complete"
+    while level:
+        for (mask, last), front in level.items():
+            for s, lo, _, lid in front:
+                if lo + least[last, 0] <= cap and s + svc[last] + tt[last, 0] <= horizon:
+                    closed.setdefault(mask, []).append(lid)
+        if len(closed) >= budget.max_routes:
+            stop = f"route budget of {budget.max_routes} reached"
+            break
+        if budget.max_length is not None and length >= budget.max_length:
+            stop = f"route length limit of {budget.max_length} reached"
+            break
+        if time.perf_counter() - start > budget.max_seconds:
+            stop = f"time budget of {budget.max_seconds:g} s reached"
+            break
+        nxt: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
+        for (mask, last), front in level.items():
+            for s, lo, hi, lid in front:
+                leave = s + svc[last]
+                for j in customers:
+                    if mask >> j & 1:
+                        continue
+                    sj = leave + tt[last, j]
+                    lj = lo + least[last, j]
+                    if sj > latest[j] + FEASIBILITY_TOL or lj + back[j] > cap:
+                        continue
+                    _add_speed_label(
+                        nxt, paths, (mask | 1 << j, j), lid, sj, lj, hi + most[last, j]
+                    )
+        created += sum(len(f) for f in nxt.values())
+        level = nxt
+        length += 1
+    best = _cheapest_orders(instance, closed, paths, cap)
+    return _route_set(best, paths, stop, created, time.perf_counter() - start, unreachable)
+
+
+def _add_speed_label(
+    labels: dict[tuple[int, int], list[tuple[float, float, float, int]]],
+    paths: list[tuple[int, int]],
+    key: tuple[int, int],
+    parent: int,
+    t: float,
+    lo: float,
+    hi: float,
+) -> None:
+    """Add a label unless one dominates it [SPEED.dominance]; drop those it dominates."""
+    tol = FEASIBILITY_TOL
+    front = labels.setdefault(key, [])
+    if any(ft <= t + tol and fhi <= lo + tol for ft, _, fhi, _ in front):
+        return
+    front[:] = [lab for lab in front if not (t <= lab[0] + tol and hi <= lab[1] + tol)]
+    paths.append((parent, key[1]))
+    front.append((t, lo, hi, len(paths) - 1))
+
+
+def _cheapest_orders(
+    instance: RoutingInstance,
+    closed: dict[int, list[int]],
+    paths: list[tuple[int, int]],
+    cap: float,
+) -> dict[int, tuple[float, int, float, float]]:
+    """Per customer set, the closed label whose route at its least-energy speeds costs least
+    within the battery: (cost, label id, energy, return time)."""
+    best: dict[int, tuple[float, int, float, float]] = {}
+    for mask, lids in closed.items():
+        for lid in lids:
+            value = evaluate_route(instance, _order(lid, paths))
+            if not value.feasible:
+                continue
+            known = best.get(mask)
+            if known is None or value.cost < known[0] - 1e-12:
+                best[mask] = (value.cost, lid, value.resource_used, value.return_time)
+    return best
+
+
+def _order(lid: int, paths: list[tuple[int, int]]) -> tuple[int, ...]:
+    order = []
+    while lid > 0:
+        parent, node = paths[lid]
+        order.append(node)
+        lid = parent
+    return tuple(reversed(order))

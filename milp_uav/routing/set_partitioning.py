@@ -204,7 +204,10 @@ def _solve_route_list(
     solver = _Solver(instance, columns, options, details, reachable, complete)
 
     def revise(levels: list[LevelRecord], routes: Routes | None) -> list[LevelRecord]:
-        return _bounds_by_column_generation(instance, levels, routes, clock.deadline, details)
+        # with per-leg speeds, column generation prices the free-speed relaxation: its
+        # bounds hold for the speed model [SPEED.relax]
+        relaxed = instance.with_free_speeds()
+        return _bounds_by_column_generation(relaxed, levels, routes, clock.deadline, details)
 
     return solve_levels(
         instance,

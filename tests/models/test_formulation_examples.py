@@ -106,3 +106,32 @@ def test_bpc_tiny_lp_4_5_then_5_with_a_cut() -> None:
     sol = solve_branch_price_cut(inst, BranchPriceCutOptions(time_limit_s=30))
     assert sol.info.proven_optimal and sol.value.cost == pytest.approx(5.0)
     assert sol.info.details["bpc_cost"]["nodes"] == 1
+
+
+def test_speed_blocks_of_the_tiny_route() -> None:
+    """formulations/speed.md: legs of 900, 600, 1200 m; 36, 66 and 200 s to fly them."""
+    from milp_uav.physics.speed import speed_model
+    from milp_uav.scenario import Scenario
+
+    model = speed_model(Scenario().replace(speed_profile="optimal"))
+    assert model is not None
+    d = np.array([900.0, 600.0, 1200.0])
+    v = model.least_energy_speeds(d, np.array([36.0, 66.0, 200.0]))
+    assert v == pytest.approx([25.0, 20.0, 18.30], abs=5e-3)
+    assert model.flight_energy_j(d, v) == pytest.approx(24_906, abs=1.0)
+    assert model.flight_energy_j(d, np.full(3, 30.0)) == pytest.approx(32_066, abs=1.0)
+
+
+def test_speed_tags_match_the_code_both_ways() -> None:
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    in_doc = set(
+        re.findall(r"\\tag\{(SPEED\.[\w.]+)\}", (root / "formulations/speed.md").read_text())
+    )
+    code = "".join(p.read_text() for p in (root / "milp_uav").rglob("*.py"))
+    in_code = set(re.findall(r"\[(SPEED\.[\w.]+)", code)) | set(
+        re.findall(r"(SPEED\.[\w.]+)\]", code)
+    )
+    assert in_doc and in_doc == in_code

@@ -1,0 +1,44 @@
+"""Routers that plan at one speed, on an instance whose legs' speeds are decisions.
+
+Only set partitioning (and ``exact`` where it takes that path) prices a route at its
+least-energy speeds. Every other router solves the fixed-speed restriction (every leg at
+the maximum speed, :meth:`~milp_uav.problems.routing.RoutingInstance.at_fixed_speed`),
+whose routes are all feasible with per-leg speeds at no more energy; each route is then
+flown at its least-energy speeds (re-timed). What the router proved was about the
+restriction, so the record keeps it in ``details`` and reports no bound.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from milp_uav.problems.routing import RoutingInstance
+from milp_uav.result import SolutionStatus, Termination
+from milp_uav.routing.base import RoutingSolution
+
+
+def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolution:
+    """The fixed-speed solution's routes flown at their least-energy speeds on ``instance``."""
+    solution = RoutingSolution.of(instance, fixed.routes, fixed.info)
+    info = fixed.info
+    note = "routes planned with every leg at v_max, then flown at their least-energy speeds"
+    proven = info.termination is Termination.OPTIMAL
+    record = dataclasses.replace(
+        info,
+        termination=Termination.COMPLETED if proven else info.termination,
+        status=SolutionStatus.FEASIBLE if info.has_solution else info.status,
+        objective=float(solution.value.cost) if info.has_solution else None,
+        best_bound=None,
+        gap=None,
+        message=(info.message + "; " if info.message else "") + note,
+        details={
+            **info.details,
+            "speeds": "re-timed",
+            "fixed_speed": {
+                "objective": info.objective,
+                "best_bound": info.best_bound,
+                "termination": info.termination.value,
+            },
+        },
+    )
+    return dataclasses.replace(solution, info=record)
