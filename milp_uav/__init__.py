@@ -23,6 +23,8 @@ _EXPORTS = {
     "generate_field": "milp_uav.field",
     # the whole job
     "plan": "milp_uav.api",
+    "best_plan": "milp_uav.best_plan",
+    "BestPlanOptions": "milp_uav.best_plan",
     "run_pipeline": "milp_uav.pipeline",
     "PipelineResult": "milp_uav.pipeline",
     # clustering (P2)
@@ -63,6 +65,7 @@ _EXPORTS = {
 __all__ = [
     "CLUSTERING_METHODS",
     "ROUTERS",
+    "BestPlanOptions",
     "Clustering",
     "ClusteringKeywords",
     "ClusteringOptions",
@@ -85,6 +88,7 @@ __all__ = [
     "Termination",
     "Violation",
     "__version__",
+    "best_plan",
     "check_solution",
     "cluster",
     "generate_field",
@@ -103,6 +107,7 @@ if TYPE_CHECKING:
     from typing import Any
 
     from milp_uav.api import check_solution, cluster, load_scenario, plan, route
+    from milp_uav.best_plan import BestPlanOptions, best_plan
     from milp_uav.check import Violation
     from milp_uav.clustering import CLUSTERING_METHODS
     from milp_uav.clustering.keywords import ClusteringKeywords, ClusteringOptions

@@ -12,16 +12,41 @@ from milp_uav.errors import InputError
 
 
 def add_parser(sub: Any) -> None:
+    from milp_uav.best_plan import DEFAULT_BUDGET_S, SPEED_CHOICES
     from milp_uav.clustering.exact import ExactClusteringOptions
 
     p = sub.add_parser(
         "run",
-        help="run the whole pipeline on a scenario (default: the paper's)",
-        description="Generate the sensor field, cluster it, route the UAVs, print "
-        "a summary and optionally write the solution document.",
+        help="plan a mission: the best plan within a budget (default), or a chosen pipeline",
+        description="Generate the sensor field, cluster it, route the UAVs, print a summary "
+        "and optionally write the solution document. Without --clustering, --router or "
+        "--paper: the best plan the package finds and proves within --budget (the P2 MILP, "
+        "CHs moved towards the dock, exact routing with least-energy speeds, route-aware "
+        "CH moves). --paper: the paper's pipeline (Algorithm 1, then Tabu search at v_u).",
     )
     opt.add_scenario_options(p)
-    opt.add_clustering_option(p, "clustering method (default {default}, the paper's Algorithm 1)")
+    p.add_argument(
+        "--paper",
+        action="store_true",
+        help="the paper's pipeline: Algorithm 1 and Tabu search, every leg at v_u",
+    )
+    p.add_argument(
+        "--budget",
+        type=opt.time_limit,
+        default=None,
+        metavar="S",
+        help=f"wall time of the best plan in seconds (default {DEFAULT_BUDGET_S:g})",
+    )
+    p.add_argument(
+        "--speeds",
+        choices=SPEED_CHOICES,
+        default=None,
+        help="the best plan's speeds: 'optimal' (default; each leg's least-energy speed) "
+        "or 'fixed' (the scenario's uav.speed_profile)",
+    )
+    opt.add_clustering_option(
+        p, "clustering method of a chosen pipeline (default {default}, the paper's Algorithm 1)"
+    )
     p.add_argument(
         "--clustering-time-limit",
         type=opt.time_limit,
@@ -30,7 +55,9 @@ def add_parser(sub: Any) -> None:
         help="time limit of the P2 MILP (--clustering milp) in seconds, both levels together "
         f"(default {ExactClusteringOptions.time_limit_s:g})",
     )
-    opt.add_router_option(p, "routing method (default {default}, as in the paper)")
+    opt.add_router_option(
+        p, "routing method of a chosen pipeline (default {default}, as in the paper)"
+    )
     opt.add_solver_options(
         p, time_limit_help="time limit of the router in seconds (default: the router's own)"
     )
@@ -46,7 +73,8 @@ def add_parser(sub: Any) -> None:
         help="skip the independent check of the result",
     )
     opt.add_verbose(p, "HiGHS, OR-Tools or PyVRP")
-    p.set_defaults(handler=run, outputs=file_outputs("json", "plot"))
+    # None: not given, so that the best plan runs unless a pipeline is chosen
+    p.set_defaults(handler=run, outputs=file_outputs("json", "plot"), clustering=None, router=None)
 
 
 def clustering_options(args: argparse.Namespace) -> dict[str, object] | None:
@@ -79,20 +107,61 @@ def routing_options(args: argparse.Namespace) -> dict[str, object]:
     return options
 
 
+def best_plan_chosen(args: argparse.Namespace) -> bool:
+    """Whether the run is the best plan (no pipeline chosen); options of the other mode refused."""
+    chosen = [
+        flag
+        for flag, given in (
+            ("--paper", args.paper),
+            ("--clustering", args.clustering is not None),
+            ("--router", args.router is not None),
+        )
+        if given
+    ]
+    if not chosen:
+        for flag, value in (
+            ("--time-limit", args.time_limit),
+            ("--clustering-time-limit", args.clustering_time_limit),
+            ("--solver", args.solver),
+        ):
+            if value is not None:
+                raise InputError(
+                    f"{flag}: applies to a chosen pipeline (--clustering, --router or "
+                    "--paper); the best plan has one budget, --budget"
+                )
+        return True
+    for flag, value in (("--budget", args.budget), ("--speeds", args.speeds)):
+        if value is not None:
+            raise InputError(f"{flag}: applies to the best plan only, not with {chosen[0]}")
+    if args.paper and len(chosen) > 1:
+        raise InputError(f"--paper: is Algorithm 1 with Tabu search; drop {chosen[1]}")
+    return False
+
+
 def run(args: argparse.Namespace) -> int:
     from milp_uav.check import check_solution, check_trajectories
+    from milp_uav.clustering import DEFAULT_CLUSTERING
     from milp_uav.pipeline import run_pipeline
     from milp_uav.report import print_run_summary
+    from milp_uav.routing import DEFAULT_ROUTER
 
     scenario = opt.load_scenario(args)
-    result = run_pipeline(
-        scenario,
-        args.clustering,
-        args.router,
-        routing_time_limit_s=args.time_limit,
-        clustering_options=clustering_options(args),
-        routing_options=routing_options(args),
-    )
+    if best_plan_chosen(args):
+        from milp_uav.best_plan import BestPlanOptions, best_plan
+
+        budget = BestPlanOptions.budget_s if args.budget is None else args.budget
+        result = best_plan(scenario, BestPlanOptions(budget, args.speeds or "optimal"))
+    else:
+        args.clustering = args.clustering or DEFAULT_CLUSTERING
+        args.router = args.router or DEFAULT_ROUTER
+        result = run_pipeline(
+            scenario,
+            args.clustering,
+            args.router,
+            routing_time_limit_s=args.time_limit,
+            clustering_options=clustering_options(args),
+            routing_options=routing_options(args),
+        )
     print_run_summary(result)
     print(check_trajectories(result.document).summary())
     if args.json:

@@ -1,0 +1,228 @@
+"""The best plan the package can find and prove within a wall-time budget (``milp-uav run``).
+
+The plan's objective is P4's: every CH served that can be, then the fewest UAVs, then the
+least energy. The stages, each given a share of the budget:
+
+1. **Clustering**: the exact P2 (fewest CHs, then the tightest clusters) with Algorithm 1
+   as its start, within its share; a CH count is a means, not the goal.
+2. **CHs towards the dock**: every CH moved to the point nearest the dock within its
+   members' range (an exact cone program); both site sets are routed below and the
+   better plan is kept.
+3. **Routing**: the exact router (set partitioning, branch-price-and-cut beyond), with
+   each leg's speed chosen for the least energy (``uav.speed_profile = 'optimal'``,
+   formulations/speed.md) unless the scenario rules it out; proven optimal for the sites
+   whenever the exact router proves it.
+4. **Route-aware improvement**: the sites moved along their routes and re-routed while
+   the plan improves (:mod:`milp_uav.improve`), in the time left.
+
+Every stage's record says what it proved; the plan's routing record is the exact
+router's on the final sites. Results are reproducible up to the wall-time limits: the
+P2 MILP and the routers stop at time limits, so a loaded machine can stop them at a
+different incumbent (the closing line says which stages were cut short); the seeded
+parts (field, Algorithm 1, OR-Tools starts) are deterministic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+from milp_uav.clustering import cluster
+from milp_uav.errors import InputError
+from milp_uav.field import SensorField, generate_field
+from milp_uav.objective import LexValue
+from milp_uav.pipeline import PipelineResult, plan_result, route_records
+from milp_uav.problems.clustering import Clustering
+from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.progress import spinner
+from milp_uav.routing import route
+from milp_uav.routing.base import RoutingSolution
+from milp_uav.scenario import Scenario
+
+DEFAULT_BUDGET_S = 60.0
+SPEED_CHOICES = ("optimal", "fixed")
+# Shares of the budget: the P2 MILP, then each exact routing (at most); the loop gets the rest.
+CLUSTERING_SHARE = 0.4
+ROUTING_SHARE = 0.2
+# Kept back for the document, the checks and the summary.
+RESERVE_S = 2.0
+# Below this many seconds left a stage is skipped (and the record says so).
+MIN_STAGE_S = 1.0
+
+
+@dataclass(frozen=True)
+class BestPlanOptions:
+    """``budget_s``: the whole run's wall time; ``speeds``: 'optimal' (each leg's speed
+    a decision, where the scenario allows it) or 'fixed' (the scenario's own profile);
+    ``improve``: the route-aware loop after the first routing."""
+
+    budget_s: float = DEFAULT_BUDGET_S
+    speeds: str = "optimal"
+    improve: bool = True
+
+    def __post_init__(self) -> None:
+        if not (self.budget_s > 0 and math.isfinite(self.budget_s)):
+            raise InputError(f"budget: must be a positive number of seconds, got {self.budget_s!r}")
+        if self.speeds not in SPEED_CHOICES:
+            raise InputError(
+                f"speeds: {self.speeds!r} not understood; use one of {', '.join(SPEED_CHOICES)}"
+            )
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage of the best plan: what it did, in one line, and its time."""
+
+    name: str
+    seconds: float
+    line: str
+
+
+@dataclass
+class _Clock:
+    started: float
+    budget_s: float
+
+    def left(self) -> float:
+        return self.budget_s - RESERVE_S - (time.perf_counter() - self.started)
+
+    def share(self, fraction: float) -> float:
+        return max(min(fraction * self.budget_s, self.left()), MIN_STAGE_S)
+
+
+def speeds_scenario(scenario: Scenario, speeds: str) -> tuple[Scenario, str]:
+    """The scenario the best plan flies, and why its speed profile is what it is."""
+    if speeds == "fixed" or scenario.uav.speed_profile == "optimal":
+        return scenario, f"speed profile '{scenario.uav.speed_profile}' (the scenario's)"
+    uav = scenario.uav
+    if uav.hover_radius_m > 0 or uav.safety_distance_m > 0:
+        why = "hover_radius_m" if uav.hover_radius_m > 0 else "safety_distance_m"
+        return scenario, f"speeds fixed at v_u: least-energy speeds need uav.{why} = 0"
+    return scenario.replace(speed_profile="optimal"), "least-energy speed per leg"
+
+
+def best_plan(
+    scenario: Scenario,
+    options: BestPlanOptions | None = None,
+    *,
+    field: SensorField | None = None,
+) -> PipelineResult:
+    """Run the stages of the module docstring within ``options.budget_s``."""
+    options = options or BestPlanOptions()
+    clock = _Clock(time.perf_counter(), options.budget_s)
+    scenario, speed_note = speeds_scenario(scenario, options.speeds)
+    stages: list[Stage] = []
+    begun = time.perf_counter()
+    sensor_field = field if field is not None else generate_field(scenario)
+    with spinner(f"clustering {sensor_field.n_sensors} sensors (P2 MILP)"):
+        clustering = cluster(
+            scenario, sensor_field, "milp", time_limit_s=clock.share(CLUSTERING_SHARE)
+        )
+    stages.append(_clustering_stage(clustering, time.perf_counter() - begun))
+    plan, line, seconds = _first_routing(scenario, sensor_field, clustering, clock)
+    stages.append(Stage("routing", seconds, line + f"; {speed_note}"))
+    clustering, solution = plan
+    if options.improve and clock.left() >= MIN_STAGE_S:
+        clustering, solution, stage = _improve(scenario, sensor_field, clustering, solution, clock)
+        stages.append(stage)
+    instance = instance_from_clustering(scenario, clustering)
+    solution = RoutingSolution.of(instance, solution.routes, solution.info)
+    result = plan_result(
+        scenario,
+        sensor_field,
+        clustering,
+        instance,
+        solution,
+        route_records(instance, solution.routes),
+        "exact",
+        notes=[f"best plan within {options.budget_s:g} s: " + "; ".join(s.line for s in stages)],
+    )
+    timings = {s.name: s.seconds for s in stages}
+    timings["total"] = time.perf_counter() - clock.started
+    return dataclasses.replace(result, timings_s=timings, stages=tuple(stages))
+
+
+def _clustering_stage(clustering: Clustering, seconds: float) -> Stage:
+    info = clustering.info
+    assert info is not None
+    bound = "" if info.best_bound is None else f", at least {math.ceil(info.best_bound - 1e-9)}"
+    proven = "proven fewest" if info.proven_optimal else "not proven fewest"
+    return Stage(
+        "clustering", seconds, f"P2: {clustering.n_chs} CHs ({proven}{bound}) in {seconds:.1f} s"
+    )
+
+
+def _routed(
+    scenario: Scenario, clustering: Clustering, clock: _Clock
+) -> tuple[Clustering, RoutingSolution]:
+    instance = instance_from_clustering(scenario, clustering)
+    with spinner(f"routing UAVs over {clustering.n_chs} CHs (exact)"):
+        return clustering, route(instance, "exact", time_limit_s=clock.share(ROUTING_SHARE))
+
+
+def _first_routing(
+    scenario: Scenario, field: SensorField, clustering: Clustering, clock: _Clock
+) -> tuple[tuple[Clustering, RoutingSolution], str, float]:
+    """The exact routing of the P2 sites and of the sites moved towards the dock: the better."""
+    from milp_uav.clustering.relocation import move_chs_towards_dock
+
+    begun = time.perf_counter()
+    plans = [_routed(scenario, clustering, clock)]
+    if clock.left() >= MIN_STAGE_S:
+        plans.append(_routed(scenario, move_chs_towards_dock(scenario, field, clustering), clock))
+    best = min(plans, key=lambda p: p[1].lex)
+    which = "as placed" if best is plans[0] else "moved towards the dock"
+    seconds = time.perf_counter() - begun
+    return best, f"exact routing of the CHs {which}: {_plan_line(best[1])}", seconds
+
+
+def _plan_line(solution: RoutingSolution) -> str:
+    v = solution.value
+    info = solution.info
+    proof = (
+        "proven optimal for these CHs"
+        if info.proven_optimal
+        else "not proven"
+        + ("" if info.best_bound is None else f", bound {info.best_bound / 1e3:.2f} kJ")
+    )
+    return f"{v.vehicles} UAVs, {v.cost / 1e3:.2f} kJ ({proof})"
+
+
+def _improve(
+    scenario: Scenario,
+    field: SensorField,
+    clustering: Clustering,
+    solution: RoutingSolution,
+    clock: _Clock,
+) -> tuple[Clustering, RoutingSolution, Stage]:
+    from milp_uav.improve import improve_plan
+
+    begun = time.perf_counter()
+    before = solution.lex
+    with spinner("moving CHs along their routes and re-routing"):
+        improved = improve_plan(
+            scenario,
+            field,
+            clustering,
+            "exact",
+            routing_time_limit_s=clock.share(ROUTING_SHARE),
+            budget_s=max(clock.left(), MIN_STAGE_S),
+            initial=solution,
+        )
+    seconds = time.perf_counter() - begun
+    after = improved.solution.lex
+    rounds = len(improved.history) - 1
+    gain = _gain(before, after)
+    line = f"route-aware moves: {rounds} rounds, {gain}; {_plan_line(improved.solution)}"
+    return improved.clustering, improved.solution, Stage("improvement", seconds, line)
+
+
+def _gain(before: LexValue, after: LexValue) -> str:
+    if after == before:
+        return "no gain"
+    return (
+        f"{before.uavs - after.uavs} UAVs fewer, "
+        f"{(before.energy_j - after.energy_j) / 1e3:.2f} kJ less"
+    )
