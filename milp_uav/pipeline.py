@@ -8,8 +8,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from milp_uav.clustering import DEFAULT_CLUSTERING, cluster
+from milp_uav.clustering.relocation import move_chs_towards_dock
+from milp_uav.clustering.route_relocation import DEFAULT_MOVE_CHS, check_move_chs
 from milp_uav.departures import Departures, stagger_departures
 from milp_uav.field import SensorField, generate_field
+from milp_uav.improve import improve_plan
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
 from milp_uav.problems.uav import instance_from_clustering
@@ -109,8 +112,17 @@ def run_pipeline(
     routing_time_limit_s: float | None = None,
     clustering_options: dict[str, Any] | None = None,
     routing_options: dict[str, Any] | None = None,
+    move_chs: str = DEFAULT_MOVE_CHS,
+    improve_options: dict[str, Any] | None = None,
 ) -> PipelineResult:
-    """Field -> clustering -> routing -> solution document, with a solve record per stage."""
+    """Field -> clustering -> routing -> solution document, with a solve record per stage.
+
+    ``move_chs``: 'none' (the method's sites), 'dock' (each CH moved towards the dock
+    within its members' range) or 'routes' (the route-aware loop of
+    :func:`milp_uav.improve.improve_plan`, with ``improve_options``: ``max_rounds``,
+    ``budget_s``, ``min_gain``).
+    """
+    check_move_chs(move_chs, scenario, improve_options)
     timings: dict[str, float] = {}
     start = time.perf_counter()
     sensor_field = generate_field(scenario)
@@ -120,6 +132,8 @@ def run_pipeline(
         clustering = cluster(
             scenario, sensor_field, clustering_method, **(clustering_options or {})
         )
+    if move_chs == "dock":
+        clustering = move_chs_towards_dock(scenario, sensor_field, clustering)
     timings["clustering"] = time.perf_counter() - start
     assert clustering.info is not None
     start = time.perf_counter()
@@ -143,6 +157,23 @@ def run_pipeline(
                 f"(Algorithm 1 (Range)); {ranged.rounds} re-routing rounds; the router's own "
                 "record is for the hover points it was given"
             )
+        elif move_chs == "routes":
+            improved = improve_plan(
+                scenario,
+                sensor_field,
+                clustering,
+                router,
+                routing_time_limit_s=routing_time_limit_s,
+                routing_options=routing_options,
+                **(improve_options or {}),
+            )
+            clustering, instance, solution = (
+                improved.clustering,
+                improved.instance,
+                improved.solution,
+            )
+            records = route_records(instance, solution.routes)
+            notes.append(f"CH sites moved along the routes: {improved.stopped}")
         else:
             solution = route(
                 instance, router, time_limit_s=routing_time_limit_s, **(routing_options or {})
@@ -154,6 +185,7 @@ def run_pipeline(
     if departures.message:
         notes.append(departures.message)
     timings["routing"] = time.perf_counter() - start
+    assert clustering.info is not None
     solver = {
         "field": SolveInfo(
             "uniform",

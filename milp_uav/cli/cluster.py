@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from milp_uav.cli import move
 from milp_uav.cli import options as opt
 from milp_uav.cli.exits import EXIT_OK
 from milp_uav.cli.outputs import file_outputs
@@ -55,6 +56,7 @@ def add_parser(sub: Any) -> None:
         help="algo1's move towards the dock: exact SOCP (socp) or the paper's stepwise loop "
         f"(stepwise); default {DEFAULT_RELOCATION}",
     )
+    move.add_move_options(p, with_router=True)
     opt.add_output_options(
         p, "write the solution document (JSON) here", "draw sensors, CHs, range discs and dock"
     )
@@ -97,9 +99,11 @@ def run(args: argparse.Namespace) -> int:
     scenario = opt.load_scenario(args)
     if args.method == "milp":
         check_p2_grid(scenario, args.grid_step)
+    loop = move.improve_options(args)
     field = generate_field(scenario)
     with spinner(f"clustering {field.n_sensors} sensors with {args.method}"):
         clustering = cluster(scenario, field, args.method, **method_options(args))
+    clustering = moved_clustering(args, scenario, field, clustering, loop)
     info = clustering.info
     sizes = clustering.sizes()
     far = float(np.nanmax(clustering.distances(field.sensors)))
@@ -112,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {info.summary()}")
         if args.method == "milp":
             print_milp_levels(info)
+        move.print_moved(info.details)
     doc = clustering_document(scenario, field, clustering)
     if args.json:
         print(f"solution written to {doc.write(args.json)}")
@@ -120,6 +125,33 @@ def run(args: argparse.Namespace) -> int:
 
         print(f"plot written to {plot_solution(doc, args.plot)}")
     return EXIT_OK
+
+
+def moved_clustering(
+    args: argparse.Namespace,
+    scenario: Any,
+    field: Any,
+    clustering: Any,
+    loop: dict[str, Any] | None,
+) -> Any:
+    """The clustering with its sites moved as ``--move-chs`` asks (and the plan printed)."""
+    from milp_uav.clustering.relocation import move_chs_towards_dock
+    from milp_uav.clustering.route_relocation import check_move_chs
+    from milp_uav.improve import improve_plan
+
+    check_move_chs(args.move_chs, scenario, loop)
+    if args.move_chs == "dock":
+        return move_chs_towards_dock(scenario, field, clustering)
+    if args.move_chs != "routes":
+        return clustering
+    plan = improve_plan(scenario, field, clustering, args.move_router, **(loop or {}))
+    print(
+        f"routes ({args.move_router}) before the move: {plan.start.served} CHs, "
+        f"{plan.start.uavs} UAVs, {plan.start.energy_j / 1e3:.2f} kJ; after: "
+        f"{plan.best.served} CHs, {plan.best.uavs} UAVs, {plan.best.energy_j / 1e3:.2f} kJ "
+        f"({plan.stopped})"
+    )
+    return plan.clustering
 
 
 def print_milp_levels(info: Any) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from milp_uav.cli import move
 from milp_uav.cli import options as opt
 from milp_uav.cli.exits import EXIT_OK, EXIT_VIOLATIONS
 from milp_uav.cli.outputs import file_outputs
@@ -31,6 +32,7 @@ def add_parser(sub: Any) -> None:
         f"(default {ExactClusteringOptions.time_limit_s:g})",
     )
     opt.add_router_option(p, "routing method (default {default}, as in the paper)")
+    move.add_move_options(p, with_router=False)
     opt.add_solver_options(
         p, time_limit_help="time limit of the router in seconds (default: the router's own)"
     )
@@ -92,8 +94,12 @@ def run(args: argparse.Namespace) -> int:
         routing_time_limit_s=args.time_limit,
         clustering_options=clustering_options(args),
         routing_options=routing_options(args),
+        move_chs=args.move_chs,
+        improve_options=move.improve_options(args),
     )
     print_run_summary(result)
+    move.print_moved(result.clustering.info.details if result.clustering.info else {})
+    move.print_history(result.document.solver["routing"].details)
     print(check_trajectories(result.document).summary())
     if args.json:
         print(f"solution written to {result.document.write(args.json)}")

@@ -14,6 +14,7 @@ to the dock by ``step_m`` at a time while the farthest member stays within d_th.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -232,3 +233,81 @@ def move_towards_dock(
         details=details,
     )
     return Clustering(moved, clustering.assignment, "algo1", info)
+
+
+# A CH that shifts less than this has not moved (the solver's round-off).
+MOVED_M = 1e-6
+
+
+def moved_record(
+    clustering: Clustering,
+    moved: NDArray[np.float64],
+    mode: str,
+    seconds: float,
+    sensors: NDArray[np.float64],
+    **extra: float | int | str,
+) -> SolveInfo:
+    """The clustering's record after its sites moved: what moved, how far, how long it took.
+
+    The method's own claims (termination, CH count, bound) stand: members and the number
+    of CHs do not change; only its distances do (a note says so).
+    """
+    old = clustering.ch_positions
+    shift = np.linalg.norm(moved - old, axis=1) if len(old) else np.zeros(0)
+    details: dict[str, object] = dict(clustering.info.details) if clustering.info else {}
+    details.update(
+        {
+            "moved_chs": mode,
+            "moved_chs_count": int(np.count_nonzero(shift > MOVED_M)),
+            "total_move_m": float(shift.sum()),
+            "max_move_m": float(shift.max(initial=0.0)),
+            "move_s": float(seconds),
+            "sum_squared_distances_m2": Clustering(
+                moved, clustering.assignment, clustering.method
+            ).sum_squared_distances(sensors),
+            **extra,
+        }
+    )
+    note = f"CH sites then moved ({mode}): {details['moved_chs_count']} moved"
+    base = clustering.info
+    if base is None:
+        return SolveInfo(
+            clustering.method,
+            Termination.COMPLETED,
+            SolutionStatus.FEASIBLE,
+            objective=float(clustering.n_chs),
+            runtime_s=seconds,
+            message=note,
+            details=details,
+        )
+    return dataclasses.replace(
+        base,
+        runtime_s=base.runtime_s + seconds,
+        message=(base.message + "; " if base.message else "") + note,
+        details=details,
+    )
+
+
+def move_chs_towards_dock(
+    scenario: Scenario, field: SensorField, clustering: Clustering
+) -> Clustering:
+    """Any method's clustering with each CH at the point nearest the dock within its
+    members' range (the exact SOCP of :func:`relocate_socp`); members do not change."""
+    start = time.perf_counter()
+    sensors = np.asarray(field.sensors, dtype=float)
+    moved = relocate_socp(
+        sensors, clustering, field.dock, scenario.cluster.range_m, (field.width_m, field.height_m)
+    )
+    dock = np.asarray(field.dock, dtype=float)
+    gain = np.linalg.norm(clustering.ch_positions - dock, axis=1) - np.linalg.norm(
+        moved - dock, axis=1
+    )
+    record = moved_record(
+        clustering,
+        moved,
+        "dock",
+        time.perf_counter() - start,
+        sensors,
+        total_move_towards_dock_m=float(gain.sum()),
+    )
+    return Clustering(moved, clustering.assignment, clustering.method, record)

@@ -1,0 +1,272 @@
+"""Route-aware clustering: cluster, route, move the CH sites along the routes, re-route, ...
+
+A monotone local search over CH sites (members fixed). Each round moves every routed CH
+within its members' range to shorten its route (the cone program of
+:mod:`milp_uav.clustering.route_relocation`; CHs on no route move towards the dock), keeps
+the move only if the same routes, re-evaluated on an instance built afresh, are feasible
+and no worse in P4's order, then re-routes the moved sites (warm-started from those
+routes) and keeps the better of the two route sets. The loop stops at the first round
+that does not improve the plan lexicographically (more CHs served, else fewer UAVs,
+else less energy by more than ``min_gain``), at ``max_rounds``, or when the wall-time
+budget runs out. Every plan is re-evaluated with
+:func:`~milp_uav.problems.routing.evaluate_routes`, and the plan returned is never worse
+than the first one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from milp_uav.clustering.relocation import moved_record
+from milp_uav.clustering.route_relocation import move_along_routes, route_lengths
+from milp_uav.defaults import DEFAULT_ROUTER
+from milp_uav.errors import InputError
+from milp_uav.field import SensorField
+from milp_uav.objective import LexValue
+from milp_uav.problems.clustering import Clustering
+from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing import route
+from milp_uav.routing.base import RoutingSolution
+from milp_uav.scenario import Scenario
+
+DEFAULT_MAX_ROUNDS = 10
+DEFAULT_BUDGET_S = 120.0
+# A round improves the plan only if it saves more than this share of the energy
+# (or serves more CHs, or flies fewer UAVs): smaller gains are the cone solver's noise.
+DEFAULT_MIN_GAIN = 1e-6
+# No cone program may run beyond this, whatever the budget left.
+MOVE_TIME_LIMIT_S = 30.0
+
+
+@dataclass(frozen=True)
+class Round:
+    """One round of the loop: the plan kept after it (served, UAVs, energy), its time.
+
+    ``candidate`` is what the round found (None if it found nothing), ``improved`` whether
+    that became the plan, ``note`` what happened.
+    """
+
+    round: int
+    served: int
+    uavs: int
+    energy_j: float
+    elapsed_s: float
+    improved: bool
+    note: str
+    candidate: LexValue | None = None
+
+    @property
+    def value(self) -> LexValue:
+        return LexValue.of(self.served, self.uavs, self.energy_j)
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {k: v for k, v in dataclasses.asdict(self).items() if k != "candidate"}
+        out["energy_j"] = float(self.energy_j)
+        if self.candidate is not None:
+            c = self.candidate
+            out["candidate"] = {"served": c.served, "uavs": c.uavs, "energy_j": float(c.energy_j)}
+        return out
+
+
+@dataclass(frozen=True)
+class ImprovedPlan:
+    """The best plan the loop found: sites, routing instance and routes, and its history."""
+
+    clustering: Clustering
+    instance: RoutingInstance
+    solution: RoutingSolution
+    history: tuple[Round, ...]
+    stopped: str
+
+    @property
+    def start(self) -> LexValue:
+        return self.history[0].value
+
+    @property
+    def best(self) -> LexValue:
+        return self.solution.lex
+
+
+@dataclass
+class _Plan:
+    clustering: Clustering
+    instance: RoutingInstance
+    solution: RoutingSolution
+
+
+@dataclass(frozen=True)
+class _Budget:
+    started: float
+    budget_s: float
+    routing_time_limit_s: float | None
+
+    def left(self) -> float:
+        return self.budget_s - (time.perf_counter() - self.started)
+
+    def routing_limit(self) -> float:
+        left = max(self.left(), 0.1)
+        limit = self.routing_time_limit_s
+        return left if limit is None else min(limit, left)
+
+
+def ch_routes(solution: RoutingSolution) -> list[list[int]]:
+    """A UAV solution's routes as CH indices (node j is CH j - 1)."""
+    return [[int(j) - 1 for j in r] for r in solution.routes]
+
+
+def improve_plan(
+    scenario: Scenario,
+    field: SensorField,
+    clustering: Clustering,
+    router: str = DEFAULT_ROUTER,
+    *,
+    routing_time_limit_s: float | None = None,
+    routing_options: dict[str, Any] | None = None,
+    max_rounds: int = DEFAULT_MAX_ROUNDS,
+    budget_s: float = DEFAULT_BUDGET_S,
+    min_gain: float = DEFAULT_MIN_GAIN,
+    initial: RoutingSolution | None = None,
+) -> ImprovedPlan:
+    """Route the clustering with ``router``, then move and re-route while the plan improves.
+
+    ``routing_time_limit_s`` bounds each routing (within what the budget leaves);
+    ``budget_s`` bounds the whole loop, the first routing included (a routing under way
+    stops at it, the plan so far is kept); ``initial`` replaces the first routing.
+    """
+    _validate(max_rounds, budget_s, min_gain)
+    if scenario.uav.hover_radius_m > 0:
+        raise InputError(
+            "improvement loop: needs hover points directly above the CHs "
+            f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
+        )
+    clock = _Budget(time.perf_counter(), budget_s, routing_time_limit_s)
+    options = dict(routing_options or {})
+    instance = instance_from_clustering(scenario, clustering)
+    if initial is None:
+        initial = route(instance, router, time_limit_s=clock.routing_limit(), **options)
+    else:
+        initial = RoutingSolution.of(instance, initial.routes, initial.info)
+    plan = _Plan(clustering, instance, initial)
+    history = [_round(0, plan, clock, True, f"routed by {router}")]
+    stopped = f"{max_rounds} rounds done"
+    if not initial.value.feasible:
+        stopped = "the first routes are infeasible on the exact model"
+    for k in range(1, max_rounds + 1):
+        if not initial.value.feasible:
+            break
+        if clock.left() <= 0:
+            stopped = f"the budget of {budget_s:g} s ran out"
+            break
+        found, note = _one_round(scenario, field, plan, router, options, clock)
+        improved = found is not None and found.solution.lex.better_than(
+            plan.solution.lex, energy_rel_tol=min_gain
+        )
+        if improved and found is not None:
+            plan = found
+        candidate = found.solution.lex if found is not None else None
+        history.append(_round(k, plan, clock, improved, note, candidate))
+        if not improved:
+            stopped = f"round {k} did not improve the plan ({note})"
+            break
+    return _finish(scenario, field, clustering, plan, history, stopped, clock)
+
+
+def _validate(max_rounds: int, budget_s: float, min_gain: float) -> None:
+    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 0:
+        raise InputError(f"improvement rounds: expected an integer >= 0, got {max_rounds!r}")
+    if not (isinstance(budget_s, int | float) and math.isfinite(budget_s) and budget_s > 0):
+        raise InputError(f"improvement budget: expected a number of seconds > 0, got {budget_s!r}")
+    if not (isinstance(min_gain, int | float) and 0 <= min_gain < 1):
+        raise InputError(f"improvement min_gain: expected a share in [0, 1), got {min_gain!r}")
+
+
+def _one_round(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    router: str,
+    options: dict[str, Any],
+    clock: _Budget,
+) -> tuple[_Plan | None, str]:
+    """Move the sites along the plan's routes, re-route them; the better plan, or None."""
+    limit = min(MOVE_TIME_LIMIT_S, max(clock.left(), 0.1))
+    move = move_along_routes(scenario, field, plan.clustering, ch_routes(plan.solution), limit)
+    if not move.accepted:
+        return None, move.message
+    instance = instance_from_clustering(scenario, move.clustering)
+    kept_info = SolveInfo(
+        f"{plan.solution.info.method}, CHs moved along its routes",
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE,
+        runtime_s=plan.solution.info.runtime_s,
+        message="the previous routes over the moved CH sites",
+    )
+    kept = RoutingSolution.of(instance, plan.solution.routes, kept_info)
+    kept = dataclasses.replace(kept, info=dataclasses.replace(kept_info, objective=kept.value.cost))
+    best, note = kept, move.message + "; routes kept"
+    if clock.left() > 0:
+        again = route(
+            instance, router, time_limit_s=clock.routing_limit(), warm_start=kept, **options
+        )
+        # as good is enough: the router's record (a proof, a bound) then holds for the plan
+        if again.value.feasible and not kept.lex.better_than(again.lex, energy_rel_tol=0.0):
+            best, note = again, move.message + f"; re-routed by {router}"
+    return _Plan(move.clustering, instance, best), note
+
+
+def _round(
+    k: int,
+    plan: _Plan,
+    clock: _Budget,
+    improved: bool,
+    note: str,
+    candidate: LexValue | None = None,
+) -> Round:
+    value = plan.solution.value
+    elapsed = time.perf_counter() - clock.started
+    return Round(
+        k, value.served, value.vehicles, float(value.cost), elapsed, improved, note, candidate
+    )
+
+
+def _finish(
+    scenario: Scenario,
+    field: SensorField,
+    start: Clustering,
+    plan: _Plan,
+    history: list[Round],
+    stopped: str,
+    clock: _Budget,
+) -> ImprovedPlan:
+    """The plan with records saying what moved (from the start sites) and the history."""
+    rounds = [r.to_dict() for r in history]
+    seconds = time.perf_counter() - clock.started
+    routes = ch_routes(plan.solution)
+    record = moved_record(
+        start,
+        plan.clustering.ch_positions,
+        "routes" if plan.clustering is not start else "none",
+        seconds,
+        np.asarray(field.sensors, dtype=float),
+        rounds_improved=sum(1 for r in history[1:] if r.improved),
+        route_distance_m=float(
+            route_lengths(plan.clustering.ch_positions, routes, field.dock).sum()
+        ),
+        improvement_stopped=stopped,
+    )
+    clustering = Clustering(plan.clustering.ch_positions, start.assignment, start.method, record)
+    info = plan.solution.info
+    info = dataclasses.replace(
+        info,
+        details={**info.details, "improvement_history": rounds, "improvement_stopped": stopped},
+    )
+    solution = dataclasses.replace(plan.solution, info=info)
+    return ImprovedPlan(clustering, plan.instance, solution, tuple(history), stopped)
