@@ -47,6 +47,9 @@ from milp_uav.scenario import Scenario
 
 MOVE_CHS = ("none", "dock", "routes")
 DEFAULT_MOVE_CHS = "none"
+# The program's limits are tightened by this share, so that its answer (exact to the
+# solver's tolerance) keeps the true limits; the pull-back below handles the rest.
+MARGIN = 1e-7
 # Routes as CH indices (0-based positions in the clustering), dock excluded.
 ChRoutes = Sequence[Sequence[int]]
 
@@ -191,7 +194,7 @@ def relocate_along_routes(
         members = region.sensors[region.clustering.members(c)]
         if len(members):
             row = cp.reshape(q[c], (1, 2), order="C")
-            cons.append(cp.norm(members - row, 2, axis=1) <= region.range_m)
+            cons.append(cp.norm(members - row, 2, axis=1) <= region.range_m * (1 - MARGIN))
     objective = 0
     if len(legs.stops):
         length = cp.Variable(len(legs.select))
@@ -199,8 +202,8 @@ def relocate_along_routes(
         cons += [
             cp.norm(legs.select @ q + legs.offset, 2, axis=1) <= length,  # RR.2
             legs.upto @ length / v
-            <= times.latest_completion_s[legs.stops] - legs.collected_s,  # RR.5
-            legs.whole @ length / v <= times.horizon_s - legs.route_service_s,  # RR.6
+            <= times.latest_completion_s[legs.stops] * (1 - MARGIN) - legs.collected_s,  # RR.5
+            legs.whole @ length / v <= times.horizon_s * (1 - MARGIN) - legs.route_service_s,
         ]
         objective = objective + cp.sum(length)
     if len(idle):

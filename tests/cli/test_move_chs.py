@@ -1,0 +1,91 @@
+"""``--move-chs`` on ``milp-uav cluster`` and ``milp-uav run``: every method, bad values."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from milp_uav.cli import EXIT_INPUT, EXIT_OK, main
+from milp_uav.clustering import CLUSTERING_METHODS
+
+pytestmark = pytest.mark.solver
+SMALL = ["--set", "n_sensors=80", "--set", "width_m=2500", "--set", "height_m=2500"]
+SMALL += ["--set", "deadline_s=60"]
+
+
+def _cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("method", CLUSTERING_METHODS)
+@pytest.mark.parametrize("move", ["dock", "routes"])
+def test_cluster_moves_the_sites_of_every_method(
+    method: str, move: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out_file = tmp_path / "c.json"
+    args = ["cluster", "--method", method, "--move-chs", move, *SMALL, "--json", str(out_file)]
+    if method == "milp":
+        args += ["--time-limit", "3"]
+    if move == "routes":
+        args += ["--move-budget", "20"]
+    code, out, err = _cli(args, capsys)
+    assert code == EXIT_OK, err
+    record = json.loads(out_file.read_text())["solver"]["clustering"]["details"]
+    if move == "dock":
+        assert record["moved_chs"] == "dock"
+    else:  # the loop keeps the sites when no round improves the plan
+        assert record["moved_chs"] in ("routes", "none")
+        assert "routes (exact) before the move:" in out
+    assert (f"CH sites moved ({move})" in out) == (record["moved_chs"] == move)
+    code, out, err = _cli(["check", str(out_file)], capsys)
+    assert code == EXIT_OK, out + err
+
+
+def test_run_with_the_loop_prints_its_rounds_and_passes_the_check(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    code, out, err = _cli(
+        ["run", "--clustering", "algo1-short", "--router", "exact", "--move-chs", "routes", *SMALL],
+        capsys,
+    )
+    assert code == EXIT_OK, err
+    assert "round 0:" in out and "round 1:" in out
+    assert "independent check: valid" in out
+
+
+def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str]) -> None:
+    code, plain, _ = _cli(["run", *SMALL], capsys)
+    code_none, none, _ = _cli(["run", "--move-chs", "none", *SMALL], capsys)
+    assert code == code_none == EXIT_OK
+    drop_times = [line for line in plain.splitlines() if " s" not in line]
+    assert drop_times == [line for line in none.splitlines() if " s" not in line]
+    assert "CH sites moved" not in plain
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["run", "--move-chs", "sideways"], "invalid choice: 'sideways'"),
+        (["cluster", "--move-chs", "up"], "invalid choice: 'up'"),
+        (["run", "--move-chs", "routes", "--move-rounds", "-1"], "--move-rounds"),
+        (["run", "--move-chs", "routes", "--move-budget", "0"], "--move-budget"),
+        (["run", "--move-rounds", "2"], "applies to --move-chs routes only"),
+        (["cluster", "--move-chs", "dock", "--move-budget", "5"], "applies to --move-chs routes"),
+        (
+            ["run", "--move-chs", "routes", "--set", "uav.hover_radius_m=50"],
+            "hover points directly above",
+        ),
+        (["cluster", "--move-chs", "routes", "--move-router", "nope"], "invalid choice: 'nope'"),
+    ],
+)
+def test_bad_move_options_give_one_line_and_exit_2(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, _, err = _cli(args, capsys)
+    assert code == EXIT_INPUT
+    assert message in err
+    assert err.count("\n") == 1 and "Traceback" not in err

@@ -1,0 +1,87 @@
+"""The route-aware loop: monotone, every plan re-checked, within its budget."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from milp_uav.check import check_solution
+from milp_uav.clustering import cluster
+from milp_uav.errors import InputError
+from milp_uav.field import generate_field
+from milp_uav.improve import improve_plan
+from milp_uav.pipeline import run_pipeline
+from milp_uav.problems.routing import evaluate_routes
+from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.scenario import Scenario
+
+pytestmark = pytest.mark.solver
+
+
+def _small(seed: int) -> Scenario:
+    return Scenario().replace(
+        n_sensors=80, width_m=2500.0, height_m=2500.0, seed=seed, **{"mission.deadline_s": 60.0}
+    )
+
+
+@pytest.mark.parametrize(("seed", "router"), [(1, "exact"), (2, "exact"), (3, "exact"), (4, "gls")])
+def test_the_loop_never_gets_worse_and_its_plan_is_valid(seed: int, router: str) -> None:
+    sc = _small(seed)
+    options = {"routing_time_limit_s": 1.0} if router == "gls" else {}
+    result = run_pipeline(sc, "algo1-short", router, move_chs="routes", **options)
+    assert check_solution(result.document) == []
+    history = result.routing.info.details["improvement_history"]
+    values = [(-r["served"], r["uavs"], r["energy_j"]) for r in history]
+    assert all(later <= earlier for earlier, later in zip(values, values[1:]))
+    # the plan is the last round's, re-evaluated on an instance built afresh
+    fresh = evaluate_routes(instance_from_clustering(sc, result.clustering), result.routing.routes)
+    assert fresh.feasible
+    assert (-fresh.served, fresh.vehicles) == values[-1][:2]
+    assert fresh.cost == pytest.approx(values[-1][2], rel=1e-9)
+    assert result.document.totals.uavs_used <= history[0]["uavs"]
+    assert result.clustering.info.details["moved_chs"] in ("routes", "none")
+
+
+def test_the_loop_improves_a_clustering_made_without_regard_to_the_routes() -> None:
+    sc = _small(3)
+    field = generate_field(sc)
+    plan = improve_plan(sc, field, cluster(sc, field, "algo1-short"), "exact")
+    assert plan.best.better_than(plan.start)
+    assert any(r.improved for r in plan.history[1:])
+    assert plan.clustering.info.details["moved_chs_count"] > 0
+
+
+def test_the_loop_stops_cleanly_at_its_budget() -> None:
+    sc = Scenario()  # the paper's field: its first exact routing alone takes seconds
+    field = generate_field(sc)
+    clustering = cluster(sc, field, "algo1-short")
+    began = time.perf_counter()
+    plan = improve_plan(sc, field, clustering, "gls", budget_s=1.5)
+    assert time.perf_counter() - began < 1.5 + 6.0  # the router stops at its limit
+    assert "budget" in plan.stopped
+    fresh = evaluate_routes(instance_from_clustering(sc, plan.clustering), plan.solution.routes)
+    assert fresh.feasible
+    assert not plan.start.better_than(plan.best)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"max_rounds": -1}, "rounds"),
+        ({"budget_s": 0.0}, "budget"),
+        ({"min_gain": 2.0}, "min_gain"),
+    ],
+)
+def test_bad_loop_options_are_one_line_errors(options: dict[str, float], message: str) -> None:
+    sc = _small(1)
+    field = generate_field(sc)
+    with pytest.raises(InputError, match=message):
+        improve_plan(sc, field, cluster(sc, field, "algo1-short"), **options)
+
+
+def test_the_pipeline_refuses_an_unknown_move_and_loop_options_without_the_loop() -> None:
+    with pytest.raises(InputError, match="not understood"):
+        run_pipeline(_small(1), move_chs="sideways")
+    with pytest.raises(InputError, match="apply to 'routes' only"):
+        run_pipeline(_small(1), move_chs="dock", improve_options={"max_rounds": 2})
