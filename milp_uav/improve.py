@@ -24,7 +24,14 @@ from typing import Any
 import numpy as np
 
 from milp_uav.clustering.relocation import moved_record
-from milp_uav.clustering.route_relocation import move_along_routes, route_lengths
+from milp_uav.clustering.route_relocation import (
+    RouteTimes,
+    SiteRegion,
+    move_along_routes,
+    route_lengths,
+    route_sites,
+    route_times,
+)
 from milp_uav.defaults import DEFAULT_ROUTER
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
@@ -133,13 +140,16 @@ def improve_plan(
     max_rounds: int = DEFAULT_MAX_ROUNDS,
     budget_s: float = DEFAULT_BUDGET_S,
     min_gain: float = DEFAULT_MIN_GAIN,
+    merge: bool = True,
     initial: RoutingSolution | None = None,
 ) -> ImprovedPlan:
     """Route the clustering with ``router``, then move and re-route while the plan improves.
 
     ``routing_time_limit_s`` bounds each routing (within what the budget leaves);
     ``budget_s`` bounds the whole loop, the first routing included (a routing under way
-    stops at it, the plan so far is kept); ``initial`` replaces the first routing.
+    stops at it, the plan so far is kept); ``merge`` also tries, each round, to fly two
+    routes as one with their CHs moved to fit (one UAV fewer); ``initial`` replaces the
+    first routing.
     """
     _validate(max_rounds, budget_s, min_gain)
     if scenario.uav.hover_radius_m > 0:
@@ -165,7 +175,7 @@ def improve_plan(
         if clock.left() <= 0:
             stopped = f"the budget of {budget_s:g} s ran out"
             break
-        found, note = _one_round(scenario, field, plan, router, options, clock)
+        found, note = _one_round(scenario, field, plan, router, options, clock, merge)
         improved = found is not None and found.solution.lex.better_than(
             plan.solution.lex, energy_rel_tol=min_gain
         )
@@ -195,6 +205,31 @@ def _one_round(
     router: str,
     options: dict[str, Any],
     clock: _Budget,
+    merge: bool,
+) -> tuple[_Plan | None, str]:
+    """The sites moved along the routes and re-routed, then (``merge``) two routes joined
+    into one; the best plan found, or None."""
+    along, note = _moved_along(scenario, field, plan, router, options, clock)
+    if not merge or clock.left() <= 0:
+        return along, note
+    improved = along is not None and along.solution.lex.better_than(plan.solution.lex)
+    base = along if along is not None and improved else plan
+    merged, merge_note = _merged(scenario, field, base, router, options, clock)
+    note = f"{note}; {merge_note}"
+    if merged is not None and (
+        along is None or merged.solution.lex.better_than(along.solution.lex)
+    ):
+        return merged, note
+    return along, note
+
+
+def _moved_along(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    router: str,
+    options: dict[str, Any],
+    clock: _Budget,
 ) -> tuple[_Plan | None, str]:
     """Move the sites along the plan's routes, re-route them; the better plan, or None."""
     limit = min(MOVE_TIME_LIMIT_S, max(clock.left(), 0.1))
@@ -211,15 +246,92 @@ def _one_round(
     )
     kept = RoutingSolution.of(instance, plan.solution.routes, kept_info)
     kept = dataclasses.replace(kept, info=dataclasses.replace(kept_info, objective=kept.value.cost))
-    best, note = kept, move.message + "; routes kept"
-    if clock.left() > 0:
-        again = route(
-            instance, router, time_limit_s=clock.routing_limit(), warm_start=kept, **options
+    best, note = _rerouted(instance, kept, router, options, clock)
+    return _Plan(move.clustering, instance, best), move.message + note
+
+
+def _rerouted(
+    instance: RoutingInstance,
+    kept: RoutingSolution,
+    router: str,
+    options: dict[str, Any],
+    clock: _Budget,
+) -> tuple[RoutingSolution, str]:
+    """The router's routes over the instance if no worse than ``kept`` (its warm start)."""
+    if clock.left() <= 0:
+        return kept, "; routes kept"
+    again = route(instance, router, time_limit_s=clock.routing_limit(), warm_start=kept, **options)
+    # as good is enough: the router's record (a proof, a bound) then holds for the plan
+    if again.value.feasible and not kept.lex.better_than(again.lex, energy_rel_tol=0.0):
+        return again, f"; re-routed by {router}"
+    return kept, "; routes kept"
+
+
+def _merged(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    router: str,
+    options: dict[str, Any],
+    clock: _Budget,
+) -> tuple[_Plan | None, str]:
+    """One UAV fewer: two routes flown as one, their CHs moved to make it fit (RR.1-RR.6
+    on the joined route); the least-energy such plan, re-routed. None if no pair fits."""
+    routes = ch_routes(plan.solution)
+    if len(routes) < 2:
+        return None, "one route: nothing to merge"
+    region = SiteRegion(
+        np.asarray(field.sensors, dtype=float),
+        plan.clustering,
+        scenario.cluster.range_m,
+        (field.width_m, field.height_m),
+    )
+    times = route_times(plan.instance, scenario.uav.speed_mps)
+    best: tuple[RoutingSolution, _Plan] | None = None
+    for a, b in _merge_pairs(routes, times):
+        if clock.left() <= 0:
+            break
+        joined = routes[a] + routes[b]
+        limit = min(MOVE_TIME_LIMIT_S, max(clock.left(), 0.1))
+        sites = route_sites(region, joined, field.dock, times, limit)
+        if sites is None:
+            continue
+        positions = plan.clustering.ch_positions.copy()
+        positions[joined] = sites
+        moved = Clustering(
+            positions, plan.clustering.assignment, plan.clustering.method, plan.clustering.info
         )
-        # as good is enough: the router's record (a proof, a bound) then holds for the plan
-        if again.value.feasible and not kept.lex.better_than(again.lex, energy_rel_tol=0.0):
-            best, note = again, move.message + f"; re-routed by {router}"
-    return _Plan(move.clustering, instance, best), note
+        instance = instance_from_clustering(scenario, moved)
+        others = [r for k, r in enumerate(routes) if k not in (a, b)]
+        info = SolveInfo(
+            "routes merged, CHs moved",
+            Termination.COMPLETED,
+            SolutionStatus.FEASIBLE,
+            message=f"routes {a} and {b} flown as one, their CHs moved to fit",
+        )
+        found = RoutingSolution.of(
+            instance, [tuple(c + 1 for c in r) for r in [*others, joined]], info
+        )
+        if found.value.feasible and (best is None or found.lex.better_than(best[0].lex)):
+            info = dataclasses.replace(info, objective=found.value.cost)
+            best = (dataclasses.replace(found, info=info), _Plan(moved, instance, found))
+    if best is None:
+        return None, "no two routes fit into one"
+    solution, note = _rerouted(best[1].instance, best[0], router, options, clock)
+    return _Plan(best[1].clustering, best[1].instance, solution), "two routes merged" + note
+
+
+def _merge_pairs(routes: list[list[int]], times: RouteTimes) -> list[tuple[int, int]]:
+    """Ordered pairs of routes worth joining: their collections alone fit in T_F; the
+    pairs with the least collection time first."""
+    service = [float(times.service_s[r].sum()) for r in routes]
+    pairs = [
+        (a, b)
+        for a in range(len(routes))
+        for b in range(len(routes))
+        if a != b and service[a] + service[b] < times.horizon_s
+    ]
+    return sorted(pairs, key=lambda p: service[p[0]] + service[p[1]])
 
 
 def _round(
@@ -237,6 +349,13 @@ def _round(
     )
 
 
+def _mode(start: Clustering) -> str:
+    """'routes', or 'dock+routes' when the start had moved towards the dock (the distances
+    in the record are then from there)."""
+    before = start.info.details.get("moved_chs", "none") if start.info else "none"
+    return "dock+routes" if before == "dock" else "routes"
+
+
 def _finish(
     scenario: Scenario,
     field: SensorField,
@@ -250,18 +369,25 @@ def _finish(
     rounds = [r.to_dict() for r in history]
     seconds = time.perf_counter() - clock.started
     routes = ch_routes(plan.solution)
-    record = moved_record(
-        start,
-        plan.clustering.ch_positions,
-        "routes" if plan.clustering is not start else "none",
-        seconds,
-        np.asarray(field.sensors, dtype=float),
-        rounds_improved=sum(1 for r in history[1:] if r.improved),
-        route_distance_m=float(
+    loop = {
+        "rounds_improved": sum(1 for r in history[1:] if r.improved),
+        "route_distance_m": float(
             route_lengths(plan.clustering.ch_positions, routes, field.dock).sum()
         ),
-        improvement_stopped=stopped,
-    )
+        "improvement_stopped": stopped,
+    }
+    if plan.clustering is start:  # nothing moved: the start's record, and why
+        base = start.info or moved_record(start, start.ch_positions, "none", 0.0, field.sensors)
+        record = dataclasses.replace(base, details={**base.details, **loop})
+    else:
+        record = moved_record(
+            start,
+            plan.clustering.ch_positions,
+            _mode(start),
+            seconds,
+            np.asarray(field.sensors, dtype=float),
+            **loop,
+        )
     clustering = Clustering(plan.clustering.ch_positions, start.assignment, start.method, record)
     info = plan.solution.info
     info = dataclasses.replace(

@@ -9,7 +9,7 @@ from typing import Any
 
 from milp_uav.clustering import DEFAULT_CLUSTERING, cluster
 from milp_uav.clustering.relocation import move_chs_towards_dock
-from milp_uav.clustering.route_relocation import DEFAULT_MOVE_CHS, check_move_chs
+from milp_uav.clustering.route_relocation import DEFAULT_MOVE_CHS, LOOP_MOVES, check_move_chs
 from milp_uav.departures import Departures, stagger_departures
 from milp_uav.field import SensorField, generate_field
 from milp_uav.improve import improve_plan
@@ -118,9 +118,10 @@ def run_pipeline(
     """Field -> clustering -> routing -> solution document, with a solve record per stage.
 
     ``move_chs``: 'none' (the method's sites), 'dock' (each CH moved towards the dock
-    within its members' range) or 'routes' (the route-aware loop of
+    within its members' range), 'routes' (the route-aware loop of
     :func:`milp_uav.improve.improve_plan`, with ``improve_options``: ``max_rounds``,
-    ``budget_s``, ``min_gain``).
+    ``budget_s``, ``min_gain``, ``merge``) or 'dock+routes' (the loop from the sites
+    moved towards the dock).
     """
     check_move_chs(move_chs, scenario, improve_options)
     timings: dict[str, float] = {}
@@ -132,7 +133,7 @@ def run_pipeline(
         clustering = cluster(
             scenario, sensor_field, clustering_method, **(clustering_options or {})
         )
-    if move_chs == "dock":
+    if move_chs in ("dock", "dock+routes"):
         clustering = move_chs_towards_dock(scenario, sensor_field, clustering)
     timings["clustering"] = time.perf_counter() - start
     assert clustering.info is not None
@@ -157,7 +158,7 @@ def run_pipeline(
                 f"(Algorithm 1 (Range)); {ranged.rounds} re-routing rounds; the router's own "
                 "record is for the hover points it was given"
             )
-        elif move_chs == "routes":
+        elif move_chs in LOOP_MOVES:
             improved = improve_plan(
                 scenario,
                 sensor_field,

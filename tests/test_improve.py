@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import pytest
@@ -33,7 +34,7 @@ def test_the_loop_never_gets_worse_and_its_plan_is_valid(seed: int, router: str)
     assert check_solution(result.document) == []
     history = result.routing.info.details["improvement_history"]
     values = [(-r["served"], r["uavs"], r["energy_j"]) for r in history]
-    assert all(later <= earlier for earlier, later in zip(values, values[1:]))
+    assert all(later <= earlier for earlier, later in itertools.pairwise(values))
     # the plan is the last round's, re-evaluated on an instance built afresh
     fresh = evaluate_routes(instance_from_clustering(sc, result.clustering), result.routing.routes)
     assert fresh.feasible
@@ -83,5 +84,18 @@ def test_bad_loop_options_are_one_line_errors(options: dict[str, float], message
 def test_the_pipeline_refuses_an_unknown_move_and_loop_options_without_the_loop() -> None:
     with pytest.raises(InputError, match="not understood"):
         run_pipeline(_small(1), move_chs="sideways")
-    with pytest.raises(InputError, match="apply to 'routes' only"):
+    with pytest.raises(InputError, match=r"apply to .routes. and .dock\+routes. only"):
         run_pipeline(_small(1), move_chs="dock", improve_options={"max_rounds": 2})
+
+
+def test_joining_two_routes_saves_a_uav_where_moving_along_them_cannot() -> None:
+    sc = _small(2)
+    field = generate_field(sc)
+    clustering = cluster(sc, field, "algo1-short")
+    joined = improve_plan(sc, field, clustering, "exact")
+    alone = improve_plan(sc, field, clustering, "exact", merge=False)
+    assert not any("merged" in r.note for r in alone.history)
+    assert any(r.improved and "two routes merged" in r.note for r in joined.history)
+    assert joined.best.uavs < alone.best.uavs
+    fresh = evaluate_routes(instance_from_clustering(sc, joined.clustering), joined.solution.routes)
+    assert fresh.feasible and fresh.vehicles == joined.best.uavs

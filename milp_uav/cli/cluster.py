@@ -136,13 +136,13 @@ def moved_clustering(
 ) -> Any:
     """The clustering with its sites moved as ``--move-chs`` asks (and the plan printed)."""
     from milp_uav.clustering.relocation import move_chs_towards_dock
-    from milp_uav.clustering.route_relocation import check_move_chs
+    from milp_uav.clustering.route_relocation import LOOP_MOVES, check_move_chs
     from milp_uav.improve import improve_plan
 
     check_move_chs(args.move_chs, scenario, loop)
-    if args.move_chs == "dock":
-        return move_chs_towards_dock(scenario, field, clustering)
-    if args.move_chs != "routes":
+    if args.move_chs in ("dock", "dock+routes"):
+        clustering = move_chs_towards_dock(scenario, field, clustering)
+    if args.move_chs not in LOOP_MOVES:
         return clustering
     plan = improve_plan(scenario, field, clustering, args.move_router, **(loop or {}))
     print(

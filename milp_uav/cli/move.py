@@ -29,8 +29,9 @@ def add_move_options(p: argparse.ArgumentParser, *, with_router: bool) -> None:
         default=DEFAULT_MOVE_CHS,
         help="move the CH sites within their members' range: towards the dock (dock), or "
         "along the routes by the route-aware loop (routes: route, move the sites to shorten "
-        "the routes, re-route, while the plan improves); default "
-        f"{DEFAULT_MOVE_CHS}",
+        "the routes, join two routes into one where the moved sites let it, re-route, while "
+        "the plan improves), or the loop from the sites moved towards the dock "
+        f"(dock+routes); default {DEFAULT_MOVE_CHS}",
     )
     if with_router:
         from milp_uav.routing import ROUTERS
@@ -46,14 +47,14 @@ def add_move_options(p: argparse.ArgumentParser, *, with_router: bool) -> None:
         type=rounds,
         default=None,
         metavar="N",
-        help=f"--move-chs routes: at most N rounds (default {DEFAULT_MAX_ROUNDS})",
+        help=f"--move-chs routes, dock+routes: at most N rounds (default {DEFAULT_MAX_ROUNDS})",
     )
     p.add_argument(
         "--move-budget",
         type=opt.time_limit,
         default=None,
         metavar="S",
-        help="--move-chs routes: wall-time budget of the whole loop, routing included "
+        help="--move-chs routes, dock+routes: wall-time budget of the whole loop, routing included "
         f"(default {DEFAULT_BUDGET_S:g} s)",
     )
 
@@ -65,9 +66,13 @@ def improve_options(args: argparse.Namespace) -> dict[str, Any] | None:
         for name, value in (("max_rounds", args.move_rounds), ("budget_s", args.move_budget))
         if value is not None
     }
-    if chosen and args.move_chs != "routes":
+    from milp_uav.clustering.route_relocation import LOOP_MOVES
+
+    if chosen and args.move_chs not in LOOP_MOVES:
         flags = ", ".join("--move-" + ("rounds" if n == "max_rounds" else "budget") for n in chosen)
-        raise InputError(f"{flags}: applies to --move-chs routes only, not to {args.move_chs}")
+        raise InputError(
+            f"{flags}: applies to --move-chs routes or dock+routes only, not to {args.move_chs}"
+        )
     return chosen or None
 
 
@@ -83,7 +88,7 @@ def print_history(details: dict[str, Any]) -> None:
 
 def print_moved(details: dict[str, Any]) -> None:
     """What moved, from a clustering record's details."""
-    if details.get("moved_chs") in ("dock", "routes"):
+    if details.get("moved_chs", "none") != "none":
         print(
             f"  CH sites moved ({details['moved_chs']}): {details['moved_chs_count']} CHs, "
             f"{details['total_move_m']:.1f} m in all, at most {details['max_move_m']:.1f} m"

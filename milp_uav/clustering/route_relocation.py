@@ -38,14 +38,16 @@ from milp_uav.clustering.relocation import CONE_TIME_LIMIT_S, moved_record
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.objective import LexValue
-from milp_uav.problems.clustering import Clustering
+from milp_uav.problems.clustering import UNASSIGNED, Clustering
 from milp_uav.problems.routing import RoutingInstance, evaluate_routes
 from milp_uav.problems.uav import instance_from_clustering
 from milp_uav.quiet_imports import import_cvxpy
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 
-MOVE_CHS = ("none", "dock", "routes")
+MOVE_CHS = ("none", "dock", "routes", "dock+routes")
+# the modes that run the route-aware loop
+LOOP_MOVES = ("routes", "dock+routes")
 DEFAULT_MOVE_CHS = "none"
 # The program's limits are tightened by this share, so that its answer (exact to the
 # solver's tolerance) keeps the true limits; the pull-back below handles the rest.
@@ -60,12 +62,12 @@ def check_move_chs(
     """Refuse, in one line, a mode not in ``MOVE_CHS`` or one the scenario cannot take."""
     if move_chs not in MOVE_CHS:
         raise InputError(f"move CHs: {move_chs!r} not understood; use one of {', '.join(MOVE_CHS)}")
-    if improve_options and move_chs != "routes":
+    if improve_options and move_chs not in LOOP_MOVES:
         raise InputError(
-            f"move CHs: improvement options ({', '.join(improve_options)}) apply to 'routes' "
-            f"only, not to {move_chs!r}"
+            f"move CHs: improvement options ({', '.join(improve_options)}) apply to "
+            f"{' and '.join(repr(m) for m in LOOP_MOVES)} only, not to {move_chs!r}"
         )
-    if move_chs == "routes" and scenario.uav.hover_radius_m > 0:
+    if move_chs in LOOP_MOVES and scenario.uav.hover_radius_m > 0:
         raise InputError(
             "move CHs along the routes: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
@@ -186,8 +188,11 @@ def relocate_along_routes(
     old = region.clustering.ch_positions
     k = len(old)
     d = np.asarray(dock, dtype=float)
+    if k == 0:
+        return old.copy()
     legs = _legs(routes, k, d, times.service_s)
     idle = np.setdiff1d(np.arange(k), legs.stops)
+    # [snippet rr-program]
     q = cp.Variable((k, 2))
     cons = [q >= 0, q[:, 0] <= region.area[0], q[:, 1] <= region.area[1]]  # RR.4
     for c in range(k):  # RR.3
@@ -201,16 +206,16 @@ def relocate_along_routes(
         v = times.speed_mps
         cons += [
             cp.norm(legs.select @ q + legs.offset, 2, axis=1) <= length,  # RR.2
+            # RR.5, then RR.6
             legs.upto @ length / v
-            <= times.latest_completion_s[legs.stops] * (1 - MARGIN) - legs.collected_s,  # RR.5
+            <= times.latest_completion_s[legs.stops] * (1 - MARGIN) - legs.collected_s,
             legs.whole @ length / v <= times.horizon_s * (1 - MARGIN) - legs.route_service_s,
         ]
         objective = objective + cp.sum(length)
     if len(idle):
         objective = objective + cp.sum(cp.norm(q[idle, :] - d[None, :], 2, axis=1))
-    if k == 0:
-        return old.copy()
     problem = cp.Problem(cp.Minimize(objective), cons)  # RR.1
+    # [end snippet]
     try:
         problem.solve(solver=cp.CLARABEL, time_limit=max(float(time_limit_s), 0.1))
     except cp.error.SolverError as err:  # pragma: no cover - solver failure
@@ -369,3 +374,32 @@ def _kept(
     )
     kept = Clustering(clustering.ch_positions, clustering.assignment, clustering.method, record)
     return RouteMove(kept, False, f"sites kept: {why}", before, after, distance_m, distance_m)
+
+
+def route_sites(
+    region: SiteRegion,
+    chs: Sequence[int],
+    dock: tuple[float, float],
+    times: RouteTimes,
+    time_limit_s: float = CONE_TIME_LIMIT_S,
+) -> NDArray[np.float64] | None:
+    """Sites of the CHs ``chs`` flown as one route in that order, shortest (RR.1-RR.6 on
+    that route alone, the other CHs untouched); None if no sites keep its limits."""
+    chs = [int(c) for c in chs]
+    local = np.full(region.clustering.n_sensors, UNASSIGNED, dtype=np.int64)
+    for i, c in enumerate(chs):
+        local[region.clustering.members(c)] = i
+    sub = Clustering(region.clustering.ch_positions[chs], local, region.clustering.method)
+    sub_times = RouteTimes(
+        times.service_s[chs], times.latest_completion_s[chs], times.horizon_s, times.speed_mps
+    )
+    sub_region = SiteRegion(region.sensors, sub, region.range_m, region.area)
+    try:
+        sites = relocate_along_routes(
+            sub_region, [list(range(len(chs)))], dock, sub_times, time_limit_s
+        )
+    except InputError:
+        return None
+    legs = _legs([list(range(len(chs)))], len(chs), np.asarray(dock, float), sub_times.service_s)
+    inside = all(sub_region.contains(i, sites[i]) for i in range(len(chs)))
+    return sites if inside and _times_kept(legs, sites, sub_times) else None

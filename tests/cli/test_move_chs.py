@@ -22,7 +22,7 @@ def _cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str,
 
 
 @pytest.mark.parametrize("method", CLUSTERING_METHODS)
-@pytest.mark.parametrize("move", ["dock", "routes"])
+@pytest.mark.parametrize("move", ["dock", "routes", "dock+routes"])
 def test_cluster_moves_the_sites_of_every_method(
     method: str, move: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -30,17 +30,19 @@ def test_cluster_moves_the_sites_of_every_method(
     args = ["cluster", "--method", method, "--move-chs", move, *SMALL, "--json", str(out_file)]
     if method == "milp":
         args += ["--time-limit", "3"]
-    if move == "routes":
+    if move != "dock":
         args += ["--move-budget", "20"]
     code, out, err = _cli(args, capsys)
     assert code == EXIT_OK, err
     record = json.loads(out_file.read_text())["solver"]["clustering"]["details"]
     if move == "dock":
         assert record["moved_chs"] == "dock"
-    else:  # the loop keeps the sites when no round improves the plan
-        assert record["moved_chs"] in ("routes", "none")
+    else:  # the loop keeps its start's sites when no round improves the plan
+        kept = "dock" if move == "dock+routes" else "none"
+        assert record["moved_chs"] in (move, kept)
         assert "routes (exact) before the move:" in out
-    assert (f"CH sites moved ({move})" in out) == (record["moved_chs"] == move)
+    shown = f"CH sites moved ({record['moved_chs']})" in out
+    assert shown == (record["moved_chs"] != "none")
     code, out, err = _cli(["check", str(out_file)], capsys)
     assert code == EXIT_OK, out + err
 
@@ -73,8 +75,11 @@ def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str])
         (["cluster", "--move-chs", "up"], "invalid choice: 'up'"),
         (["run", "--move-chs", "routes", "--move-rounds", "-1"], "--move-rounds"),
         (["run", "--move-chs", "routes", "--move-budget", "0"], "--move-budget"),
-        (["run", "--move-rounds", "2"], "applies to --move-chs routes only"),
-        (["cluster", "--move-chs", "dock", "--move-budget", "5"], "applies to --move-chs routes"),
+        (["run", "--move-rounds", "2"], "applies to --move-chs routes or dock+routes only"),
+        (
+            ["cluster", "--move-chs", "dock", "--move-budget", "5"],
+            "applies to --move-chs routes or dock+routes",
+        ),
         (
             ["run", "--move-chs", "routes", "--set", "uav.hover_radius_m=50"],
             "hover points directly above",

@@ -200,3 +200,18 @@ def test_every_method_moved_towards_the_dock_passes_the_checker(method: str) -> 
     assert details["total_move_towards_dock_m"] == pytest.approx(gain, rel=1e-6, abs=1e-6)
     if method != "algo1":  # algo1's sites are already there
         assert gain > 1.0
+
+
+def test_the_tiny_instance_of_the_formulation_by_hand() -> None:
+    """formulations/p2-route-relocation.md: the lens's point nearest the dock, 376.39 m."""
+    dock = np.array([1000.0, 1000.0])  # the document's dock at (0, 0), shifted into the area
+    members = np.array([[300.0, 100.0], [300.0, -100.0]]) + dock
+    clustering = Clustering(np.array([[300.0, 0.0]]) + dock, np.array([0, 0]), "t")
+    region = SiteRegion(members, clustering, 150.0, (3000.0, 3000.0))
+    loose = RouteTimes(np.array([4.2]), np.array([1e4]), 1e4, 30.0)
+    sites = relocate_along_routes(region, [[0]], tuple(dock), loose)
+    np.testing.assert_allclose(sites[0] - dock, [300 - np.sqrt(150**2 - 100**2), 0.0], atol=1e-4)
+    assert float(route_lengths(sites, [[0]], tuple(dock))[0]) == pytest.approx(376.39, abs=0.01)
+    tight = RouteTimes(np.array([4.2]), np.array([4.2 + 5.0]), 1e4, 30.0)
+    with pytest.raises(InputError, match="infeasible"):
+        relocate_along_routes(region, [[0]], tuple(dock), tight)
