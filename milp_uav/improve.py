@@ -345,7 +345,7 @@ def _round(
     value = plan.solution.value
     elapsed = time.perf_counter() - clock.started
     return Round(
-        k, value.served, value.vehicles, float(value.cost), elapsed, improved, note, candidate
+        k, value.served, value.vehicles, float(value.cost), elapsed, bool(improved), note, candidate
     )
 
 

@@ -4,8 +4,9 @@ Each case clusters the paper's field (``Scenario()``, seed 1), routes it exactly
 the route-aware loop (``run_pipeline(..., move_chs="routes")``: move the CH sites along the
 routes by the SOCP, join two routes where the moved sites let them, re-route, while the
 plan improves; ``dock+routes`` starts from the sites moved towards the dock), with a
-budget of 300 s; one process per case, so that its peak memory is its own. The final plan goes through the independent checker (the pipeline's
-document). Rows are written as each case finishes (``cases.csv``); the loop's rounds go to
+budget of 300 s; one process per case, so that its peak memory is its own. The final
+plan goes through the independent checker (the pipeline's document). Rows are written as
+each case finishes (``cases.csv``); the loop's rounds go to
 ``rounds.csv``; machine facts to ``run.json``.
 
     python benchmarks/route_aware/run.py                  # every case

@@ -48,15 +48,18 @@ def test_cluster_moves_the_sites_of_every_method(
 
 
 def test_run_with_the_loop_prints_its_rounds_and_passes_the_check(
-    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code, out, err = _cli(
-        ["run", "--clustering", "algo1-short", "--router", "exact", "--move-chs", "routes", *SMALL],
-        capsys,
-    )
+    doc = tmp_path / "plan.json"
+    args = ["run", "--clustering", "algo1-short", "--router", "exact", "--move-chs", "routes"]
+    code, out, err = _cli([*args, *SMALL, "--json", str(doc)], capsys)
     assert code == EXIT_OK, err
     assert "round 0:" in out and "round 1:" in out
     assert "independent check: valid" in out
+    rounds = json.loads(doc.read_text())["solver"]["routing"]["details"]["improvement_history"]
+    assert rounds[0]["round"] == 0 and isinstance(rounds[-1]["improved"], bool)
+    code, out, err = _cli(["check", str(doc)], capsys)
+    assert code == EXIT_OK, out + err
 
 
 def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str]) -> None:
