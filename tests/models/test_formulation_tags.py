@@ -86,7 +86,21 @@ def p4_sp_models() -> list[pyo.ConcreteModel]:
     ]
 
 
+def p1_joint_models() -> list[pyo.ConcreteModel]:
+    import numpy as np
+
+    from milp_uav.models.p1_joint import build_p1_joint_model
+
+    routes, costs = [(0,), (1,), (0, 1)], [1.0, 1.0, 1.5]
+    pairs = np.array([[0, 0], [1, 1], [1, 0]])
+    return [
+        build_p1_joint_model(routes, costs, pairs, 2, 2),
+        build_p1_joint_model(routes, costs, pairs, 2, 2, objective="energy", max_vehicles=1),
+    ]
+
+
 MODELS: dict[str, tuple[Callable[[], list[pyo.ConcreteModel]], str]] = {
+    "p1-joint": (p1_joint_models, "p1-joint.md"),
     "p4-sp": (p4_sp_models, "p4-set-partitioning.md"),
     "p2": (p2_models, "p2-clustering.md"),
     "p4-arc": (p4_models, "p4-routing.md"),

@@ -1,0 +1,191 @@
+"""The joint model of small fields: CH sites, members and routes chosen together, exactly.
+
+For fields of tens of sensors: candidate CH sites (a grid, the sensors, and any sites
+given, e.g. those of a plan to compare), every feasible route over them enumerated (the
+cheapest order per subset of sites), then the set-partitioning model of
+:mod:`milp_uav.models.p1_joint` solved lexicographically: fewest UAVs, then least energy,
+with every sensor served by a visited site within range and at most F sensors per site
+(``formulations/p1-joint.md``). Its optimum is proven when the enumeration completed and
+both levels were solved to optimality, and it is the optimum over those candidate sites:
+a plan whose CH sites are among them (the route-aware loop's, when given) can be no
+better, which is how the loop's distance from the joint optimum is measured.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from milp_uav.errors import InputError
+from milp_uav.field import SensorField
+from milp_uav.models.p1_joint import assignment_of, build_p1_joint_model, flown_routes
+from milp_uav.pipeline import cluster_heads_of, route_records
+from milp_uav.problems.clustering import Clustering
+from milp_uav.problems.routing import evaluate_routes
+from milp_uav.problems.uav import instance_from_clustering, uav_routing_instance
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
+from milp_uav.scenario import Scenario
+from milp_uav.solution import SolutionDocument
+from milp_uav.solve import SolverOptions, solve
+
+DEFAULT_GRID_STEP_M = 100.0
+DEFAULT_MAX_ROUTES = 200_000
+# Beyond this many candidate sites the enumeration is hopeless: refused with advice.
+MAX_SITES = 2_000
+
+
+@dataclass(frozen=True)
+class JointPlan:
+    """The joint model's plan: the visited sites as CHs with their members, the routes (CH
+    indices), its UAVs and energy (re-evaluated), whether it is proven, and the records."""
+
+    clustering: Clustering
+    routes: tuple[tuple[int, ...], ...]
+    uavs: int
+    energy_j: float
+    proven: bool
+    message: str
+    info: SolveInfo
+    candidate_sites: int
+    routes_enumerated: int
+
+
+def candidate_sites(
+    scenario: Scenario,
+    field: SensorField,
+    grid_step_m: float = DEFAULT_GRID_STEP_M,
+    extra: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
+    """Cell centres of a grid of step ``grid_step_m``, the sensors and ``extra`` sites,
+    inside the area, each within range of some sensor; duplicates dropped."""
+    if not grid_step_m > 0:
+        raise InputError(f"joint model: grid step must be > 0 m, got {grid_step_m!r}")
+    xs = np.arange(grid_step_m / 2, field.width_m, grid_step_m)
+    ys = np.arange(grid_step_m / 2, field.height_m, grid_step_m)
+    grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+    sensors = np.asarray(field.sensors, dtype=float).reshape(-1, 2)
+    more = np.zeros((0, 2)) if extra is None else np.asarray(extra, dtype=float).reshape(-1, 2)
+    sites = np.unique(np.round(np.vstack([grid, sensors, more]), 9), axis=0)
+    near = _pairs(sensors, sites, scenario.cluster.range_m)
+    sites = sites[np.unique(near[:, 1])]
+    if len(sites) > MAX_SITES:
+        raise InputError(
+            f"joint model: {len(sites)} candidate sites, more than {MAX_SITES}; "
+            "use a coarser grid step or a smaller field"
+        )
+    return sites
+
+
+def _pairs(sensors: NDArray[np.float64], sites: NDArray[np.float64], range_m: float) -> NDArray:
+    d = np.linalg.norm(sensors[:, None, :] - sites[None, :, :], axis=2)
+    return np.argwhere(d <= range_m).astype(np.int64)
+
+
+def joint_optimum(
+    scenario: Scenario,
+    field: SensorField,
+    sites: NDArray[np.float64],
+    *,
+    time_limit_s: float = 120.0,
+    max_routes: int = DEFAULT_MAX_ROUTES,
+) -> JointPlan:
+    """The least-UAV, then least-energy plan over the candidate ``sites`` (see the module)."""
+    began = time.perf_counter()
+    sensors = np.asarray(field.sensors, dtype=float).reshape(-1, 2)
+    pairs = _pairs(sensors, sites, scenario.cluster.range_m)
+    instance = uav_routing_instance(scenario, sites)
+    budget = EnumerationBudget(max_routes=max_routes, max_seconds=max(time_limit_s / 2, 1.0))
+    listed = enumerate_routes(instance, budget)
+    routes = [tuple(j - 1 for j in r) for r in listed.routes]
+    if not routes:
+        raise InputError("joint model: no candidate site can be reached by any route")
+    capacity = scenario.cluster.capacity
+    costs = [float(c) for c in listed.costs]
+    fleet_model = build_p1_joint_model(routes, costs, pairs, len(sensors), capacity)
+    left = time_limit_s - (time.perf_counter() - began)
+    fleet = solve(fleet_model, SolverOptions(time_limit_s=max(left / 2, 1.0)))
+    if not fleet.has_solution or fleet.objective is None:
+        raise InputError(f"joint model: no plan serves every sensor ({fleet.termination.value})")
+    uavs = round(fleet.objective)
+    energy_model = build_p1_joint_model(
+        routes, costs, pairs, len(sensors), capacity, objective="energy", max_vehicles=uavs
+    )
+    left = time_limit_s - (time.perf_counter() - began)
+    info = solve(energy_model, SolverOptions(time_limit_s=max(left, 1.0)))
+    if not info.has_solution:  # the fleet level's plan is a plan of the energy level
+        energy_model, info = fleet_model, fleet
+    return _plan(scenario, sensors, sites, energy_model, listed.complete, fleet, info, began)
+
+
+def _plan(
+    scenario: Scenario,
+    sensors: NDArray[np.float64],
+    sites: NDArray[np.float64],
+    model: object,
+    complete: bool,
+    fleet: SolveInfo,
+    info: SolveInfo,
+    began: float,
+) -> JointPlan:
+    """The solved model as a clustering (visited sites only) and routes over it."""
+    flown = flown_routes(model)
+    at_site = assignment_of(model, len(sensors))
+    used = sorted({j for r in flown for j in r})
+    index = {j: c for c, j in enumerate(used)}
+    assignment = np.array([index.get(int(j), -1) for j in at_site], dtype=np.int64)
+    proven = complete and fleet.proven_optimal and info.proven_optimal
+    record = SolveInfo(
+        "joint",
+        Termination.OPTIMAL if proven else Termination.COMPLETED,
+        SolutionStatus.OPTIMAL if proven else SolutionStatus.FEASIBLE,
+        objective=info.objective,
+        best_bound=info.best_bound if complete else None,
+        runtime_s=time.perf_counter() - began,
+        message="" if complete else "route enumeration incomplete: not a proof",
+        details={"fleet": fleet.to_dict(), "energy": info.to_dict(), "sites": len(sites)},
+    )
+    clustering = Clustering(sites[used], assignment, "joint", record)
+    ch_routes = tuple(tuple(index[j] for j in r) for r in flown)
+    value = evaluate_routes(
+        instance_from_clustering(scenario, clustering), [tuple(c + 1 for c in r) for r in ch_routes]
+    )
+    message = "proven over the candidate sites" if proven else "not proven"
+    n_routes = len(model._routes)  # type: ignore[attr-defined]
+    return JointPlan(
+        clustering,
+        ch_routes,
+        value.vehicles,
+        float(value.cost),
+        proven,
+        message,
+        record,
+        len(sites),
+        n_routes,
+    )
+
+
+def joint_document(scenario: Scenario, field: SensorField, plan: JointPlan) -> SolutionDocument:
+    """The joint plan as a solution document, for the independent checker."""
+    instance = instance_from_clustering(scenario, plan.clustering)
+    routes = [tuple(c + 1 for c in r) for r in plan.routes]
+    records = route_records(instance, routes)
+    value = evaluate_routes(instance, routes)
+    routing = SolveInfo(
+        "joint",
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE,
+        objective=float(value.cost),
+        message=plan.message,
+    )
+    return SolutionDocument.build(
+        scenario,
+        field.sensors,
+        cluster_heads=cluster_heads_of(plan.clustering),
+        routes=records,
+        solver={"clustering": plan.info, "routing": routing},
+        field_source="generated",
+    )
