@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from milp_uav.cli import move
 from milp_uav.cli import options as opt
 from milp_uav.cli.exits import EXIT_OK, EXIT_VIOLATIONS
 from milp_uav.cli.outputs import file_outputs
@@ -58,6 +59,7 @@ def add_parser(sub: Any) -> None:
     opt.add_router_option(
         p, "routing method of a chosen pipeline (default {default}, as in the paper)"
     )
+    move.add_move_options(p, with_router=False)
     opt.add_solver_options(
         p, time_limit_help="time limit of the router in seconds (default: the router's own)"
     )
@@ -109,6 +111,8 @@ def routing_options(args: argparse.Namespace) -> dict[str, object]:
 
 def best_plan_chosen(args: argparse.Namespace) -> bool:
     """Whether the run is the best plan (no pipeline chosen); options of the other mode refused."""
+    from milp_uav.clustering.route_relocation import DEFAULT_MOVE_CHS
+
     chosen = [
         flag
         for flag, given in (
@@ -123,6 +127,9 @@ def best_plan_chosen(args: argparse.Namespace) -> bool:
             ("--time-limit", args.time_limit),
             ("--clustering-time-limit", args.clustering_time_limit),
             ("--solver", args.solver),
+            ("--move-chs", None if args.move_chs == DEFAULT_MOVE_CHS else args.move_chs),
+            ("--move-rounds", args.move_rounds),
+            ("--move-budget", args.move_budget),
         ):
             if value is not None:
                 raise InputError(
@@ -161,8 +168,12 @@ def run(args: argparse.Namespace) -> int:
             routing_time_limit_s=args.time_limit,
             clustering_options=clustering_options(args),
             routing_options=routing_options(args),
+            move_chs=args.move_chs,
+            improve_options=move.improve_options(args),
         )
     print_run_summary(result)
+    move.print_moved(result.clustering.info.details if result.clustering.info else {})
+    move.print_history(result.document.solver["routing"].details)
     print(check_trajectories(result.document).summary())
     if args.json:
         print(f"solution written to {result.document.write(args.json)}")
