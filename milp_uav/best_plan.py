@@ -44,7 +44,7 @@ from milp_uav.scenario import Scenario
 DEFAULT_BUDGET_S = 60.0
 SPEED_CHOICES = ("optimal", "fixed")
 # Shares of the budget: the P2 MILP, then each exact routing (at most); the loop gets the rest.
-CLUSTERING_SHARE = 0.4
+CLUSTERING_SHARE = 0.6
 ROUTING_SHARE = 0.2
 # Kept back for the document, the checks and the summary.
 RESERVE_S = 2.0
