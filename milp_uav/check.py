@@ -18,7 +18,8 @@ route, and verifies:
   could serve on its own;
 - each UAV hovers within the allowed radius of the CH it collects (0: directly above);
 - the deadline holds at every stop (eq. 11, P1.c) and every UAV is back at the dock by
-  T_F;
+  T_F; when the document holds the sensors' own packets and deadlines, a CH's collection
+  time is that of its members' packets together and its deadline the least of theirs;
 - the battery never falls below S_min (P1.b, P4.d);
 - the fleet limit, when there is one, and one route per UAV;
 - on the time-slotted trajectories, UAVs at least d_safe apart (P1.d) and at most
@@ -97,6 +98,33 @@ def _ch_positions(doc: SolutionDocument) -> dict[int, tuple[float, float]]:
     return out
 
 
+def ch_packets(doc: SolutionDocument) -> dict[int, int] | None:
+    """CH id -> its data volume Q_c in packets, the sum of its members' (None: every CH
+    holds the scenario's packets per CH). Members that do not exist count for nothing."""
+    packets = doc.sensor_packets
+    if packets is None:
+        return None
+    n = len(packets)
+    out: dict[int, int] = {}
+    for c in doc.cluster_heads:
+        out.setdefault(c.id, sum(int(packets[s]) for s in c.members if 0 <= s < n))
+    return out
+
+
+def ch_deadlines_s(doc: SolutionDocument) -> dict[int, float]:
+    """CH id -> its deadline: the least of its members' own, else T_d."""
+    deadlines = doc.sensor_deadlines_s
+    t_d = doc.scenario.mission.deadline_s
+    if deadlines is None:
+        return {c.id: t_d for c in doc.cluster_heads}
+    n = len(deadlines)
+    out: dict[int, float] = {}
+    for c in doc.cluster_heads:
+        own = [float(deadlines[s]) for s in c.members if 0 <= s < n]
+        out.setdefault(c.id, min(own) if own else t_d)
+    return out
+
+
 def _distance(p: tuple[float, float], q: tuple[float, float]) -> float:
     return math.hypot(p[0] - q[0], p[1] - q[1])
 
@@ -105,14 +133,17 @@ def route_timing(
     doc: SolutionDocument,
     route_index: int,
     ch_positions: dict[int, tuple[float, float]] | None = None,
+    packets: dict[int, int] | None = None,
 ) -> RouteTiming:
     """Recompute the timeline and energy of one route from positions and the scenario.
 
     A stop at a CH the document does not have is timed as if hovering right above it
-    (the unknown CH is reported elsewhere).
+    (the unknown CH is reported elsewhere). ``packets``: each CH's volume
+    (:func:`ch_packets`), computed from the document when not given.
     """
     sc = doc.scenario
     positions = _ch_positions(doc) if ch_positions is None else ch_positions
+    packets = ch_packets(doc) if packets is None else packets
     route = doc.routes[route_index]
     speed = sc.uav.speed_mps
     fly_w = phys.propulsion_power_w(speed, sc.rotor)
@@ -128,7 +159,9 @@ def route_timing(
         arrival = t
         ch = positions.get(ch_id)
         offset = _distance(hover, ch) if ch is not None else 0.0
-        collect = phys.collection_time_s(offset, sc)
+        collect = phys.collection_time_s(
+            offset, sc, None if packets is None else packets.get(ch_id)
+        )
         t += collect
         energy += phys.energy_j(hover_w, collect)
         stops.append(StopTiming(ch_id, arrival, collect, t, energy))
@@ -160,8 +193,9 @@ def _shown(items: list[int]) -> str:
 def check_solution(doc: SolutionDocument) -> list[Violation]:
     """Every violation found in the document; an empty list means it is valid."""
     positions = _ch_positions(doc)
+    packets = ch_packets(doc)
     timings = {
-        i: route_timing(doc, i, positions)
+        i: route_timing(doc, i, positions, packets)
         for i, r in enumerate(doc.routes)
         if r.chs and all(c in positions for c in r.chs)
     }
@@ -218,8 +252,16 @@ def _check_field(doc: SolutionDocument) -> list[Violation]:
                 f"scenario puts it at ({dock[0]!r}, {dock[1]!r})",
             )
         )
+    for key, values in (
+        ("sensor_packets", doc.sensor_packets),
+        ("sensor_deadlines_s", doc.sensor_deadlines_s),
+    ):
+        if values is not None and len(values) != n:
+            out.append(
+                Violation("field", key, f"{len(values)} entries for {n} sensors", len(values), n)
+            )
     origin = doc.origin
-    if field_sha256(s, doc.dock) != origin.sha256:
+    if field_sha256(s, doc.dock, doc.sensor_packets, doc.sensor_deadlines_s) != origin.sha256:
         out.append(
             Violation(
                 "field",
@@ -341,6 +383,7 @@ def _check_routes(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> lis
             )
         )
     visits: Counter[int] = Counter()
+    deadlines = ch_deadlines_s(doc)
     for i, r in enumerate(doc.routes):
         where = f"route {i} (UAV {r.uav})"
         visits.update(r.chs)
@@ -351,7 +394,7 @@ def _check_routes(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> lis
         if unknown:
             out.append(Violation("route", where, f"visits CHs that do not exist: {unknown}"))
             continue
-        out += _check_route(doc, r, where, timings[i], positions)
+        out += _check_route(doc, r, where, timings[i], positions, deadlines)
     for ch_id, count in visits.items():
         if count > 1:
             out.append(Violation("visit", f"CH {ch_id}", f"visited {count} times (P4.a)", count, 1))
@@ -364,10 +407,13 @@ def _check_route(
     where: str,
     timing: RouteTiming,
     positions: dict[int, tuple[float, float]],
+    deadlines: dict[int, float] | None = None,
 ) -> list[Violation]:
-    """Hover radius, deadline, battery and reported times of every stop; return and energy."""
+    """Hover radius, deadline, battery and reported times of every stop; return and energy
+    (``deadlines``: each CH's, :func:`ch_deadlines_s`)."""
     sc = doc.scenario
     usable = phys.usable_energy_j(sc.uav)
+    deadlines = ch_deadlines_s(doc) if deadlines is None else deadlines
     out = []
     for k, (stop, point) in enumerate(zip(timing.stops, r.hover_points, strict=True)):
         at = f"{where}, stop {k} (CH {stop.ch})"
@@ -382,13 +428,13 @@ def _check_route(
                     sc.uav.hover_radius_m,
                 )
             )
+        deadline = deadlines.get(stop.ch, sc.mission.deadline_s)
         out += _beyond(
             "deadline",
             at,
             stop.completion_s,
-            sc.mission.deadline_s,
-            f"collection ends at {stop.completion_s:.3f} s, "
-            f"deadline {sc.mission.deadline_s:g} s (eq. 11, P1.c)",
+            deadline,
+            f"collection ends at {stop.completion_s:.3f} s, deadline {deadline:g} s (eq. 11, P1.c)",
         )
         out += _beyond(
             "battery",
@@ -490,6 +536,12 @@ def _check_stage_claims(
     ch_ids = set(positions)
     visited = {c for r in doc.routes for c in r.chs}
     stage = f"solver.routing ({info.method}: {info.termination.value}, {info.status.value})"
+    packets, deadlines = ch_packets(doc), ch_deadlines_s(doc)
+
+    def alone(c: int) -> bool:
+        own = None if packets is None else packets[c]
+        return _servable_alone(doc, positions[c], own, deadlines[c])
+
     flying = [r for r in doc.routes if r.chs]
     if not info.has_solution and flying:
         out.append(
@@ -498,7 +550,7 @@ def _check_stage_claims(
             )
         )
     if info.has_solution and not flying and ch_ids:
-        servable = [c for c in sorted(ch_ids) if _servable_alone(doc, positions[c])]
+        servable = [c for c in sorted(ch_ids) if alone(c)]
         if servable:
             out.append(
                 Violation(
@@ -511,7 +563,7 @@ def _check_stage_claims(
     limit = doc.scenario.mission.max_uavs
     spare = limit is None or len(flying) < limit
     if info.status is SolutionStatus.OPTIMAL and spare and doc.scenario.uav.hover_radius_m == 0:
-        left = sorted(c for c in ch_ids - visited if _servable_alone(doc, positions[c]))
+        left = sorted(c for c in ch_ids - visited if alone(c))
         if left:
             out.append(
                 Violation(
@@ -550,16 +602,23 @@ def _check_stage_claims(
     return out
 
 
-def _servable_alone(doc: SolutionDocument, ch: tuple[float, float]) -> bool:
-    """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin."""
+def _servable_alone(
+    doc: SolutionDocument,
+    ch: tuple[float, float],
+    packets: int | None = None,
+    deadline_s: float | None = None,
+) -> bool:
+    """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin
+    (the CH holding ``packets``, default the scenario's, with its deadline, default T_d)."""
     sc = doc.scenario
     leg = phys.flight_time_s(_distance(doc.dock, ch), sc.uav.speed_mps)
-    collect = phys.collection_time_s(0.0, sc)
+    collect = phys.collection_time_s(0.0, sc, packets)
+    deadline = sc.mission.deadline_s if deadline_s is None else deadline_s
     energy = phys.energy_j(phys.propulsion_power_w(sc.uav.speed_mps, sc.rotor), 2 * leg)
     energy += phys.energy_j(phys.hover_power_w(sc.rotor), collect)
     margin = 1 - 10 * REL_TOL  # a clear margin: near a limit the router may rightly decline
     return (
-        leg + collect <= sc.mission.deadline_s * margin
+        leg + collect <= deadline * margin
         and 2 * leg + collect <= sc.mission.mission_time_s * margin
         and energy <= phys.usable_energy_j(sc.uav) * margin
     )
@@ -596,7 +655,13 @@ def _check_totals(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> lis
                 visited,
             )
         )
-    bits = visited * phys.ch_bits(doc.scenario.data)
+    packets = ch_packets(doc)
+    if packets is None:
+        bits = visited * phys.ch_bits(doc.scenario.data)
+    else:
+        bits = sum(
+            phys.ch_bits(doc.scenario.data, packets.get(c, 0)) for r in flying for c in r.chs
+        )
     if not _close(t.data_collected_bits, bits):
         out.append(_misreport("totals", "data collected", t.data_collected_bits, bits, "bits"))
     return out
@@ -665,8 +730,9 @@ def check_trajectories(
     sc = doc.scenario
     if timings is None:
         positions = _ch_positions(doc)
+        packets = ch_packets(doc)
         timings = {
-            i: route_timing(doc, i, positions)
+            i: route_timing(doc, i, positions, packets)
             for i, r in enumerate(doc.routes)
             if r.chs and all(c in positions for c in r.chs)
         }

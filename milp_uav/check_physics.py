@@ -72,9 +72,11 @@ def rate_bps(horizontal_offset_m: float, altitude_m: float, radio: RadioParams) 
     return radio.bandwidth_hz * math.log2(1.0 + snr)
 
 
-def ch_bits(data: DataParams) -> float:
-    """Data volume of one CH, Q_c S_p, in bits (S_p in KByte times bits per KByte)."""
-    return _real(data.packets_per_ch) * data.packet_size_kbyte * _real(data.bits_per_kbyte)
+def ch_bits(data: DataParams, packets: int | None = None) -> float:
+    """Data volume of one CH, Q_c S_p, in bits (S_p in KByte times bits per KByte); Q_c is
+    ``packets`` when given (a CH's own volume), else the scenario's packets per CH."""
+    q = data.packets_per_ch if packets is None else packets
+    return _real(q) * data.packet_size_kbyte * _real(data.bits_per_kbyte)
 
 
 def _real(n: int) -> float:
@@ -92,21 +94,26 @@ def _whole_slots(amount: float) -> float:
     return float(max(math.ceil(amount - WHOLE_SLOT_SLACK), 1)) if amount > 0 else 0.0
 
 
-def collection_slots(rate: float, data: DataParams) -> float:
-    """Slots to upload one CH's Q_c packets at rate R (eqs. 9-10), in the scenario's reading."""
+def collection_slots(rate: float, data: DataParams, packets: int | None = None) -> float:
+    """Slots to upload one CH's Q_c packets at rate R (eqs. 9-10), in the scenario's reading
+    (Q_c = ``packets`` when given)."""
     per_slot = rate * data.slot_s  # bits uploaded per slot
     if not per_slot > 0.0:
         return math.inf
     packet_bits = data.packet_size_kbyte * _real(data.bits_per_kbyte)
     if data.collection_time_model == "per-packet":
-        return _real(data.packets_per_ch) * _whole_slots(packet_bits / per_slot)
-    return _whole_slots(ch_bits(data) / per_slot)
+        q = data.packets_per_ch if packets is None else packets
+        return _real(q) * _whole_slots(packet_bits / per_slot)
+    return _whole_slots(ch_bits(data, packets) / per_slot)
 
 
-def collection_time_s(horizontal_offset_m: float, scenario: Scenario) -> float:
-    """Time in s to collect a CH's data hovering at a horizontal offset from it (eq. 10 x delta)."""
+def collection_time_s(
+    horizontal_offset_m: float, scenario: Scenario, packets: int | None = None
+) -> float:
+    """Time in s to collect a CH's data hovering at a horizontal offset from it (eq. 10 x delta);
+    ``packets``: the CH's own Q_c, else the scenario's."""
     rate = rate_bps(horizontal_offset_m, scenario.uav.altitude_m, scenario.radio)
-    return collection_slots(rate, scenario.data) * scenario.data.slot_s
+    return collection_slots(rate, scenario.data, packets) * scenario.data.slot_s
 
 
 def flight_time_s(distance_m: float, speed_mps: float) -> float:

@@ -9,6 +9,7 @@ from typing import Any
 
 from milp_uav.clustering import DEFAULT_CLUSTERING, cluster
 from milp_uav.departures import Departures, stagger_departures
+from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
@@ -109,11 +110,19 @@ def run_pipeline(
     routing_time_limit_s: float | None = None,
     clustering_options: dict[str, Any] | None = None,
     routing_options: dict[str, Any] | None = None,
+    field: SensorField | None = None,
+    field_notes: tuple[str, ...] | list[str] = (),
 ) -> PipelineResult:
-    """Field -> clustering -> routing -> solution document, with a solve record per stage."""
+    """Field -> clustering -> routing -> solution document, with a solve record per stage.
+
+    ``field``: a field of the user's (:func:`milp_uav.sensor_files.read_sensor_file`, whose
+    scenario must be the one given); default the scenario's generated field. With the
+    field's own packets and deadlines, a CH holds its members' packets and has the least of
+    their deadlines. ``field_notes`` go to the document's notes first.
+    """
     timings: dict[str, float] = {}
     start = time.perf_counter()
-    sensor_field = generate_field(scenario)
+    sensor_field = generate_field(scenario) if field is None else _checked_field(scenario, field)
     timings["field"] = time.perf_counter() - start
     start = time.perf_counter()
     with spinner(f"clustering {sensor_field.n_sensors} sensors ({clustering_method})"):
@@ -123,8 +132,14 @@ def run_pipeline(
     timings["clustering"] = time.perf_counter() - start
     assert clustering.info is not None
     start = time.perf_counter()
-    instance = instance_from_clustering(scenario, clustering)
-    notes = []
+    members = [clustering.members(c) for c in range(clustering.n_chs)]
+    instance = instance_from_clustering(
+        scenario,
+        clustering,
+        sensor_field.ch_packets(members),
+        sensor_field.ch_deadlines_s(members),
+    )
+    notes = list(field_notes)
     range_mode = scenario.uav.hover_radius_m > 0
     label = f"routing UAVs over {clustering.n_chs} CHs ({router}"
     with spinner(label + (", hover points within range)" if range_mode else ")")):
@@ -156,11 +171,12 @@ def run_pipeline(
     timings["routing"] = time.perf_counter() - start
     solver = {
         "field": SolveInfo(
-            "uniform",
+            "file" if sensor_field.source else "uniform",
             Termination.COMPLETED,
             SolutionStatus.FEASIBLE,
             runtime_s=timings["field"],
-            message=f"{sensor_field.n_sensors} sensors, seed {scenario.seed}",
+            message=f"{sensor_field.n_sensors} sensors, "
+            + (f"from {sensor_field.source}" if sensor_field.source else f"seed {scenario.seed}"),
         ),
         "clustering": clustering.info,
         "routing": routing_info,
@@ -179,9 +195,33 @@ def run_pipeline(
         + [Unvisited(ch, departures.reason) for ch in departures.dropped],
         solver=solver,
         notes=notes,
-        field_source="generated",
+        field_source="given" if field is not None else "generated",
+        sensor_packets=sensor_field.packets,
+        sensor_deadlines_s=sensor_field.deadlines_s,
+        frame=sensor_field.frame,
     )
     return PipelineResult(scenario, sensor_field, clustering, doc, timings, instance, solution)
+
+
+def _checked_field(scenario: Scenario, field: SensorField) -> SensorField:
+    """The user's field, if the scenario describes it (size, area, dock) and the pipeline
+    handles its per-sensor data with the scenario's options."""
+    f = scenario.field
+    if (field.n_sensors, field.width_m, field.height_m, field.dock) != (
+        f.n_sensors,
+        f.width_m,
+        f.height_m,
+        f.dock,
+    ):
+        raise ValueError("the field's size, area or dock differ from the scenario's field group")
+    own = field.packets is not None or field.deadlines_s is not None
+    if own and (scenario.uav.hover_radius_m > 0 or scenario.uav.safety_distance_m > 0):
+        raise InputError(
+            f"{field.source or 'field'}: per-sensor packets or deadlines are not yet handled "
+            "with uav.hover_radius_m > 0 or uav.safety_distance_m > 0; use --ch-data scenario "
+            "--ch-deadline scenario, or set both to 0"
+        )
+    return field
 
 
 def _with_departures(
@@ -217,4 +257,8 @@ def clustering_document(
         sensor_field.sensors,
         cluster_heads=cluster_heads_of(clustering),
         solver={"clustering": clustering.info},
+        field_source="given" if sensor_field.source else None,
+        sensor_packets=sensor_field.packets,
+        sensor_deadlines_s=sensor_field.deadlines_s,
+        frame=sensor_field.frame,
     )

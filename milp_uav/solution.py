@@ -1,7 +1,9 @@
 """The solution document: one JSON format for everything milp-uav produces.
 
 A document holds the scenario, the sensors, the dock, where the field came from
-(generated from the scenario's seed, or given, with a hash), the cluster heads with their
+(generated from the scenario's seed, or given, with a hash, and for a field read from a
+file the frame its coordinates map back to), the sensors' own packets and deadlines when
+the field has them, the cluster heads with their
 members, the UAV routes (ordered CHs, hover points, completion time at each stop,
 return time, energy), the CHs left unvisited and why, the totals, and a solve
 record per stage (``clustering``, ``routing``). Writing and reading it back gives
@@ -23,25 +25,39 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import DocumentError, ScenarioError
-from milp_uav.field import generate_field
+from milp_uav.field import FieldFrame, generate_field
 from milp_uav.io import parse_json, read_text_file, write_text_atomic
 from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
 FORMAT_NAME = "milp-uav-solution"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 # Version 1 had no "field" record; every version-1 document's field was generated from
 # the scenario's seed, so it is read as such (and checked against the regeneration).
 # Version 3 added a route's "departure_s"; older documents' UAVs all leave at time 0.
-SUPPORTED_VERSIONS = (1, 2, 3)
+# Version 4 added the sensors' own "sensor_packets" and "sensor_deadlines_s" and the
+# field's "frame"; a document without them is still written as version 3, so that an
+# older milp-uav reads every document of a generated field.
+SUPPORTED_VERSIONS = (1, 2, 3, 4)
 FIELD_SOURCES = ("generated", "given")
 STAGES = ("field", "clustering", "routing")
 
 
-def field_sha256(sensors: NDArray[np.float64], dock: tuple[float, float]) -> str:
-    """SHA-256 of a field: the sensors' (x, y), then the dock's, as little-endian float64."""
+def field_sha256(
+    sensors: NDArray[np.float64],
+    dock: tuple[float, float],
+    packets: Any = None,
+    deadlines_s: Any = None,
+) -> str:
+    """SHA-256 of a field: the sensors' (x, y), then the dock's, as little-endian float64;
+    then, when the field has them, the sensors' packets (int64) and deadlines (float64)."""
     data = np.ascontiguousarray(np.asarray(sensors, dtype="<f8").reshape(-1, 2)).tobytes()
-    return hashlib.sha256(data + np.asarray(dock, dtype="<f8").tobytes()).hexdigest()
+    data += np.asarray(dock, dtype="<f8").tobytes()
+    if packets is not None:
+        data += b"packets" + np.ascontiguousarray(np.asarray(packets, dtype="<i8")).tobytes()
+    if deadlines_s is not None:
+        data += b"deadlines" + np.ascontiguousarray(np.asarray(deadlines_s, dtype="<f8")).tobytes()
+    return hashlib.sha256(data).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -118,11 +134,19 @@ class SolutionDocument:
     solver: dict[str, SolveInfo] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     field_origin: FieldOrigin | None = None  # None: a given field, hashed now
+    # per sensor, from a user's file: whole packets of S_p, and deadlines in s (None: none)
+    sensor_packets: NDArray[np.int64] | None = None
+    sensor_deadlines_s: NDArray[np.float64] | None = None
+    frame: FieldFrame | None = None  # how local metres map back to the file's coordinates
 
     def __post_init__(self) -> None:
         if self.field_origin is None:
-            origin = FieldOrigin("given", field_sha256(self.sensors, self.dock))
+            origin = FieldOrigin("given", self.field_hash())
             object.__setattr__(self, "field_origin", origin)
+
+    def field_hash(self) -> str:
+        """The SHA-256 of this document's field (:func:`field_sha256`)."""
+        return field_sha256(self.sensors, self.dock, self.sensor_packets, self.sensor_deadlines_s)
 
     @property
     def origin(self) -> FieldOrigin:
@@ -148,12 +172,17 @@ class SolutionDocument:
         solver: dict[str, SolveInfo] | None = None,
         notes: tuple[str, ...] | list[str] = (),
         field_source: str | None = None,
+        sensor_packets: NDArray[np.int64] | None = None,
+        sensor_deadlines_s: NDArray[np.float64] | None = None,
+        frame: FieldFrame | None = None,
     ) -> SolutionDocument:
         """A document whose totals are summed from the routes given.
 
         ``field_source`` says where the sensors came from ("generated" from the scenario's
         seed, or "given"); None: "generated" if they equal the scenario's generated field
-        bit for bit, else "given".
+        bit for bit, else "given". ``sensor_packets`` and ``sensor_deadlines_s``: the
+        sensors' own data (a CH then holds its members' packets, and has the least of their
+        deadlines); ``frame``: where the field's coordinates came from.
         """
         routes = tuple(routes)
         sensors = np.asarray(sensors, dtype=float)
@@ -163,11 +192,19 @@ class SolutionDocument:
         if field_source not in FIELD_SOURCES:
             raise ValueError(f"field_source {field_source!r} not understood; use {FIELD_SOURCES}")
         visited = sum(len(r.chs) for r in routes)
+        if sensor_packets is None:
+            bits = visited * scenario.data.ch_bits
+        else:
+            members = {c.id: c.members for c in cluster_heads}
+            packets = sum(
+                int(sensor_packets[list(members.get(c, ()))].sum()) for r in routes for c in r.chs
+            )
+            bits = packets * scenario.data.packet_bits
         totals = Totals(
             energy_j=float(sum(r.energy_j for r in routes)),
             uavs_used=sum(1 for r in routes if r.chs),
             chs_visited=visited,
-            data_collected_bits=visited * scenario.data.ch_bits,
+            data_collected_bits=float(bits),
         )
         return cls(
             scenario=scenario,
@@ -179,19 +216,34 @@ class SolutionDocument:
             totals=totals,
             solver=dict(solver or {}),
             notes=tuple(notes),
-            field_origin=FieldOrigin(field_source, field_sha256(sensors, dock)),
+            field_origin=FieldOrigin(
+                field_source, field_sha256(sensors, dock, sensor_packets, sensor_deadlines_s)
+            ),
+            sensor_packets=sensor_packets,
+            sensor_deadlines_s=sensor_deadlines_s,
+            frame=frame,
         )
 
     # -- JSON ------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
+        field_record: dict[str, Any] = {"source": self.origin.source, "sha256": self.origin.sha256}
+        extra: dict[str, Any] = {}
+        if self.frame is not None:
+            field_record["frame"] = self.frame.to_dict()
+        if self.sensor_packets is not None:
+            extra["sensor_packets"] = [int(p) for p in self.sensor_packets]
+        if self.sensor_deadlines_s is not None:
+            extra["sensor_deadlines_s"] = [float(d) for d in self.sensor_deadlines_s]
+        version = FORMAT_VERSION if extra or self.frame is not None else 3
         return {
             "format": FORMAT_NAME,
-            "version": FORMAT_VERSION,
+            "version": version,
             "scenario": self.scenario.to_dict(),
             "dock": list(self.dock),
-            "field": {"source": self.origin.source, "sha256": self.origin.sha256},
+            "field": field_record,
             "sensors": [[float(x), float(y)] for x, y in np.asarray(self.sensors)],
+            **extra,
             "cluster_heads": [
                 {"id": c.id, "x": c.x, "y": c.y, "members": list(c.members)}
                 for c in self.cluster_heads
@@ -236,7 +288,8 @@ class SolutionDocument:
         version = _read_format(d)
         d.only(
             "format", "version", "scenario", "dock", "field", "sensors", "cluster_heads",
-            "routes", "unvisited", "totals", "solver", "notes",
+            "routes", "unvisited", "totals", "solver", "notes", "sensor_packets",
+            "sensor_deadlines_s",
         )  # fmt: skip
         try:
             scenario = Scenario.from_dict(d.get("scenario", dict))
@@ -280,10 +333,12 @@ class SolutionDocument:
                 )
             solver[stage] = SolveInfo.from_dict(info, f"solver.{stage}")
         notes = tuple(str(n) for n in d.get("notes", list, required=False) or [])
+        frame = None
         if version == 1 and "field" not in d.data:
             origin = FieldOrigin("generated", field_sha256(sensors, dock))
         else:
-            origin = _read_field_origin(d.get("field", dict))
+            origin, frame = _read_field_origin(d.get("field", dict))
+        packets, deadlines = _read_sensor_data(d, len(sensors))
         return cls(
             scenario,
             sensors,
@@ -295,6 +350,9 @@ class SolutionDocument:
             solver,
             notes,
             origin,
+            sensor_packets=packets,
+            sensor_deadlines_s=deadlines,
+            frame=frame,
         )
 
     @classmethod
@@ -339,16 +397,49 @@ def _read_format(d: _Reader) -> int:
     return int(version)
 
 
-def _read_field_origin(raw: Any) -> FieldOrigin:
+def _read_sensor_data(
+    d: _Reader, n_sensors: int
+) -> tuple[NDArray[np.int64] | None, NDArray[np.float64] | None]:
+    """The optional per-sensor packets and deadlines, one per sensor."""
+    packets = deadlines = None
+    if "sensor_packets" in d.data:
+        values = d.int_list("sensor_packets")
+        bad = next((i for i, p in enumerate(values) if not 0 <= p <= 10**12), None)
+        if bad is not None:
+            raise DocumentError(f"sensor_packets[{bad}]: must be 0 to 10**12, got {values[bad]}")
+        packets = np.array(values, dtype=np.int64)
+    if "sensor_deadlines_s" in d.data:
+        times = d.number_list("sensor_deadlines_s")
+        bad = next((i for i, t in enumerate(times) if not t > 0), None)
+        if bad is not None:
+            raise DocumentError(f"sensor_deadlines_s[{bad}]: must be > 0, got {times[bad]!r}")
+        deadlines = np.array(times, dtype=float)
+    for key, values in (("sensor_packets", packets), ("sensor_deadlines_s", deadlines)):
+        if values is not None and len(values) != n_sensors:
+            raise DocumentError(
+                f"{key}: {len(values)} entries, one per sensor expected ({n_sensors})"
+            )
+    return packets, deadlines
+
+
+def _read_field_origin(raw: Any) -> tuple[FieldOrigin, FieldFrame | None]:
     f = _Reader(raw, "field")
-    f.only("source", "sha256")
+    f.only("source", "sha256", "frame")
     source = f.get("source", str)
     if source not in FIELD_SOURCES:
         raise DocumentError(f"field.source: expected 'generated' or 'given', got {source!r:.60}")
     sha = f.get("sha256", str)
     if len(sha) != 64 or any(ch not in "0123456789abcdef" for ch in sha):
         raise DocumentError(f"field.sha256: expected 64 lower-case hex digits, got {sha!r:.70}")
-    return FieldOrigin(source, sha)
+    frame = None
+    if "frame" in f.data:
+        r = _Reader(f.get("frame", dict), "field.frame")
+        r.only("shift_m", "proj")
+        proj = r.get("proj", str, required=False) if r.data.get("proj") is not None else None
+        if "proj" not in r.data:
+            raise DocumentError("field.frame: missing key 'proj' (null for a metric field)")
+        frame = FieldFrame(r.point(r.get("shift_m", list), "field.frame.shift_m"), proj)
+    return FieldOrigin(source, sha), frame
 
 
 def _read_route(raw: Any, where: str) -> RouteRecord:

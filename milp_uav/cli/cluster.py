@@ -24,6 +24,7 @@ def add_parser(sub: Any) -> None:
         "MILP, its bound and gap.",
     )
     opt.add_scenario_options(p)
+    opt.add_sensor_options(p)
     opt.add_clustering_option(
         p, "clustering method (default: {default}, the paper's Algorithm 1)", flag="--method"
     )
@@ -95,9 +96,14 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.progress import spinner
 
     scenario = opt.load_scenario(args)
+    sensor_file = opt.load_field(args, scenario)
+    if sensor_file is not None:
+        scenario = sensor_file.scenario
+        for note in sensor_file.notes:
+            print(f"note: {note}")
     if args.method == "milp":
         check_p2_grid(scenario, args.grid_step)
-    field = generate_field(scenario)
+    field = generate_field(scenario) if sensor_file is None else sensor_file.field
     with spinner(f"clustering {field.n_sensors} sensors with {args.method}"):
         clustering = cluster(scenario, field, args.method, **method_options(args))
     info = clustering.info

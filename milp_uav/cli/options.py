@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import argparse
 import math
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from milp_uav.errors import InputError
 from milp_uav.scenario import Scenario
+
+if TYPE_CHECKING:
+    from milp_uav.sensor_files import SensorFile
 
 # Upper limits of options, so that a typo is refused before it allocates or runs for ages.
 MAX_TIME_LIMIT_S = 1.0e7  # 115 days; OR-Tools refuses limits near 1e300
@@ -87,6 +90,19 @@ def int_list(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"in {text[:40]!r}: {err}") from None
 
 
+def lonlat(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        lon, lat = (float(x) for x in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected LON,LAT in degrees, e.g. 2.35,48.85; got {text[:40]!r}"
+        ) from None
+    if not (math.isfinite(lon) and math.isfinite(lat)):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text[:40]!r}")
+    return lon, lat
+
+
 def time_limit_list(text: str) -> list[float]:
     items = [x for x in text.split(",") if x.strip()]
     if not items:
@@ -115,6 +131,62 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override one parameter, e.g. --set uav.battery_mah=2500 or --set deadline_s=100 "
         "(repeatable; see 'milp-uav scenario --keys')",
+    )
+
+
+def add_sensor_options(p: argparse.ArgumentParser) -> None:
+    """``--sensors FILE`` (the user's own field) and how its per-sensor data are used."""
+    from milp_uav.sensor_files import CH_DATA_RULES
+
+    g = p.add_argument_group("your own field")
+    g.add_argument(
+        "--sensors",
+        metavar="FILE",
+        help="read the sensors from a file instead of generating them: CSV (.csv; columns "
+        "x,y in m, optional packets and deadline_s) or GeoJSON (.geojson, .json; Point "
+        "features in lon/lat); the file sets n_sensors, the area and the dock",
+    )
+    g.add_argument(
+        "--dock-lonlat",
+        type=lonlat,
+        metavar="LON,LAT",
+        help="the dock of a GeoJSON field, in degrees (default: the box's centre)",
+    )
+    g.add_argument(
+        "--ch-data",
+        choices=CH_DATA_RULES,
+        default=None,
+        help="a CH's data volume: the sum of its members' packets (members, the default "
+        "when the file has a packets column) or data.packets_per_ch (scenario)",
+    )
+    g.add_argument(
+        "--ch-deadline",
+        choices=CH_DATA_RULES,
+        default=None,
+        help="a CH's deadline: the least of its members' deadline_s (members, the default "
+        "when the file has them) or mission.deadline_s (scenario)",
+    )
+
+
+def load_field(args: argparse.Namespace, scenario: Scenario) -> SensorFile | None:
+    """The field of ``--sensors`` (None without it); its scenario carries the file's field."""
+    if args.sensors is None:
+        for flag, value in (
+            ("--dock-lonlat", args.dock_lonlat),
+            ("--ch-data", args.ch_data),
+            ("--ch-deadline", args.ch_deadline),
+        ):
+            if value is not None:
+                raise InputError(f"{flag}: applies to a field read with --sensors FILE")
+        return None
+    from milp_uav.sensor_files import read_sensor_file
+
+    return read_sensor_file(
+        args.sensors,
+        scenario,
+        dock_lonlat=args.dock_lonlat,
+        ch_data=args.ch_data or "members",
+        ch_deadline=args.ch_deadline or "members",
     )
 
 

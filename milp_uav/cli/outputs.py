@@ -36,6 +36,7 @@ def check_paths(args: argparse.Namespace) -> None:
 
     outputs: Outputs = args.outputs(args) if getattr(args, "outputs", None) else []
     inputs = [getattr(args, "scenario", None), getattr(args, "instance", None)]
+    inputs.append(getattr(args, "sensors", None))
     inputs += getattr(args, "instances", None) or []
     inputs.append(getattr(args, "solution", None))
     read = {output_target(p).resolve() for p in inputs if p}

@@ -21,6 +21,7 @@ def add_parser(sub: Any) -> None:
         "a summary and optionally write the solution document.",
     )
     opt.add_scenario_options(p)
+    opt.add_sensor_options(p)
     opt.add_clustering_option(p, "clustering method (default {default}, the paper's Algorithm 1)")
     p.add_argument(
         "--clustering-time-limit",
@@ -40,13 +41,19 @@ def add_parser(sub: Any) -> None:
         "draw the map of clusters and trajectories (.png, .pdf)",
     )
     p.add_argument(
+        "--geojson",
+        metavar="OUT",
+        help="write the plan as GeoJSON (dock, CH sites, members, routes with times) for GIS "
+        "tools: lon/lat for a GeoJSON field, else the field's metres (said in the file)",
+    )
+    p.add_argument(
         "--no-check",
         dest="check",
         action="store_false",
         help="skip the independent check of the result",
     )
     opt.add_verbose(p, "HiGHS, OR-Tools or PyVRP")
-    p.set_defaults(handler=run, outputs=file_outputs("json", "plot"))
+    p.set_defaults(handler=run, outputs=file_outputs("json", "plot", "geojson"))
 
 
 def clustering_options(args: argparse.Namespace) -> dict[str, object] | None:
@@ -85,13 +92,16 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.report import print_run_summary
 
     scenario = opt.load_scenario(args)
+    sensor_file = opt.load_field(args, scenario)
     result = run_pipeline(
-        scenario,
+        scenario if sensor_file is None else sensor_file.scenario,
         args.clustering,
         args.router,
         routing_time_limit_s=args.time_limit,
         clustering_options=clustering_options(args),
         routing_options=routing_options(args),
+        field=None if sensor_file is None else sensor_file.field,
+        field_notes=() if sensor_file is None else sensor_file.notes,
     )
     print_run_summary(result)
     print(check_trajectories(result.document).summary())
@@ -101,6 +111,11 @@ def run(args: argparse.Namespace) -> int:
         from milp_uav.plots import plot_solution
 
         print(f"map written to {plot_solution(result.document, args.plot)}")
+    if args.geojson:
+        from milp_uav.plan_geojson import write_plan_geojson
+
+        path, frame = write_plan_geojson(result.document, args.geojson)
+        print(f"plan written as GeoJSON ({frame}) to {path}")
     if args.check:
         violations = check_solution(result.document)
         verdict = "valid" if not violations else f"{len(violations)} violations"

@@ -9,6 +9,8 @@ ceil(Q_c S_p / (R delta)) slots, about 4.2 s directly above a CH. See
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -34,7 +36,7 @@ def slots_per_packet(rate: ArrayLike, packet_bits: float, slot_s: float) -> NDAr
 
 
 def collection_slots(
-    rate: ArrayLike, packets: int, packet_bits: float, slot_s: float, model: str = "volume"
+    rate: ArrayLike, packets: Any, packet_bits: float, slot_s: float, model: str = "volume"
 ) -> NDArray[np.float64]:
     """Slots to upload Q_c packets at rate R (eq. 10), in the chosen reading."""
     r = np.asarray(rate, dtype=float)
@@ -47,15 +49,17 @@ def collection_slots(
     raise ValueError(f"collection model {model!r} not understood; use one of {COLLECTION_MODELS}")
 
 
-def collection_time_s(horizontal_offset_m: ArrayLike, scenario: Scenario) -> NDArray[np.float64]:
+def collection_time_s(
+    horizontal_offset_m: ArrayLike, scenario: Scenario, packets: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Upload time in s of one CH's data to a UAV hovering at a horizontal offset from it.
 
-    The offset is 0 when the UAV hovers directly above the CH at altitude H.
+    The offset is 0 when the UAV hovers directly above the CH at altitude H. ``packets``:
+    each CH's own Q_c (the sum of its members' packets), else ``data.packets_per_ch``.
     """
     d = slant_distance_m(horizontal_offset_m, scenario.uav.altitude_m)
     rate = rate_bps(d, scenario.uav.altitude_m, scenario.radio)
     data = scenario.data
-    slots = collection_slots(
-        rate, data.packets_per_ch, data.packet_bits, data.slot_s, data.collection_time_model
-    )
+    q: Any = data.packets_per_ch if packets is None else np.asarray(packets, dtype=float)
+    slots = collection_slots(rate, q, data.packet_bits, data.slot_s, data.collection_time_model)
     return slots * data.slot_s

@@ -27,8 +27,14 @@ def uav_routing_instance(
     hover_points: NDArray[np.float64] | None = None,
     ch_ids: tuple[int, ...] | None = None,
     name: str = "",
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
 ) -> RoutingInstance:
-    """Routing instance of a mission over CHs; hover points default to directly above them."""
+    """Routing instance of a mission over CHs; hover points default to directly above them.
+
+    ``ch_packets``: each CH's data volume in packets (the service time follows from it),
+    else ``data.packets_per_ch``; ``ch_deadlines_s``: each CH's deadline, else T_d.
+    """
     chs = np.asarray(ch_positions, dtype=float).reshape(-1, 2)
     hover = (
         chs.copy() if hover_points is None else np.asarray(hover_points, dtype=float).reshape(-1, 2)
@@ -41,7 +47,7 @@ def uav_routing_instance(
     distance = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
     travel = flight_time_s(distance, scenario.uav.speed_mps)
     service = np.concatenate(
-        [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario)]
+        [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario, ch_packets)]
     )
     fly_w = float(propulsion_power_w(scenario.uav.speed_mps, scenario.rotor))
     with np.errstate(over="ignore", invalid="ignore"):
@@ -55,7 +61,8 @@ def uav_routing_instance(
     service = _finite_beyond(service, 2.0 * horizon + 1.0)
     energy = _finite_beyond(energy, 2.0 * scenario.uav.usable_energy_j + 1.0)
     n = len(points)
-    due = scenario.mission.deadline_s - service
+    deadline = scenario.mission.deadline_s if ch_deadlines_s is None else ch_deadlines_s
+    due = np.concatenate([[0.0], deadline + np.zeros(len(chs))]) - service
     due[0] = scenario.mission.mission_time_s
     return RoutingInstance(
         name=name or scenario.name,
@@ -80,9 +87,21 @@ def _finite_beyond(values: NDArray[np.float64], beyond: float) -> NDArray[np.flo
     return np.where(np.isfinite(values) & (values < beyond), values, beyond)
 
 
-def instance_from_clustering(scenario: Scenario, clustering: Clustering) -> RoutingInstance:
-    """The routing instance of a clustering, hovering directly above each CH."""
-    return uav_routing_instance(scenario, clustering.ch_positions, name=scenario.name)
+def instance_from_clustering(
+    scenario: Scenario,
+    clustering: Clustering,
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
+) -> RoutingInstance:
+    """The routing instance of a clustering, hovering directly above each CH (per-CH
+    packets and deadlines as in :func:`uav_routing_instance`)."""
+    return uav_routing_instance(
+        scenario,
+        clustering.ch_positions,
+        name=scenario.name,
+        ch_packets=ch_packets,
+        ch_deadlines_s=ch_deadlines_s,
+    )
 
 
 def ch_subset(n_chs: int, k: int, seed: int) -> NDArray[np.intp]:
