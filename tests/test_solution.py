@@ -89,7 +89,7 @@ def test_unvisited_records_survive(tiny_document: SolutionDocument) -> None:
         (lambda d: d.pop("version"), "version: missing"),
         (lambda d: d.update(version=0), "version: 0 is not a version of the format"),
         (lambda d: d.update(version=-1), "version: -1 is not a version of the format"),
-        (lambda d: d.update(version=4), "version: 4 is newer than this milp-uav reads"),
+        (lambda d: d.update(version=5), "version: 5 is newer than this milp-uav reads"),
         (lambda d: d.update(version="2"), "version: expected int"),
         (lambda d: d.update(version=True), "version: expected int"),
         (lambda d: d.pop("field"), "missing key 'field'"),
