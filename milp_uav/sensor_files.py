@@ -386,8 +386,8 @@ def _read_geojson(text: str, source: str) -> _Points:
     if len(features) > MAX_SENSORS:
         raise InputError(f"{source}: {len(features):,} features, at most {MAX_SENSORS:,} sensors")
     rows = [_feature(f, f"{source}: feature {i}") for i, f in enumerate(features)]
-    xy = _nonempty([r[0] for r in rows], source)
-    return _Points(xy, _feature_packets(rows, source), _feature_deadlines(rows))
+    positions = _nonempty([r[0] for r in rows], source)
+    return _Points(positions, _feature_packets(rows, source), _feature_deadlines(rows))
 
 
 def _nonempty(xy: list[tuple[float, float]], source: str) -> NDArray[np.float64]:

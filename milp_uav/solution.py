@@ -414,10 +414,10 @@ def _read_sensor_data(
         if bad is not None:
             raise DocumentError(f"sensor_deadlines_s[{bad}]: must be > 0, got {times[bad]!r}")
         deadlines = np.array(times, dtype=float)
-    for key, values in (("sensor_packets", packets), ("sensor_deadlines_s", deadlines)):
-        if values is not None and len(values) != n_sensors:
+    for key, given in (("sensor_packets", packets), ("sensor_deadlines_s", deadlines)):
+        if given is not None and len(given) != n_sensors:
             raise DocumentError(
-                f"{key}: {len(values)} entries, one per sensor expected ({n_sensors})"
+                f"{key}: {len(given)} entries, one per sensor expected ({n_sensors})"
             )
     return packets, deadlines
 

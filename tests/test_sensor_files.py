@@ -32,7 +32,7 @@ def random_csv(path: Path, n: int = 40, side: float = 1500.0, seed: int = 3) -> 
     """n sensors in a side x side square offset from the origin, each with its packets and
     every fifth with a deadline."""
     rng = np.random.default_rng(seed)
-    xy = rng.uniform(0, side, size=(n, 2)) + [1000.0, -500.0]
+    xy = rng.uniform(0, side, size=(n, 2)) + np.array([1000.0, -500.0])
     rows = [
         f"{float(x)!r},{float(y)!r},{int(rng.integers(100, 2000))},{'' if i % 5 else 60.0 + i}"
         for i, (x, y) in enumerate(xy)
