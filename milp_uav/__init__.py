@@ -21,6 +21,9 @@ _EXPORTS = {
     "load_scenario": "milp_uav.api",
     "SensorField": "milp_uav.field",
     "generate_field": "milp_uav.field",
+    "FieldFrame": "milp_uav.field",
+    "read_sensor_file": "milp_uav.sensor_files",
+    "SensorFile": "milp_uav.sensor_files",
     # the whole job
     "plan": "milp_uav.api",
     "run_pipeline": "milp_uav.pipeline",
@@ -48,6 +51,8 @@ _EXPORTS = {
     "SolutionDocument": "milp_uav.solution",
     "check_solution": "milp_uav.api",
     "Violation": "milp_uav.check",
+    "plan_geojson": "milp_uav.gis",
+    "write_plan_geojson": "milp_uav.gis",
     # the gap
     "LexReference": "milp_uav.objective",
     "LexGap": "milp_uav.objective",
@@ -67,6 +72,7 @@ __all__ = [
     "ClusteringKeywords",
     "ClusteringOptions",
     "DocumentError",
+    "FieldFrame",
     "InputError",
     "InstanceError",
     "LexGap",
@@ -79,6 +85,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SensorField",
+    "SensorFile",
     "SolutionDocument",
     "SolutionStatus",
     "SolveInfo",
@@ -91,11 +98,14 @@ __all__ = [
     "lexicographic_gap",
     "load_scenario",
     "plan",
+    "plan_geojson",
     "read_routing_instance",
+    "read_sensor_file",
     "read_solomon",
     "route",
     "run_pipeline",
     "uav_routing_instance",
+    "write_plan_geojson",
     "write_routing_instance",
 ]
 
@@ -113,7 +123,8 @@ if TYPE_CHECKING:
         OutputError,
         ScenarioError,
     )
-    from milp_uav.field import SensorField, generate_field
+    from milp_uav.field import FieldFrame, SensorField, generate_field
+    from milp_uav.gis import plan_geojson, write_plan_geojson
     from milp_uav.objective import LexGap, LexReference, lexicographic_gap
     from milp_uav.pipeline import PipelineResult, run_pipeline
     from milp_uav.problems.clustering import Clustering
@@ -126,6 +137,7 @@ if TYPE_CHECKING:
     from milp_uav.routing.base import RoutingSolution
     from milp_uav.routing.keywords import RouterKeywords
     from milp_uav.scenario import Scenario
+    from milp_uav.sensor_files import SensorFile, read_sensor_file
     from milp_uav.solution import SolutionDocument
 
 

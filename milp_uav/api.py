@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from milp_uav.routing.base import RoutingSolution
     from milp_uav.routing.keywords import RouterKeywords
     from milp_uav.scenario import Scenario
+    from milp_uav.sensor_files import SensorFile
     from milp_uav.solution import SolutionDocument
 
 
@@ -72,6 +73,7 @@ def plan(
     routing_time_limit_s: float | None = None,
     clustering_options: ClusteringOptions | None = None,
     routing_options: RouterKeywords | None = None,
+    sensors: SensorFile | None = None,
 ) -> PipelineResult:
     """Plan a mission: sensor field, cluster heads, UAV routes, one solution document.
 
@@ -91,6 +93,9 @@ def plan(
         Keywords of :func:`cluster` (``time_limit_s``, ``seed`` and the method's own).
     routing_options : dict, optional
         Keywords of :func:`route` beyond the time limit (``solution_limit``, ``seed``, ...).
+    sensors : SensorFile, optional
+        A field of the user's (:func:`read_sensor_file`, as ``milp-uav run --sensors``);
+        its scenario, which carries the file's field, replaces ``scenario``.
 
     Returns
     -------
@@ -120,6 +125,8 @@ def plan(
     from milp_uav.pipeline import run_pipeline
     from milp_uav.scenario import Scenario
 
+    if sensors is not None:
+        scenario = sensors.scenario
     return run_pipeline(
         scenario if scenario is not None else Scenario.default(),
         clustering,
@@ -127,6 +134,8 @@ def plan(
         routing_time_limit_s=routing_time_limit_s,
         clustering_options=dict(clustering_options or {}),
         routing_options=dict(routing_options or {}),
+        field=None if sensors is None else sensors.field,
+        field_notes=() if sensors is None else sensors.notes,
     )
 
 

@@ -138,21 +138,23 @@ def problem_model(
     chs: int | None = None,
     grid_step_m: float = 100.0,
     linking: str = "aggregated",
+    field: Any = None,
 ) -> tuple[Any, str]:
-    """The model ``milp-uav explain`` describes, and its title."""
+    """The model ``milp-uav explain`` describes, and its title (of ``field``, a field of
+    the user's with its scenario, when given)."""
     from milp_uav.errors import InputError
     from milp_uav.export import p2_model
     from milp_uav.models.p4_arc import arc_model_data, build_p4_arc_model
     from milp_uav.scenario_models import scenario_routing_instance
 
     if problem == "p2":
-        model, inst = p2_model(scenario, grid_step_m, linking, objective="count")
+        model, inst = p2_model(scenario, grid_step_m, linking, objective="count", field=field)
         return model, (
             f"P2 assignment model ({linking} linking) of '{scenario.name}': "
             f"{inst.n_points} sensors, {inst.n_sites} candidate sites ({grid_step_m:g} m grid)"
         )
     if problem == "p4":
-        routing = scenario_routing_instance(scenario, "algo1", chs)
+        routing = scenario_routing_instance(scenario, "algo1", chs, field)
         data = arc_model_data(routing)
         served = len(data.customers)  # level 1 with no fleet limit: every reachable CH
         model = build_p4_arc_model(routing, objective="fleet", min_served=served, data=data)

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from milp_uav.errors import InputError
+from milp_uav.field import SensorField
 from milp_uav.problems.clustering import ClusteringInstance
 from milp_uav.scenario import Scenario
 
@@ -91,8 +92,10 @@ def export_problem(
     objective: str = "count",
     clustering: str = "algo1",
     instance_path: str | Path | None = None,
+    field: SensorField | None = None,
 ) -> tuple[Path, str]:
-    """Build the model of ``problem`` for the scenario and write it; returns (path, summary)."""
+    """Build the model of ``problem`` for the scenario (of ``field``, a field of the user's,
+    when given) and write it; returns (path, summary)."""
     from milp_uav.solve import compile_model, export_model
 
     out, fmt = export_path(out, fmt)
@@ -102,14 +105,14 @@ def export_problem(
                 f"--objective {objective!r}: P2 exports with one of "
                 f"{', '.join(P2_EXPORT_OBJECTIVES)}"
             )
-        model, _ = p2_model(scenario, grid_step_m, linking, objective)
+        model, _ = p2_model(scenario, grid_step_m, linking, objective, field)
     elif problem == "p4":
         if objective not in P4_EXPORT_OBJECTIVES:
             raise InputError(
                 f"--objective {objective!r}: P4 exports with one of "
                 f"{', '.join(P4_EXPORT_OBJECTIVES)}"
             )
-        model = _p4_model(scenario, objective, clustering, instance_path)
+        model = _p4_model(scenario, objective, clustering, instance_path, field)
     else:
         raise InputError(f"problem {problem!r} not understood; use one of {', '.join(PROBLEMS)}")
     path = export_model(model, out)
@@ -122,9 +125,14 @@ def export_problem(
 
 
 def p2_model(
-    scenario: Scenario, grid_step_m: float, linking: str = "aggregated", objective: str = "count"
+    scenario: Scenario,
+    grid_step_m: float,
+    linking: str = "aggregated",
+    objective: str = "count",
+    field: SensorField | None = None,
 ) -> tuple[object, ClusteringInstance]:
-    """The P2 assignment model of a scenario on a grid of candidate sites, and its instance.
+    """The P2 assignment model of a scenario (or of ``field``, a field of the user's with its
+    scenario) on a grid of candidate sites, and its instance.
 
     Refused before it is built: a grid too fine for memory (:func:`check_p2_grid`), or too
     coarse for every sensor to have a candidate site within d_th.
@@ -139,7 +147,7 @@ def p2_model(
 
     check_p2_grid(scenario, grid_step_m)
     options = ExactClusteringOptions(grid_step_m=grid_step_m, linking=linking)
-    field = generate_field(scenario)
+    field = generate_field(scenario) if field is None else field
     sites = candidate_sites(scenario, field, options)
     instance = assignment_instance(scenario, field, sites, name=scenario.name)
     alone = instance.n_points - len(np.unique(instance.pairs[:, 0]))
@@ -156,7 +164,11 @@ def p2_model(
 
 
 def _p4_model(
-    scenario: Scenario, objective: str, clustering: str, instance_path: str | Path | None
+    scenario: Scenario,
+    objective: str,
+    clustering: str,
+    instance_path: str | Path | None,
+    field: SensorField | None = None,
 ) -> object:
     from milp_uav.models.p4_arc import build_p4_arc_model
     from milp_uav.problems.routing_io import read_routing_instance
@@ -165,7 +177,7 @@ def _p4_model(
     if instance_path is not None:
         instance = read_routing_instance(instance_path)
     else:
-        instance = scenario_routing_instance(scenario, clustering)
+        instance = scenario_routing_instance(scenario, clustering, field=field)
     if instance.objective == "cost" and objective != "cost":
         raise InputError(
             f"{instance.name}: a 'cost' instance (every customer served) exports "

@@ -132,13 +132,7 @@ def run_pipeline(
     timings["clustering"] = time.perf_counter() - start
     assert clustering.info is not None
     start = time.perf_counter()
-    members = [clustering.members(c) for c in range(clustering.n_chs)]
-    instance = instance_from_clustering(
-        scenario,
-        clustering,
-        sensor_field.ch_packets(members),
-        sensor_field.ch_deadlines_s(members),
-    )
+    instance = field_routing_instance(scenario, sensor_field, clustering)
     notes = list(field_notes)
     range_mode = scenario.uav.hover_radius_m > 0
     label = f"routing UAVs over {clustering.n_chs} CHs ({router}"
@@ -170,14 +164,7 @@ def run_pipeline(
         notes.append(departures.message)
     timings["routing"] = time.perf_counter() - start
     solver = {
-        "field": SolveInfo(
-            "file" if sensor_field.source else "uniform",
-            Termination.COMPLETED,
-            SolutionStatus.FEASIBLE,
-            runtime_s=timings["field"],
-            message=f"{sensor_field.n_sensors} sensors, "
-            + (f"from {sensor_field.source}" if sensor_field.source else f"seed {scenario.seed}"),
-        ),
+        "field": _field_info(scenario, sensor_field, timings["field"]),
         "clustering": clustering.info,
         "routing": routing_info,
     }
@@ -201,6 +188,28 @@ def run_pipeline(
         frame=sensor_field.frame,
     )
     return PipelineResult(scenario, sensor_field, clustering, doc, timings, instance, solution)
+
+
+def field_routing_instance(
+    scenario: Scenario, sensor_field: SensorField, clustering: Clustering
+) -> RoutingInstance:
+    """The routing instance of a clustering of a field: a CH holds its members' packets and
+    has the least of their deadlines when the field has its own."""
+    members = [clustering.members(c) for c in range(clustering.n_chs)]
+    return instance_from_clustering(
+        scenario, clustering, sensor_field.ch_packets(members), sensor_field.ch_deadlines_s(members)
+    )
+
+
+def _field_info(scenario: Scenario, sensor_field: SensorField, runtime_s: float) -> SolveInfo:
+    where = f"from {sensor_field.source}" if sensor_field.source else f"seed {scenario.seed}"
+    return SolveInfo(
+        "file" if sensor_field.source else "uniform",
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE,
+        runtime_s=runtime_s,
+        message=f"{sensor_field.n_sensors} sensors, {where}",
+    )
 
 
 def _checked_field(scenario: Scenario, field: SensorField) -> SensorField:

@@ -246,3 +246,17 @@ def test_documents_without_sensor_data_stay_version_3(tiny_document: SolutionDoc
     assert data["version"] == 3 and "sensor_packets" not in data and "frame" not in data["field"]
     again = SolutionDocument.from_dict(data)
     assert again.sensor_packets is None and again.sensor_deadlines_s is None and again.frame is None
+
+
+def test_the_example_field_plans_from_the_python_api() -> None:
+    """The README's example file reads as 200 sensors with packets; ``plan(sensors=...)``
+    gives a valid plan whose 60 s member deadlines hold."""
+    from milp_uav import plan
+
+    example = Path(__file__).resolve().parents[1] / "instances" / "example-field.geojson"
+    sf = read_sensor_file(example, Scenario(), dock_lonlat=(-75.6972, 45.4215))
+    assert sf.field.n_sensors == 200 and sf.field.packets is not None
+    result = plan(sensors=sf, router="greedy")
+    assert result.scenario.field.n_sensors == 200 and check_solution(result.document) == []
+    assert result.instance is not None
+    assert min(result.instance.due[1:] + result.instance.service[1:]) == 60.0

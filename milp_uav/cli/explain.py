@@ -22,6 +22,7 @@ def add_parser(sub: Any) -> None:
         "integer optimum.",
     )
     opt.add_scenario_options(p)
+    opt.add_sensor_options(p)
     p.add_argument("--problem", choices=PROBLEMS, required=True)
     p.add_argument(
         "--chs",
@@ -44,8 +45,14 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.explain import explain_model, problem_model
 
     scenario = opt.load_scenario(args)
+    sensor_file = opt.load_field(args, scenario)
     model, title = problem_model(
-        scenario, args.problem, chs=args.chs, grid_step_m=args.grid_step, linking=args.linking
+        scenario if sensor_file is None else sensor_file.scenario,
+        args.problem,
+        chs=args.chs,
+        grid_step_m=args.grid_step,
+        linking=args.linking,
+        field=None if sensor_file is None else sensor_file.field,
     )
     text = explain_model(
         model,

@@ -25,6 +25,7 @@ def add_parser(sub: Any) -> None:
         "format, exactly as it is passed to HiGHS.",
     )
     opt.add_scenario_options(p)
+    opt.add_sensor_options(p)
     p.add_argument("--problem", choices=PROBLEMS, required=True, help="which model")
     p.add_argument(
         "--format",
@@ -61,9 +62,10 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.export import default_objective, export_problem
 
     scenario = opt.load_scenario(args)
+    sensor_file = opt.load_field(args, scenario)
     objective = args.objective or default_objective(args.problem)
     path, summary = export_problem(
-        scenario,
+        scenario if sensor_file is None else sensor_file.scenario,
         args.problem,
         args.out,
         fmt=args.format,
@@ -72,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
         objective=objective,
         clustering=args.clustering,
         instance_path=args.instance,
+        field=None if sensor_file is None else sensor_file.field,
     )
     print(f"{args.problem.upper()} ({objective}) written to {path}: {summary}")
     return EXIT_OK

@@ -18,6 +18,7 @@ def add_parser(sub: Any) -> None:
         "project's JSON format, optionally keeping a seeded random subset of CHs.",
     )
     opt.add_scenario_options(p)
+    opt.add_sensor_options(p)
     p.add_argument("--out", required=True, metavar="FILE.json")
     opt.add_clustering_option(p, "clustering method (default {default})")
     p.add_argument(
@@ -34,7 +35,12 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.problems.routing_io import write_routing_instance
     from milp_uav.scenario_models import scenario_routing_instance
 
-    instance = scenario_routing_instance(opt.load_scenario(args), args.clustering, args.chs)
+    scenario = opt.load_scenario(args)
+    sensor_file = opt.load_field(args, scenario)
+    if sensor_file is not None:
+        scenario = sensor_file.scenario
+    field = None if sensor_file is None else sensor_file.field
+    instance = scenario_routing_instance(scenario, args.clustering, args.chs, field)
     path = write_routing_instance(instance, args.out)
     print(f"routing instance {instance.name} ({instance.n_nodes - 1} CHs) written to {path}")
     return EXIT_OK

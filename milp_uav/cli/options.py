@@ -150,7 +150,8 @@ def add_sensor_options(p: argparse.ArgumentParser) -> None:
         "--dock-lonlat",
         type=lonlat,
         metavar="LON,LAT",
-        help="the dock of a GeoJSON field, in degrees (default: the box's centre)",
+        help="the dock of a GeoJSON field, in degrees (default: the box's centre); a "
+        "negative longitude needs the = form: --dock-lonlat=-75.70,45.42",
     )
     g.add_argument(
         "--ch-data",

@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
 
         print(f"map written to {plot_solution(result.document, args.plot)}")
     if args.geojson:
-        from milp_uav.plan_geojson import write_plan_geojson
+        from milp_uav.gis import write_plan_geojson
 
         path, frame = write_plan_geojson(result.document, args.geojson)
         print(f"plan written as GeoJSON ({frame}) to {path}")

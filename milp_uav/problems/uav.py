@@ -118,12 +118,20 @@ def ch_subset(n_chs: int, k: int, seed: int) -> NDArray[np.intp]:
 
 
 def subset_routing_instance(
-    scenario: Scenario, clustering: Clustering, chs: NDArray[np.intp], name: str
+    scenario: Scenario,
+    clustering: Clustering,
+    chs: NDArray[np.intp],
+    name: str,
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
 ) -> RoutingInstance:
-    """The routing instance over the clustering's CHs ``chs``, labelled with their CH ids."""
+    """The routing instance over the clustering's CHs ``chs``, labelled with their CH ids
+    (``ch_packets`` and ``ch_deadlines_s``, when given, one per CH of ``chs``)."""
     return uav_routing_instance(
         scenario,
         clustering.ch_positions[chs],
         ch_ids=tuple(int(c) for c in chs),
         name=name,
+        ch_packets=ch_packets,
+        ch_deadlines_s=ch_deadlines_s,
     )

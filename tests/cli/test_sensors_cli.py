@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from milp_uav.cli import EXIT_INPUT, main
-from milp_uav.plan_geojson import CSV_FRAME, LONLAT
+from milp_uav.gis import CSV_FRAME, LONLAT
 from milp_uav.scenario import MAX_SENSORS
 
 LON, LAT = 2.35, 48.85
@@ -220,3 +220,21 @@ def test_a_csv_plan_is_written_in_the_files_own_metres(
     ]
     assert main(["cluster", "--sensors", str(field), "--set", "range_m=200"]) == 0
     assert "3 sensors" in capsys.readouterr().out
+
+
+def test_instance_writes_each_chs_own_service_and_window(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The CH of more packets takes longer to collect, and the CH with a tight member
+    deadline has that deadline as the end of its window."""
+    field = tmp_path / "field.csv"
+    field.write_text("x,y,packets,deadline_s\n0,0,1000,\n10,0,1000,30\n1500,0,90000,\n")
+    out = tmp_path / "i.json"
+    assert (
+        main(["instance", "--sensors", str(field), "--set", "range_m=100", "--out", str(out)]) == 0
+    )
+    data = json.loads(out.read_text())
+    service, due = data["service"][1:], data["due"][1:]
+    ends = [s + d for s, d in zip(service, due, strict=True)]
+    assert min(ends) == 30.0 and max(ends) == 140.0 and len(set(service)) >= 2
+    assert ends[int(np.argmax(service))] == 140.0  # the CH of 90,000 packets
