@@ -261,12 +261,17 @@ def _check_field(doc: SolutionDocument) -> list[Violation]:
                 Violation("field", key, f"{len(values)} entries for {n} sensors", len(values), n)
             )
     origin = doc.origin
+    own = (
+        ""
+        if doc.sensor_packets is None and doc.sensor_deadlines_s is None
+        else " (with their data)"
+    )
     if field_sha256(s, doc.dock, doc.sensor_packets, doc.sensor_deadlines_s) != origin.sha256:
         out.append(
             Violation(
                 "field",
                 "field.sha256",
-                "the sensors and dock do not have the recorded hash "
+                f"the sensors and dock{own} do not have the recorded hash "
                 f"{origin.sha256[:16]}... (moved, added or removed since it was recorded)",
             )
         )
