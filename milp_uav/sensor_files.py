@@ -11,8 +11,9 @@ GeoJSON (RFC 7946): a FeatureCollection of Point features, or a MultiPoint geome
 longitude/latitude on WGS84; a third coordinate (altitude) is ignored. Features may carry
 ``packets`` and ``deadline_s`` properties (others are ignored). An old-style ``crs`` member
 naming anything but WGS84 is refused. The points are projected by an azimuthal
-equidistant projection on WGS84 centred on their centroid (distances from the centre are
-exact, others within 0.01 % over tens of kilometres), with pyproj.
+equidistant projection on WGS84 centred on their centroid, with pyproj: distances from
+the centre are exact, and between any two points within a relative 2e-8 of the geodesic
+on a 5 km field, 2e-6 on a 50 km one (measured on 60 random points near Paris).
 
 The field's area is the points' bounding box, shifted to start at (0, 0); a side shorter
 than ``MIN_SIDE_M`` (all points on one line, or one point) is widened to it, the points
