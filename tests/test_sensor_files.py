@@ -246,6 +246,12 @@ def test_documents_without_sensor_data_stay_version_3(tiny_document: SolutionDoc
     assert data["version"] == 3 and "sensor_packets" not in data and "frame" not in data["field"]
     again = SolutionDocument.from_dict(data)
     assert again.sensor_packets is None and again.sensor_deadlines_s is None and again.frame is None
+    generated = run_pipeline(Scenario().replace(n_sensors=50, width_m=800.0, height_m=800.0))
+    data = generated.document.to_dict()
+    assert data["version"] == 3 and data["field"] == {
+        "source": "generated",
+        "sha256": generated.document.origin.sha256,
+    }
 
 
 def test_the_example_field_plans_from_the_python_api() -> None:
