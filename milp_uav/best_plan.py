@@ -33,9 +33,9 @@ from milp_uav.clustering import cluster
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.objective import LexValue
-from milp_uav.pipeline import PipelineResult, plan_result, route_records
+from milp_uav.pipeline import PipelineResult, checked_field, plan_result, route_records
 from milp_uav.problems.clustering import Clustering
-from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.problems.uav import field_routing_instance
 from milp_uav.progress import spinner
 from milp_uav.routing import route
 from milp_uav.routing.base import RoutingSolution
@@ -108,14 +108,16 @@ def best_plan(
     options: BestPlanOptions | None = None,
     *,
     field: SensorField | None = None,
+    field_notes: tuple[str, ...] | list[str] = (),
 ) -> PipelineResult:
-    """Run the stages of the module docstring within ``options.budget_s``."""
+    """Run the stages of the module docstring within ``options.budget_s``; ``field`` and
+    ``field_notes`` as in :func:`~milp_uav.pipeline.run_pipeline` (a user's own field)."""
     options = options or BestPlanOptions()
     clock = _Clock(time.perf_counter(), options.budget_s)
     scenario, speed_note = speeds_scenario(scenario, options.speeds)
     stages: list[Stage] = []
     begun = time.perf_counter()
-    sensor_field = field if field is not None else generate_field(scenario)
+    sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
     with spinner(f"clustering {sensor_field.n_sensors} sensors (P2 MILP)"):
         clustering = cluster(
             scenario, sensor_field, "milp", time_limit_s=clock.share(CLUSTERING_SHARE)
@@ -127,7 +129,7 @@ def best_plan(
     if options.improve and clock.left() >= MIN_STAGE_S:
         clustering, solution, stage = _improve(scenario, sensor_field, clustering, solution, clock)
         stages.append(stage)
-    instance = instance_from_clustering(scenario, clustering)
+    instance = field_routing_instance(scenario, sensor_field, clustering)
     solution = RoutingSolution.of(instance, solution.routes, solution.info)
     result = plan_result(
         scenario,
@@ -137,7 +139,10 @@ def best_plan(
         solution,
         route_records(instance, solution.routes),
         "exact",
-        notes=[f"best plan within {options.budget_s:g} s: " + "; ".join(s.line for s in stages)],
+        notes=[
+            *field_notes,
+            f"best plan within {options.budget_s:g} s: " + "; ".join(s.line for s in stages),
+        ],
     )
     timings = {s.name: s.seconds for s in stages}
     timings["total"] = time.perf_counter() - clock.started
@@ -155,9 +160,9 @@ def _clustering_stage(clustering: Clustering, seconds: float) -> Stage:
 
 
 def _routed(
-    scenario: Scenario, clustering: Clustering, clock: _Clock
+    scenario: Scenario, field: SensorField, clustering: Clustering, clock: _Clock
 ) -> tuple[Clustering, RoutingSolution]:
-    instance = instance_from_clustering(scenario, clustering)
+    instance = field_routing_instance(scenario, field, clustering)
     with spinner(f"routing UAVs over {clustering.n_chs} CHs (exact)"):
         return clustering, route(instance, "exact", time_limit_s=clock.share(ROUTING_SHARE))
 
@@ -169,9 +174,10 @@ def _first_routing(
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
     begun = time.perf_counter()
-    plans = [_routed(scenario, clustering, clock)]
+    plans = [_routed(scenario, field, clustering, clock)]
     if clock.left() >= MIN_STAGE_S:
-        plans.append(_routed(scenario, move_chs_towards_dock(scenario, field, clustering), clock))
+        moved = move_chs_towards_dock(scenario, field, clustering)
+        plans.append(_routed(scenario, field, moved, clock))
     best = min(plans, key=lambda p: p[1].lex)
     which = "as placed" if best is plans[0] else "moved towards the dock"
     seconds = time.perf_counter() - begun

@@ -38,7 +38,7 @@ from milp_uav.field import SensorField
 from milp_uav.objective import LexValue
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import RoutingInstance
-from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.problems.uav import field_routing_instance
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import route
 from milp_uav.routing.base import RoutingSolution
@@ -159,7 +159,7 @@ def improve_plan(
         )
     clock = _Budget(time.perf_counter(), budget_s, routing_time_limit_s)
     options = dict(routing_options or {})
-    instance = instance_from_clustering(scenario, clustering)
+    instance = field_routing_instance(scenario, field, clustering)
     if initial is None:
         initial = route(instance, router, time_limit_s=clock.routing_limit(), **options)
     else:
@@ -236,7 +236,7 @@ def _moved_along(
     move = move_along_routes(scenario, field, plan.clustering, ch_routes(plan.solution), limit)
     if not move.accepted:
         return None, move.message
-    instance = instance_from_clustering(scenario, move.clustering)
+    instance = field_routing_instance(scenario, field, move.clustering)
     kept_info = SolveInfo(
         f"{plan.solution.info.method}, CHs moved along its routes",
         Termination.COMPLETED,
@@ -301,7 +301,7 @@ def _merged(
         moved = Clustering(
             positions, plan.clustering.assignment, plan.clustering.method, plan.clustering.info
         )
-        instance = instance_from_clustering(scenario, moved)
+        instance = field_routing_instance(scenario, field, moved)
         others = [r for k, r in enumerate(routes) if k not in (a, b)]
         info = SolveInfo(
             "routes merged, CHs moved",

@@ -11,11 +11,12 @@ from milp_uav.clustering import DEFAULT_CLUSTERING, cluster
 from milp_uav.clustering.relocation import move_chs_towards_dock
 from milp_uav.clustering.route_relocation import DEFAULT_MOVE_CHS, LOOP_MOVES, check_move_chs
 from milp_uav.departures import Departures, stagger_departures
+from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.improve import improve_plan
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
-from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.problems.uav import field_routing_instance
 from milp_uav.progress import spinner
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import DEFAULT_ROUTER, route
@@ -116,6 +117,8 @@ def run_pipeline(
     routing_options: dict[str, Any] | None = None,
     move_chs: str = DEFAULT_MOVE_CHS,
     improve_options: dict[str, Any] | None = None,
+    field: SensorField | None = None,
+    field_notes: tuple[str, ...] | list[str] = (),
 ) -> PipelineResult:
     """Field -> clustering -> routing -> solution document, with a solve record per stage.
 
@@ -124,11 +127,16 @@ def run_pipeline(
     :func:`milp_uav.improve.improve_plan`, with ``improve_options``: ``max_rounds``,
     ``budget_s``, ``min_gain``, ``merge``) or 'dock+routes' (the loop from the sites
     moved towards the dock).
+
+    ``field``: a field of the user's (:func:`milp_uav.sensor_files.read_sensor_file`, whose
+    scenario must be the one given); default the scenario's generated field. With the
+    field's own packets and deadlines, a CH holds its members' packets and has the least of
+    their deadlines. ``field_notes`` go to the document's notes first.
     """
     check_move_chs(move_chs, scenario, improve_options)
     timings: dict[str, float] = {}
     start = time.perf_counter()
-    sensor_field = generate_field(scenario)
+    sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
     timings["field"] = time.perf_counter() - start
     start = time.perf_counter()
     with spinner(f"clustering {sensor_field.n_sensors} sensors ({clustering_method})"):
@@ -140,8 +148,8 @@ def run_pipeline(
     timings["clustering"] = time.perf_counter() - start
     assert clustering.info is not None
     start = time.perf_counter()
-    instance = instance_from_clustering(scenario, clustering)
-    notes = []
+    instance = field_routing_instance(scenario, sensor_field, clustering)
+    notes = list(field_notes)
     range_mode = scenario.uav.hover_radius_m > 0
     label = f"routing UAVs over {clustering.n_chs} CHs ({router}"
     with spinner(label + (", hover points within range)" if range_mode else ")")):
@@ -209,7 +217,6 @@ def plan_result(
     *,
     notes: list[str] | None = None,
     field_s: float = 0.0,
-    field_source: str = "generated",
 ) -> PipelineResult:
     """The document of a clustering and its routes: departures staggered (P1.d), a solve
     record per stage, unvisited CHs listed."""
@@ -221,13 +228,7 @@ def plan_result(
     if departures.message:
         notes.append(departures.message)
     solver = {
-        "field": SolveInfo(
-            "uniform" if field_source == "generated" else "file",
-            Termination.COMPLETED,
-            SolutionStatus.FEASIBLE,
-            runtime_s=field_s,
-            message=f"{sensor_field.n_sensors} sensors, seed {scenario.seed}",
-        ),
+        "field": _field_info(scenario, sensor_field, field_s),
         "clustering": clustering.info,
         "routing": routing_info,
     }
@@ -245,9 +246,44 @@ def plan_result(
         + [Unvisited(ch, departures.reason) for ch in departures.dropped],
         solver=solver,
         notes=notes,
-        field_source=field_source,
+        field_source="generated" if not sensor_field.source else "given",
+        sensor_packets=sensor_field.packets,
+        sensor_deadlines_s=sensor_field.deadlines_s,
+        frame=sensor_field.frame,
     )
     return PipelineResult(scenario, sensor_field, clustering, doc, {}, instance, solution)
+
+
+def _field_info(scenario: Scenario, sensor_field: SensorField, runtime_s: float) -> SolveInfo:
+    where = f"from {sensor_field.source}" if sensor_field.source else f"seed {scenario.seed}"
+    return SolveInfo(
+        "file" if sensor_field.source else "uniform",
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE,
+        runtime_s=runtime_s,
+        message=f"{sensor_field.n_sensors} sensors, {where}",
+    )
+
+
+def checked_field(scenario: Scenario, field: SensorField) -> SensorField:
+    """The user's field, if the scenario describes it (size, area, dock) and the pipeline
+    handles its per-sensor data with the scenario's options."""
+    f = scenario.field
+    if (field.n_sensors, field.width_m, field.height_m, field.dock) != (
+        f.n_sensors,
+        f.width_m,
+        f.height_m,
+        f.dock,
+    ):
+        raise ValueError("the field's size, area or dock differ from the scenario's field group")
+    own = field.packets is not None or field.deadlines_s is not None
+    if own and (scenario.uav.hover_radius_m > 0 or scenario.uav.safety_distance_m > 0):
+        raise InputError(
+            f"{field.source or 'field'}: per-sensor packets or deadlines are not yet handled "
+            "with uav.hover_radius_m > 0 or uav.safety_distance_m > 0; use --ch-data scenario "
+            "--ch-deadline scenario, or set both to 0"
+        )
+    return field
 
 
 def _with_departures(
@@ -283,4 +319,8 @@ def clustering_document(
         sensor_field.sensors,
         cluster_heads=cluster_heads_of(clustering),
         solver={"clustering": clustering.info},
+        field_source="given" if sensor_field.source else None,
+        sensor_packets=sensor_field.packets,
+        sensor_deadlines_s=sensor_field.deadlines_s,
+        frame=sensor_field.frame,
     )

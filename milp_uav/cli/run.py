@@ -45,6 +45,7 @@ def add_parser(sub: Any) -> None:
         help="the best plan's speeds: 'optimal' (default; each leg's least-energy speed) "
         "or 'fixed' (the scenario's uav.speed_profile)",
     )
+    opt.add_sensor_options(p)
     opt.add_clustering_option(
         p, "clustering method of a chosen pipeline (default {default}, the paper's Algorithm 1)"
     )
@@ -69,6 +70,12 @@ def add_parser(sub: Any) -> None:
         "draw the map of clusters and trajectories (.png, .pdf)",
     )
     p.add_argument(
+        "--geojson",
+        metavar="OUT",
+        help="write the plan as GeoJSON (dock, CH sites, members, routes with times) for GIS "
+        "tools: lon/lat for a GeoJSON field, else the field's metres (said in the file)",
+    )
+    p.add_argument(
         "--no-check",
         dest="check",
         action="store_false",
@@ -76,7 +83,12 @@ def add_parser(sub: Any) -> None:
     )
     opt.add_verbose(p, "HiGHS, OR-Tools or PyVRP")
     # None: not given, so that the best plan runs unless a pipeline is chosen
-    p.set_defaults(handler=run, outputs=file_outputs("json", "plot"), clustering=None, router=None)
+    p.set_defaults(
+        handler=run,
+        outputs=file_outputs("json", "plot", "geojson"),
+        clustering=None,
+        router=None,
+    )
 
 
 def clustering_options(args: argparse.Namespace) -> dict[str, object] | None:
@@ -153,11 +165,17 @@ def run(args: argparse.Namespace) -> int:
     from milp_uav.routing import DEFAULT_ROUTER
 
     scenario = opt.load_scenario(args)
+    sensor_file = opt.load_field(args, scenario)
+    if sensor_file is not None:
+        scenario = sensor_file.scenario
+    field = None if sensor_file is None else sensor_file.field
+    field_notes = () if sensor_file is None else sensor_file.notes
     if best_plan_chosen(args):
         from milp_uav.best_plan import BestPlanOptions, best_plan
 
         budget = BestPlanOptions.budget_s if args.budget is None else args.budget
-        result = best_plan(scenario, BestPlanOptions(budget, args.speeds or "optimal"))
+        options = BestPlanOptions(budget, args.speeds or "optimal")
+        result = best_plan(scenario, options, field=field, field_notes=field_notes)
     else:
         args.clustering = args.clustering or DEFAULT_CLUSTERING
         args.router = args.router or DEFAULT_ROUTER
@@ -170,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
             routing_options=routing_options(args),
             move_chs=args.move_chs,
             improve_options=move.improve_options(args),
+            field=field,
+            field_notes=field_notes,
         )
     print_run_summary(result)
     move.print_moved(result.clustering.info.details if result.clustering.info else {})
@@ -181,6 +201,11 @@ def run(args: argparse.Namespace) -> int:
         from milp_uav.plots import plot_solution
 
         print(f"map written to {plot_solution(result.document, args.plot)}")
+    if args.geojson:
+        from milp_uav.gis import write_plan_geojson
+
+        path, frame = write_plan_geojson(result.document, args.geojson)
+        print(f"plan written as GeoJSON ({frame}) to {path}")
     if args.check:
         violations = check_solution(result.document)
         verdict = "valid" if not violations else f"{len(violations)} violations"

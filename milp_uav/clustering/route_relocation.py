@@ -40,7 +40,7 @@ from milp_uav.field import SensorField
 from milp_uav.objective import LexValue
 from milp_uav.problems.clustering import UNASSIGNED, Clustering
 from milp_uav.problems.routing import RoutingInstance, evaluate_routes
-from milp_uav.problems.uav import instance_from_clustering
+from milp_uav.problems.uav import field_routing_instance
 from milp_uav.quiet_imports import import_cvxpy
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
@@ -318,7 +318,7 @@ def move_along_routes(
     started = time.perf_counter()
     sensors = np.asarray(field.sensors, dtype=float)
     node_routes = [[int(c) + 1 for c in r] for r in routes if len(r)]
-    old_instance = instance_from_clustering(scenario, clustering)
+    old_instance = field_routing_instance(scenario, field, clustering)
     before, _ = lex_value(old_instance, node_routes)
     region = SiteRegion(
         sensors, clustering, scenario.cluster.range_m, (field.width_m, field.height_m)
@@ -330,7 +330,7 @@ def move_along_routes(
     except InputError as err:
         return _kept(clustering, str(err), before, None, distance_before, started)
     candidate = Clustering(moved, clustering.assignment, clustering.method, clustering.info)
-    after, feasible = lex_value(instance_from_clustering(scenario, candidate), node_routes)
+    after, feasible = lex_value(field_routing_instance(scenario, field, candidate), node_routes)
     distance_after = float(route_lengths(moved, routes, field.dock).sum())
     if not feasible or before.better_than(after):
         why = "infeasible on the re-built instance" if not feasible else "worse in P4's order"

@@ -10,6 +10,8 @@ i -> j plus the hover at j: the paper's edge cost chi(e_ij).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -21,6 +23,9 @@ from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import LegSpeeds, RoutingInstance
 from milp_uav.scenario import Scenario
 
+if TYPE_CHECKING:
+    from milp_uav.field import SensorField
+
 
 def uav_routing_instance(
     scenario: Scenario,
@@ -28,8 +33,14 @@ def uav_routing_instance(
     hover_points: NDArray[np.float64] | None = None,
     ch_ids: tuple[int, ...] | None = None,
     name: str = "",
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
 ) -> RoutingInstance:
-    """Routing instance of a mission over CHs; hover points default to directly above them."""
+    """Routing instance of a mission over CHs; hover points default to directly above them.
+
+    ``ch_packets``: each CH's data volume in packets (the service time follows from it),
+    else ``data.packets_per_ch``; ``ch_deadlines_s``: each CH's deadline, else T_d.
+    """
     chs = np.asarray(ch_positions, dtype=float).reshape(-1, 2)
     hover = (
         chs.copy() if hover_points is None else np.asarray(hover_points, dtype=float).reshape(-1, 2)
@@ -46,7 +57,7 @@ def uav_routing_instance(
     fly_speed = scenario.uav.speed_mps if model is None else model.max_speed_mps
     travel = flight_time_s(distance, fly_speed)
     service = np.concatenate(
-        [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario)]
+        [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario, ch_packets)]
     )
     fly_w = float(propulsion_power_w(fly_speed, scenario.rotor))
     with np.errstate(over="ignore", invalid="ignore"):
@@ -71,7 +82,8 @@ def uav_routing_instance(
         faster = _finite_beyond(faster, 2.0 * scenario.uav.usable_energy_j + 1.0)
         speeds = LegSpeeds(model, _finite_beyond(distance, 1e300), faster)
     n = len(points)
-    due = scenario.mission.deadline_s - service
+    deadline = scenario.mission.deadline_s if ch_deadlines_s is None else ch_deadlines_s
+    due = np.concatenate([[0.0], deadline + np.zeros(len(chs))]) - service
     due[0] = scenario.mission.mission_time_s
     return RoutingInstance(
         name=name or scenario.name,
@@ -97,9 +109,32 @@ def _finite_beyond(values: NDArray[np.float64], beyond: float) -> NDArray[np.flo
     return np.where(np.isfinite(values) & (values < beyond), values, beyond)
 
 
-def instance_from_clustering(scenario: Scenario, clustering: Clustering) -> RoutingInstance:
-    """The routing instance of a clustering, hovering directly above each CH."""
-    return uav_routing_instance(scenario, clustering.ch_positions, name=scenario.name)
+def instance_from_clustering(
+    scenario: Scenario,
+    clustering: Clustering,
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
+) -> RoutingInstance:
+    """The routing instance of a clustering, hovering directly above each CH (per-CH
+    packets and deadlines as in :func:`uav_routing_instance`)."""
+    return uav_routing_instance(
+        scenario,
+        clustering.ch_positions,
+        name=scenario.name,
+        ch_packets=ch_packets,
+        ch_deadlines_s=ch_deadlines_s,
+    )
+
+
+def field_routing_instance(
+    scenario: Scenario, sensor_field: SensorField, clustering: Clustering
+) -> RoutingInstance:
+    """The routing instance of a clustering of a field: a CH holds its members' packets and
+    has the least of their deadlines when the field has its own."""
+    members = [clustering.members(c) for c in range(clustering.n_chs)]
+    return instance_from_clustering(
+        scenario, clustering, sensor_field.ch_packets(members), sensor_field.ch_deadlines_s(members)
+    )
 
 
 def ch_subset(n_chs: int, k: int, seed: int) -> NDArray[np.intp]:
@@ -116,12 +151,20 @@ def ch_subset(n_chs: int, k: int, seed: int) -> NDArray[np.intp]:
 
 
 def subset_routing_instance(
-    scenario: Scenario, clustering: Clustering, chs: NDArray[np.intp], name: str
+    scenario: Scenario,
+    clustering: Clustering,
+    chs: NDArray[np.intp],
+    name: str,
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
 ) -> RoutingInstance:
-    """The routing instance over the clustering's CHs ``chs``, labelled with their CH ids."""
+    """The routing instance over the clustering's CHs ``chs``, labelled with their CH ids
+    (``ch_packets`` and ``ch_deadlines_s``, when given, one per CH of ``chs``)."""
     return uav_routing_instance(
         scenario,
         clustering.ch_positions[chs],
         ch_ids=tuple(int(c) for c in chs),
         name=name,
+        ch_packets=ch_packets,
+        ch_deadlines_s=ch_deadlines_s,
     )
