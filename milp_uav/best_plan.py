@@ -46,6 +46,10 @@ SPEED_CHOICES = ("optimal", "fixed")
 # Shares of the budget: the P2 MILP, then each exact routing (at most); the loop gets the rest.
 CLUSTERING_SHARE = 0.6
 ROUTING_SHARE = 0.2
+# Share of the P2 MILP's time for the cover decomposition's continuous bound: on the
+# default field at 36 s, 0.05 gave 30 CHs with a bound of 27 in 0.32 GB, the MILP's own
+# 0.375 gave 30 CHs, bound 26, in 1.19 GB (its pricing over every pair circle).
+P2_BOUND_SHARE = 0.05
 # Kept back for the document, the checks and the summary.
 RESERVE_S = 2.0
 # Below this many seconds left a stage is skipped (and the record says so).
@@ -118,12 +122,18 @@ def best_plan(
     stages: list[Stage] = []
     begun = time.perf_counter()
     sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
+    with spinner(f"clustering {sensor_field.n_sensors} sensors (Algorithm 1)"):
+        quick = cluster(scenario, sensor_field, "algo1")
     with spinner(f"clustering {sensor_field.n_sensors} sensors (P2 MILP)"):
         clustering = cluster(
-            scenario, sensor_field, "milp", time_limit_s=clock.share(CLUSTERING_SHARE)
+            scenario,
+            sensor_field,
+            "milp",
+            time_limit_s=clock.share(CLUSTERING_SHARE),
+            bound_share=P2_BOUND_SHARE,
         )
-    stages.append(_clustering_stage(clustering, time.perf_counter() - begun))
-    plan, line, seconds = _first_routing(scenario, sensor_field, clustering, clock)
+    stages.append(_clustering_stage(clustering, quick, time.perf_counter() - begun))
+    plan, line, seconds = _first_routing(scenario, sensor_field, (clustering, quick), clock)
     stages.append(Stage("routing", seconds, line + f"; {speed_note}"))
     clustering, solution = plan
     if options.improve and clock.left() >= MIN_STAGE_S:
@@ -149,14 +159,14 @@ def best_plan(
     return dataclasses.replace(result, timings_s=timings, stages=tuple(stages))
 
 
-def _clustering_stage(clustering: Clustering, seconds: float) -> Stage:
+def _clustering_stage(clustering: Clustering, quick: Clustering, seconds: float) -> Stage:
     info = clustering.info
     assert info is not None
     bound = "" if info.best_bound is None else f", at least {math.ceil(info.best_bound - 1e-9)}"
-    proven = "proven fewest" if info.proven_optimal else "not proven fewest"
-    return Stage(
-        "clustering", seconds, f"P2: {clustering.n_chs} CHs ({proven}{bound}) in {seconds:.1f} s"
-    )
+    fewest = info.details.get("levels_proven", {}).get("count", info.proven_optimal)
+    proven = "proven fewest" if fewest else "not proven fewest"
+    line = f"P2 MILP: {clustering.n_chs} CHs ({proven}{bound}); Algorithm 1: {quick.n_chs} CHs"
+    return Stage("clustering", seconds, line)
 
 
 def _routed(
@@ -168,20 +178,49 @@ def _routed(
 
 
 def _first_routing(
-    scenario: Scenario, field: SensorField, clustering: Clustering, clock: _Clock
+    scenario: Scenario,
+    field: SensorField,
+    clusterings: tuple[Clustering, ...],
+    clock: _Clock,
 ) -> tuple[tuple[Clustering, RoutingSolution], str, float]:
-    """The exact routing of the P2 sites and of the sites moved towards the dock: the better."""
+    """Each clustering's sites, as placed and moved towards the dock, routed exactly: the
+    best plan of these in P4's order (a CH count is a means: Algorithm 1's more, closer
+    CHs sometimes need fewer UAVs, e.g. with members' own deadlines)."""
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
     begun = time.perf_counter()
-    plans = [_routed(scenario, field, clustering, clock)]
-    if clock.left() >= MIN_STAGE_S:
-        moved = move_chs_towards_dock(scenario, field, clustering)
-        plans.append(_routed(scenario, field, moved, clock))
-    best = min(plans, key=lambda p: p[1].lex)
-    which = "as placed" if best is plans[0] else "moved towards the dock"
+    plans: list[tuple[str, tuple[Clustering, RoutingSolution]]] = []
+    for clustering in clusterings:
+        for placed in ("as placed", "moved towards the dock"):
+            if plans and clock.left() < MIN_STAGE_S:
+                break
+            sites = clustering
+            if placed != "as placed":
+                sites = move_chs_towards_dock(scenario, field, clustering)
+            plans.append(
+                (f"{clustering.method} CHs {placed}", _routed(scenario, field, sites, clock))
+            )
+    which, best = min(plans, key=lambda p: _plan_key(*p[1]))
     seconds = time.perf_counter() - begun
-    return best, f"exact routing of the CHs {which}: {_plan_line(best[1])}", seconds
+    tried = ", ".join(f"{name} {_short(plan[1])}" for name, plan in plans)
+    line = (
+        f"exact routing of {len(plans)} site sets ({tried}); best: {which}: {_plan_line(best[1])}"
+    )
+    return best, line, seconds
+
+
+def _plan_key(clustering: Clustering, solution: RoutingSolution) -> tuple[int, int, float]:
+    """Plans of different CHs in P4's order: sensors left unserved (not CHs: their number
+    is the clustering's), then UAVs, then energy."""
+    served = {j - 1 for r in solution.routes for j in r}
+    left = sum(len(clustering.members(c)) for c in range(clustering.n_chs) if c not in served)
+    return (left, solution.value.vehicles, float(solution.value.cost))
+
+
+def _short(solution: RoutingSolution) -> str:
+    v = solution.value
+    proof = "proven" if solution.info.proven_optimal else "not proven"
+    return f"{v.served} CHs, {v.vehicles} UAVs, {v.cost / 1e3:.2f} kJ {proof}"
 
 
 def _plan_line(solution: RoutingSolution) -> str:
