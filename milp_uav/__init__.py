@@ -26,8 +26,8 @@ _EXPORTS = {
     "SensorFile": "milp_uav.sensor_files",
     # the whole job
     "plan": "milp_uav.api",
-    "best_plan": "milp_uav.best_plan",
-    "BestPlanOptions": "milp_uav.best_plan",
+    "best_plan": "milp_uav.planner",
+    "BestPlanOptions": "milp_uav.planner",
     "run_pipeline": "milp_uav.pipeline",
     "PipelineResult": "milp_uav.pipeline",
     # clustering (P2)
@@ -117,7 +117,7 @@ if TYPE_CHECKING:
     from typing import Any
 
     from milp_uav.api import check_solution, cluster, load_scenario, plan, route
-    from milp_uav.best_plan import BestPlanOptions, best_plan
+    from milp_uav.planner import BestPlanOptions, best_plan
     from milp_uav.check import Violation
     from milp_uav.clustering import CLUSTERING_METHODS
     from milp_uav.clustering.keywords import ClusteringKeywords, ClusteringOptions

@@ -35,7 +35,7 @@ class PipelineResult:
     timings_s: dict[str, float] = dataclasses.field(default_factory=dict)
     instance: RoutingInstance | None = None
     routing: RoutingSolution | None = None
-    stages: tuple[Any, ...] = ()  # the best plan's stages (milp_uav.best_plan.Stage)
+    stages: tuple[Any, ...] = ()  # the best plan's stages (milp_uav.planner.Stage)
 
 
 def cluster_heads_of(clustering: Clustering) -> tuple[ClusterHead, ...]:

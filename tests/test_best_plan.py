@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from milp_uav.best_plan import BestPlanOptions, best_plan, speeds_scenario
+from milp_uav.planner import BestPlanOptions, best_plan, speeds_scenario
 from milp_uav.check import check_solution
 from milp_uav.cli import EXIT_INPUT, EXIT_OK, main
 from milp_uav.errors import InputError
@@ -89,7 +89,7 @@ def test_paper_is_the_papers_pipeline(tmp_path: Path, capsys: pytest.CaptureFixt
     doc = json.loads(out.read_text())
     assert doc["solver"]["clustering"]["method"] == "algo1"
     assert doc["solver"]["routing"]["method"] == "ortools-tabu"
-    assert all(r["leg_speeds_mps"] == [] for r in doc["routes"])
+    assert all("leg_speeds_mps" not in r for r in doc["routes"])  # every leg at v_u
 
 
 @pytest.mark.solver

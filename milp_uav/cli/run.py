@@ -13,7 +13,7 @@ from milp_uav.errors import InputError
 
 
 def add_parser(sub: Any) -> None:
-    from milp_uav.best_plan import DEFAULT_BUDGET_S, SPEED_CHOICES
+    from milp_uav.planner import DEFAULT_BUDGET_S, SPEED_CHOICES
     from milp_uav.clustering.exact import ExactClusteringOptions
 
     p = sub.add_parser(
@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
     field = None if sensor_file is None else sensor_file.field
     field_notes = () if sensor_file is None else sensor_file.notes
     if best_plan_chosen(args):
-        from milp_uav.best_plan import BestPlanOptions, best_plan
+        from milp_uav.planner import BestPlanOptions, best_plan
 
         budget = BestPlanOptions.budget_s if args.budget is None else args.budget
         options = BestPlanOptions(budget, args.speeds or "optimal")

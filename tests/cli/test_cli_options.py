@@ -172,7 +172,7 @@ def test_solver_is_refused_for_a_heuristic_and_an_absent_solver_in_one_line(
     assert main([*route_args, "--router", "tabu", "--solver", "highs"]) == EXIT_INPUT
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "tabu solves no MILP" in err
-    assert main(["run", *TINY, "--solver", "highs"]) == EXIT_INPUT  # algo1 + tabu: no MILP
+    assert main(["run", *TINY, "--paper", "--solver", "highs"]) == EXIT_INPUT  # algo1 + tabu
     assert "solves no MILP" in capsys.readouterr().err
     absent = [s for s in SOLVER_NAMES if s not in available_solvers()]
     if absent:

@@ -63,8 +63,8 @@ def test_run_with_the_loop_prints_its_rounds_and_passes_the_check(
 
 
 def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str]) -> None:
-    code, plain, _ = _cli(["run", *SMALL], capsys)
-    code_none, none, _ = _cli(["run", "--move-chs", "none", *SMALL], capsys)
+    code, plain, _ = _cli(["run", "--paper", *SMALL], capsys)
+    code_none, none, _ = _cli(["run", "--paper", "--move-chs", "none", *SMALL], capsys)
     assert code == code_none == EXIT_OK
     drop_times = [line for line in plain.splitlines() if " s" not in line]
     assert drop_times == [line for line in none.splitlines() if " s" not in line]
@@ -78,13 +78,13 @@ def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str])
         (["cluster", "--move-chs", "up"], "invalid choice: 'up'"),
         (["run", "--move-chs", "routes", "--move-rounds", "-1"], "--move-rounds"),
         (["run", "--move-chs", "routes", "--move-budget", "0"], "--move-budget"),
-        (["run", "--move-rounds", "2"], "applies to --move-chs routes or dock+routes only"),
+        (["run", "--paper", "--move-rounds", "2"], "applies to --move-chs routes or dock+routes only"),
         (
             ["cluster", "--move-chs", "dock", "--move-budget", "5"],
             "applies to --move-chs routes or dock+routes",
         ),
         (
-            ["run", "--move-chs", "routes", "--set", "uav.hover_radius_m=50"],
+            ["run", "--paper", "--move-chs", "routes", "--set", "uav.hover_radius_m=50"],
             "hover points directly above",
         ),
         (["cluster", "--move-chs", "routes", "--move-router", "nope"], "invalid choice: 'nope'"),

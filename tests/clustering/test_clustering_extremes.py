@@ -109,7 +109,8 @@ def test_assignment_path_honours_its_time_limit() -> None:
     assert c.info is not None and c.info.details["formulation"] == "assignment"
     # What the levels were given is exact; the wall clock only catches gross overruns
     # (a loaded 2-core machine once took 6 s here with every level within its share).
-    given = [c.info.details[level].get("time_limit_s") or 0.0 for level in ("level1", "level2")]
+    levels = [c.info.details.get(level, {}) for level in ("level1", "level2")]
+    given = [level.get("time_limit_s") or 0.0 for level in levels]
     assert sum(given) <= 1.5
     assert elapsed < 1.5 + 6.0
     assert check_solution(clustering_document(scenario, field, c)) == []

@@ -211,6 +211,7 @@ def test_route_command_bad_file(tmp_path: Path, capsys: pytest.CaptureFixture[st
 def test_run_command_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = [
         "run",
+        "--paper",
         "--set",
         "n_sensors=300",
         "--set",
