@@ -11,6 +11,12 @@ each case finishes (``cases.csv``); the loop's rounds go to
 
     python benchmarks/route_aware/run.py                  # every case
     python benchmarks/route_aware/run.py --cases milp     # some of them
+    python benchmarks/route_aware/run.py --part fields    # the loop against the joint model
+
+``--part fields``: small fields (15 sensors in 1 km square, d_th = 200 m, F = 4,
+T_d = 30 s, seeds 1-6), the loop from Algorithm 1 (Short) and from the P2 MILP against
+one joint model per field (``milp_uav.joint``) over a 100 m grid, the sensors and the
+sites of both starts and both loops (so each loop's plan is a point of it): ``fields.csv``.
 """
 
 from __future__ import annotations
@@ -119,11 +125,99 @@ def one_case(name: str) -> dict[str, object]:
     return {"row": row, "rounds": rounds}
 
 
+JOINT_FIELDS = [
+    "seed",
+    "start",
+    "chs",
+    "loop_uavs",
+    "loop_energy_j",
+    "loop_s",
+    "joint_chs",
+    "joint_uavs",
+    "joint_energy_j",
+    "joint_proven",
+    "joint_s",
+    "candidate_sites",
+    "routes",
+    "energy_gap_pct",
+    "joint_check_violations",
+]
+
+
+def fields_part() -> None:
+    """The loop against the joint model on small fields (see the module docstring)."""
+    import numpy as np
+
+    from milp_uav.check import check_solution
+    from milp_uav.clustering import cluster
+    from milp_uav.field import generate_field
+    from milp_uav.improve import improve_plan
+    from milp_uav.joint import candidate_sites, joint_document, joint_optimum
+    from milp_uav.scenario import Scenario
+
+    log = CsvLog(HERE / "fields.csv", JOINT_FIELDS)
+    for seed in range(1, 7):
+        sc = Scenario().replace(
+            n_sensors=15,
+            width_m=1000.0,
+            height_m=1000.0,
+            seed=seed,
+            capacity=4,
+            **{"cluster.range_m": 200.0, "mission.deadline_s": 30.0},
+        )
+        field = generate_field(sc)
+        loops = {}
+        for start_name, options in (("algo1-short", {}), ("milp", {"time_limit_s": 10.0})):
+            start = cluster(sc, field, start_name, **options)
+            began = time.perf_counter()
+            loops[start_name] = (start, improve_plan(sc, field, start, "exact"))
+            loops[start_name] += (time.perf_counter() - began,)
+        # one joint model per field, over the grid, the sensors and every site the starts
+        # and the loops used: each loop's plan is a point of it
+        extra = np.vstack(
+            [p.ch_positions for s, lp, _ in loops.values() for p in (s, lp.clustering)]
+        )
+        began = time.perf_counter()
+        joint = joint_optimum(sc, field, candidate_sites(sc, field, 100.0, extra))
+        joint_s = time.perf_counter() - began
+        violations = len(check_solution(joint_document(sc, field, joint)))
+        for start_name, (start, loop, loop_s) in loops.items():
+            gap = (loop.best.energy_j - joint.energy_j) / loop.best.energy_j
+            row = {
+                "seed": seed,
+                "start": start_name,
+                "chs": start.n_chs,
+                "loop_uavs": loop.best.uavs,
+                "loop_energy_j": round(float(loop.best.energy_j), 1),
+                "loop_s": round(loop_s, 2),
+                "joint_chs": joint.clustering.n_chs,
+                "joint_uavs": joint.uavs,
+                "joint_energy_j": round(joint.energy_j, 1),
+                "joint_proven": joint.proven,
+                "joint_s": round(joint_s, 2),
+                "candidate_sites": joint.candidate_sites,
+                "routes": joint.routes_enumerated,
+                "energy_gap_pct": round(100 * float(gap), 2),
+                "joint_check_violations": violations,
+            }
+            log.write(row)
+            print(row, flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated case names")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # run one case here, print JSON
+    parser.add_argument("--part", choices=("default", "fields"), default="default")
     args = parser.parse_args()
+    if args.part == "fields":
+        began = time.perf_counter()
+        fields_part()
+        meta = {"command": command_line(), "machine": machine_info()}
+        meta["total_s"] = round(time.perf_counter() - began, 1)
+        meta["peak_mb"] = peak_memory_mb()
+        (HERE / "fields_run.json").write_text(json.dumps(meta, indent=2) + "\n")
+        return
     if args.one:
         print(json.dumps(one_case(args.one)))
         return

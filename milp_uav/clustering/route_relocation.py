@@ -345,7 +345,7 @@ def move_along_routes(
         route_distance_after_m=distance_after,
     )
     result = Clustering(moved, clustering.assignment, clustering.method, record)
-    message = f"routes shortened by {distance_before - distance_after:.1f} m"
+    message = f"routes shortened by {max(distance_before - distance_after, 0.0):.1f} m"
     return RouteMove(result, True, message, before, after, distance_before, distance_after)
 
 
