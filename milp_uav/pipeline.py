@@ -117,11 +117,7 @@ def run_pipeline(
 ) -> PipelineResult:
     """Field -> clustering -> routing -> solution document, with a solve record per stage.
 
-    ``move_chs``: 'none' (the method's sites), 'dock' (each CH moved towards the dock
-    within its members' range), 'routes' (the route-aware loop of
-    :func:`milp_uav.improve.improve_plan`, with ``improve_options``: ``max_rounds``,
-    ``budget_s``, ``min_gain``, ``merge``) or 'dock+routes' (the loop from the sites
-    moved towards the dock).
+    ``move_chs`` and ``improve_options``: :data:`route_relocation.MOVE_CHS`, :func:`improve_plan`.
     """
     check_move_chs(move_chs, scenario, improve_options)
     timings: dict[str, float] = {}
@@ -136,7 +132,6 @@ def run_pipeline(
     if move_chs in ("dock", "dock+routes"):
         clustering = move_chs_towards_dock(scenario, sensor_field, clustering)
     timings["clustering"] = time.perf_counter() - start
-    assert clustering.info is not None
     start = time.perf_counter()
     instance = instance_from_clustering(scenario, clustering)
     notes = []
@@ -159,22 +154,16 @@ def run_pipeline(
                 "record is for the hover points it was given"
             )
         elif move_chs in LOOP_MOVES:
-            improved = improve_plan(
-                scenario,
-                sensor_field,
-                clustering,
-                router,
-                routing_time_limit_s=routing_time_limit_s,
-                routing_options=routing_options,
-                **(improve_options or {}),
+            limits: dict[str, Any] = {
+                "routing_time_limit_s": routing_time_limit_s,
+                "routing_options": routing_options,
+            }
+            plan = improve_plan(
+                scenario, sensor_field, clustering, router, **limits, **(improve_options or {})
             )
-            clustering, instance, solution = (
-                improved.clustering,
-                improved.instance,
-                improved.solution,
-            )
+            clustering, instance, solution = plan.clustering, plan.instance, plan.solution
             records = route_records(instance, solution.routes)
-            notes.append(f"CH sites moved along the routes: {improved.stopped}")
+            notes.append(f"CH sites moved along the routes: {plan.stopped}")
         else:
             solution = route(
                 instance, router, time_limit_s=routing_time_limit_s, **(routing_options or {})
