@@ -315,9 +315,14 @@ def move_along_routes(
             "move CHs along the routes: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
         )
+    stops = [int(c) for r in routes for c in r]
+    if any(not 0 <= c < clustering.n_chs for c in stops) or len(set(stops)) < len(stops):
+        raise InputError(
+            f"move CHs along the routes: routes must visit distinct CHs 0..{clustering.n_chs - 1}"
+        )
     started = time.perf_counter()
     sensors = np.asarray(field.sensors, dtype=float)
-    node_routes = [[int(c) + 1 for c in r] for r in routes if len(r)]
+    node_routes = [[c + 1 for c in r] for r in routes if len(r)]
     old_instance = instance_from_clustering(scenario, clustering)
     before, _ = lex_value(old_instance, node_routes)
     region = SiteRegion(

@@ -171,6 +171,15 @@ def test_a_move_that_makes_the_routes_worse_is_refused(monkeypatch: pytest.Monke
     assert move.clustering.info.details["moved_chs"] == "none"
 
 
+@pytest.mark.parametrize("routes", [[[0, 0]], [[0], [0]], [[-1]], [[999]]])
+def test_routes_that_repeat_or_miss_chs_are_refused(routes: list[list[int]]) -> None:
+    sc = _small()
+    field = generate_field(sc)
+    clustering = cluster(sc, field, "algo1-short")
+    with pytest.raises(InputError, match="distinct CHs"):
+        move_along_routes(sc, field, clustering, routes)
+
+
 def test_the_move_needs_hover_points_above_the_chs() -> None:
     sc = _small().replace(**{"uav.hover_radius_m": 50.0})
     field = generate_field(sc)
