@@ -369,7 +369,7 @@ def _finish(
     rounds = [r.to_dict() for r in history]
     seconds = time.perf_counter() - clock.started
     routes = ch_routes(plan.solution)
-    loop = {
+    loop: dict[str, float | int | str] = {
         "rounds_improved": sum(1 for r in history[1:] if r.improved),
         "route_distance_m": float(
             route_lengths(plan.clustering.ch_positions, routes, field.dock).sum()
