@@ -117,7 +117,6 @@ if TYPE_CHECKING:
     from typing import Any
 
     from milp_uav.api import check_solution, cluster, load_scenario, plan, route
-    from milp_uav.planner import BestPlanOptions, best_plan
     from milp_uav.check import Violation
     from milp_uav.clustering import CLUSTERING_METHODS
     from milp_uav.clustering.keywords import ClusteringKeywords, ClusteringOptions
@@ -132,6 +131,7 @@ if TYPE_CHECKING:
     from milp_uav.gis import plan_geojson, write_plan_geojson
     from milp_uav.objective import LexGap, LexReference, lexicographic_gap
     from milp_uav.pipeline import PipelineResult, run_pipeline
+    from milp_uav.planner import BestPlanOptions, best_plan
     from milp_uav.problems.clustering import Clustering
     from milp_uav.problems.routing import RoutingInstance
     from milp_uav.problems.routing_io import read_routing_instance, write_routing_instance

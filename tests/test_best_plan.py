@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from milp_uav.planner import BestPlanOptions, best_plan, speeds_scenario
 from milp_uav.check import check_solution
 from milp_uav.cli import EXIT_INPUT, EXIT_OK, main
 from milp_uav.errors import InputError
 from milp_uav.objective import LexValue
 from milp_uav.pipeline import run_pipeline
+from milp_uav.planner import BestPlanOptions, best_plan, speeds_scenario
 from milp_uav.scenario import Scenario
 
 SMALL = {"n_sensors": 120, "width_m": 1800.0, "height_m": 1800.0, "capacity": 15, "range_m": 300.0}

@@ -63,9 +63,9 @@ def scenario_of(field: str, deadline_s: float) -> Any:
 
 def run_one(field: str, deadline_s: float, config: str, budget_s: float, p2_s: float) -> dict:
     """One configuration in this process; its row."""
-    from milp_uav.planner import BestPlanOptions, best_plan
     from milp_uav.check import check_solution
     from milp_uav.pipeline import run_pipeline
+    from milp_uav.planner import BestPlanOptions, best_plan
 
     sc = scenario_of(field, deadline_s)
     began = time.perf_counter()

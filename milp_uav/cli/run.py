@@ -13,8 +13,8 @@ from milp_uav.errors import InputError
 
 
 def add_parser(sub: Any) -> None:
-    from milp_uav.planner import DEFAULT_BUDGET_S, SPEED_CHOICES
     from milp_uav.clustering.exact import ExactClusteringOptions
+    from milp_uav.planner import DEFAULT_BUDGET_S, SPEED_CHOICES
 
     p = sub.add_parser(
         "run",

@@ -315,6 +315,11 @@ def move_along_routes(
             "move CHs along the routes: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
         )
+    stops = [int(c) for r in routes for c in r]
+    if any(not 0 <= c < clustering.n_chs for c in stops) or len(set(stops)) < len(stops):
+        raise InputError(
+            f"move CHs along the routes: routes must visit distinct CHs 0..{clustering.n_chs - 1}"
+        )
     started = time.perf_counter()
     sensors = np.asarray(field.sensors, dtype=float)
     node_routes = [[int(c) + 1 for c in r] for r in routes if len(r)]
@@ -345,7 +350,7 @@ def move_along_routes(
         route_distance_after_m=distance_after,
     )
     result = Clustering(moved, clustering.assignment, clustering.method, record)
-    message = f"routes shortened by {distance_before - distance_after:.1f} m"
+    message = f"routes shortened by {max(distance_before - distance_after, 0.0):.1f} m"
     return RouteMove(result, True, message, before, after, distance_before, distance_after)
 
 

@@ -78,7 +78,10 @@ def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str])
         (["cluster", "--move-chs", "up"], "invalid choice: 'up'"),
         (["run", "--move-chs", "routes", "--move-rounds", "-1"], "--move-rounds"),
         (["run", "--move-chs", "routes", "--move-budget", "0"], "--move-budget"),
-        (["run", "--paper", "--move-rounds", "2"], "applies to --move-chs routes or dock+routes only"),
+        (["run", "--paper", "--move-rounds", "2"], "applies to --move-chs routes or dock+routes"),
+            ["run", "--paper", "--move-rounds", "2"],
+            "applies to --move-chs routes or dock+routes only",
+        ),
         (
             ["cluster", "--move-chs", "dock", "--move-budget", "5"],
             "applies to --move-chs routes or dock+routes",
