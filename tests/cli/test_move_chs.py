@@ -79,9 +79,6 @@ def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str])
         (["run", "--move-chs", "routes", "--move-rounds", "-1"], "--move-rounds"),
         (["run", "--move-chs", "routes", "--move-budget", "0"], "--move-budget"),
         (["run", "--paper", "--move-rounds", "2"], "applies to --move-chs routes or dock+routes"),
-            ["run", "--paper", "--move-rounds", "2"],
-            "applies to --move-chs routes or dock+routes only",
-        ),
         (
             ["cluster", "--move-chs", "dock", "--move-budget", "5"],
             "applies to --move-chs routes or dock+routes",
