@@ -28,7 +28,7 @@ def _lex(doc) -> LexValue:  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_the_best_plan_is_valid_and_no_worse_than_the_paper(seed: int) -> None:
     scenario = Scenario().replace(seed=seed, deadline_s=60.0, mission_time_s=120.0, **SMALL)
-    best = best_plan(scenario, BestPlanOptions(budget_s=30.0))
+    best = best_plan(scenario, BestPlanOptions(budget_s=15.0))
     assert check_solution(best.document) == []
     paper = run_pipeline(scenario, "algo1", "tabu")
     served_paper = paper.document.totals.chs_visited
@@ -41,7 +41,7 @@ def test_the_best_plan_is_valid_and_no_worse_than_the_paper(seed: int) -> None:
     assert best.scenario.uav.speed_profile == "optimal"
     assert all(len(r.leg_speeds_mps) == len(r.chs) + 1 for r in best.document.routes)
     assert [s.name for s in best.stages][:2] == ["clustering", "routing"]
-    assert best.timings_s["total"] < 30.0 + 10.0
+    assert best.timings_s["total"] < 15.0 + 10.0
 
 
 def test_speeds_stay_fixed_where_the_scenario_rules_them_out() -> None:

@@ -291,7 +291,7 @@ def test_run_keeps_d_safe_and_check_exits_1_without_the_departures(
 
     out = tmp_path / "out.json"
     sets = ["--set", "uav.safety_distance_m=1000", "--set", "field.n_sensors=300"]
-    assert main(["run", *sets, "--json", str(out)]) == EXIT_OK
+    assert main(["run", "--paper", *sets, "--json", str(out)]) == EXIT_OK
     assert "independent check: valid" in capsys.readouterr().out
     data = json.loads(out.read_text())
     assert any(r["departure_s"] > 0 for r in data["routes"])

@@ -116,7 +116,7 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_run_on_the_default_scenario_then_check(tmp_path: Path) -> None:
-    run_quietly(["run", "--json", "solution.json", "--plot", "map.png"], tmp_path)
+    run_quietly(["run", "--budget", "20", "--json", "solution.json", "--plot", "map.png"], tmp_path)
     proc = run_quietly(["check", "solution.json"], tmp_path)
     assert "valid" in proc.stdout
 

@@ -158,7 +158,7 @@ def test_run_writes_the_plan_as_geojson_in_lonlat(
     dock = f"{LON + 0.01},{LAT + 0.006}"
     out = tmp_path / "plan.geojson"
     code = main(
-        ["run", "--sensors", str(field), "--dock-lonlat", dock, "--set", "range_m=300",
+        ["run", "--paper", "--sensors", str(field), "--dock-lonlat", dock, "--set", "range_m=300",
          "--geojson", str(out), "--json", str(tmp_path / "plan.json")]
     )  # fmt: skip
     printed = capsys.readouterr().out
