@@ -1,25 +1,24 @@
 """The best plan the package can find and prove within a wall-time budget (``milp-uav run``).
 
-The plan's objective is P4's: every CH served that can be, then the fewest UAVs, then the
-least energy. The stages, each given a share of the budget:
+The plan's objective is P4's, over the sensors: every sensor whose CH can be served,
+then the fewest UAVs, then the least energy; the CH count is a means. The stages:
 
-1. **Clustering**: the exact P2 (fewest CHs, then the tightest clusters) with Algorithm 1
-   as its start, within its share; a CH count is a means, not the goal.
-2. **CHs towards the dock**: every CH moved to the point nearest the dock within its
-   members' range (an exact cone program); both site sets are routed below and the
-   better plan is kept.
-3. **Routing**: the exact router (set partitioning, branch-price-and-cut beyond), with
-   each leg's speed chosen for the least energy (``uav.speed_profile = 'optimal'``,
-   formulations/speed.md) unless the scenario rules it out; proven optimal for the sites
-   whenever the exact router proves it.
-4. **Route-aware improvement**: the sites moved along their routes and re-routed while
-   the plan improves (:mod:`milp_uav.improve`), in the time left.
+1. **Clustering**: Algorithm 1, and the exact P2 (fewest CHs, then the tightest
+   clusters; 60 % of the budget) with Algorithm 1 as its start.
+2. **Routing**: each clustering's sites, as placed and moved to the point nearest the
+   dock within their members' range (an exact cone program), routed by the exact router
+   (set partitioning, branch-price-and-cut beyond) with each leg's speed chosen for the
+   least energy (``uav.speed_profile = 'optimal'``, formulations/speed.md) unless the
+   scenario rules it out; the best of these plans is kept (fewest sensors left unserved,
+   then UAVs, then energy).
+3. **Route-aware improvement**: that plan's sites moved along their routes and re-routed
+   while the plan improves (:mod:`milp_uav.improve`), in the time left.
 
-Every stage's record says what it proved; the plan's routing record is the exact
-router's on the final sites. Results are reproducible up to the wall-time limits: the
-P2 MILP and the routers stop at time limits, so a loaded machine can stop them at a
-different incumbent (the closing line says which stages were cut short); the seeded
-parts (field, Algorithm 1, OR-Tools starts) are deterministic.
+Each stage's line says what it proved; the plan's routing record is the exact router's on
+the final sites. Results are reproducible up to the wall-time limits: the P2 MILP and the
+routers stop at time limits, so a loaded machine can stop them at another incumbent (29
+to 31 CHs measured for the default field at 35 s); the seeded parts (field, Algorithm 1,
+OR-Tools starts) are deterministic.
 """
 
 from __future__ import annotations
