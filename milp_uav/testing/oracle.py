@@ -15,6 +15,17 @@ subsets and over the number of routes: in P4's lexicographic order (most custome
 served, then fewest vehicles, then least cost) or, for ``'cost'`` instances, least cost
 with every customer served, within the fleet limit either way.
 
+Least-energy speeds. When the instance carries ``speeds`` (each leg's speed a decision
+between v_min and v_max, formulations/speed.md), a route keeps its windows at v_max (the
+``travel_time`` matrix) and costs the matrices' sum (each arc at the free speed) plus the
+extra energy of its least-energy speeds. The oracle finds those by its own route:
+the power curve of eq. 13 written out from the raw constants, the free speed by a grid
+and golden-section search of P(v)/v on [v_min, v_max], and the least-energy profile as
+the greatest convex minorant of the points (cumulative distance, flight time available)
+from the origin, each hull segment flown at max(v_free, its distance / its time)
+(:func:`least_flight_energy`). Only the distances, the five power-curve constants and
+the speed box are read from ``instance.speeds``; none of its methods is called.
+
 Clustering. :func:`check_clustering` verifies a clustering from the positions alone;
 :func:`continuous_clustering_optimum` gives the fewest CHs that can serve the sensors
 when a CH may stand anywhere (a group of sensors fits one CH iff it has at most F
@@ -31,6 +42,7 @@ functions: a defect there cannot hide itself here.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -50,6 +62,133 @@ MAX_ORACLE_CUSTOMERS = 8
 def slack(limit: float) -> float:
     """How far a time or resource may exceed its limit before it counts as a violation."""
     return ABS_SLACK + REL_SLACK * abs(limit)
+
+
+# -- least-energy speeds -------------------------------------------------------------------
+
+# Golden-section search: stop when the bracket is this narrow (m/s).
+_GOLDEN_TOL = 1e-11
+
+
+def power_curve_w(v: float, constants: tuple[float, float, float, float, float]) -> float:
+    """Eq. 13 written out: blade profile, induced (its textbook form) and parasite power."""
+    blade, tip, induced, v0, parasite = constants
+    root = math.sqrt(1.0 + v**4 / (4.0 * v0**4)) - v**2 / (2.0 * v0**2)
+    return blade * (1.0 + 3.0 * v * v / (tip * tip)) + induced * math.sqrt(root) + parasite * v**3
+
+
+def free_speed(
+    constants: tuple[float, float, float, float, float], slowest: float, fastest: float
+) -> float:
+    """The speed of [slowest, fastest] with the least energy per metre P(v) / v.
+
+    A grid of 2,001 speeds finds the bracket, golden-section search refines it (P(v) / v
+    is unimodal where P is convex, which the speed floor guarantees).
+    """
+    if fastest - slowest < 1e-12:
+        return slowest
+    grid = np.linspace(slowest, fastest, 2001)
+    per_m = [power_curve_w(float(v), constants) / float(v) for v in grid]
+    k = int(np.argmin(per_m))
+    lo, hi = float(grid[max(k - 1, 0)]), float(grid[min(k + 1, len(grid) - 1)])
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+    fa, fb = power_curve_w(a, constants) / a, power_curve_w(b, constants) / b
+    while hi - lo > _GOLDEN_TOL:
+        if fa <= fb:
+            hi, b, fb = b, a, fa
+            a = hi - ratio * (hi - lo)
+            fa = power_curve_w(a, constants) / a
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + ratio * (hi - lo)
+            fb = power_curve_w(b, constants) / b
+    best = (lo + hi) / 2.0
+    ends = [(power_curve_w(v, constants) / v, v) for v in (slowest, best, fastest)]
+    return min(ends)[1]
+
+
+_cached_free_speed = functools.lru_cache(maxsize=64)(free_speed)
+
+
+def least_flight_energy(
+    distances: NDArray[np.float64] | list[float],
+    available: NDArray[np.float64] | list[float],
+    constants: tuple[float, float, float, float, float],
+    v_free: float,
+    v_max: float,
+) -> float:
+    """Least flight energy of legs in order whose cumulative flight time by the end of leg i
+    may be ``available[i]`` (the caller checks the route keeps its rows at v_max).
+
+    The cumulative time T(x) after x metres is the greatest convex minorant of the points
+    (X_i, A_i) from (0, 0), its slopes capped at 1 / v_free: each segment of the lower hull
+    is flown at max(v_free, its metres / its seconds). Each A_i is first raised to at least
+    X_i / v_max, so a route kept within the tolerance at v_max has a profile.
+    """
+    x = np.concatenate([[0.0], np.cumsum(np.asarray(distances, dtype=float))])
+    a = np.concatenate([[0.0], np.asarray(available, dtype=float)])
+    a = np.maximum(a, x / v_max)
+    hull: list[tuple[float, float]] = []
+    for point in zip(x.tolist(), a.tolist(), strict=True):
+        while len(hull) >= 2:
+            (x1, a1), (x2, a2) = hull[-2], hull[-1]
+            if (x2 - x1) * (point[1] - a1) - (a2 - a1) * (point[0] - x1) > 0:
+                break
+            hull.pop()  # on or above the chord from hull[-2] to the point
+        hull.append(point)
+    energy = 0.0
+    for (x1, a1), (x2, a2) in itertools.pairwise(hull):
+        metres = x2 - x1
+        if metres <= 0.0:
+            continue
+        speed = min(v_max, max(v_free, metres / (a2 - a1)))
+        energy += metres * power_curve_w(speed, constants) / speed
+    return energy
+
+
+@dataclass(frozen=True)
+class _Speeds:
+    """What the oracle reads of ``instance.speeds``: the raw data, and its own free speed."""
+
+    distance: NDArray[np.float64]
+    constants: tuple[float, float, float, float, float]
+    v_max: float
+    v_free: float
+    free_per_m: float
+
+    @classmethod
+    def of(cls, instance: RoutingInstance) -> _Speeds | None:
+        speeds = instance.speeds
+        if speeds is None:
+            return None
+        if np.any(instance.ready[1:] > instance.ready[0]):
+            raise ValueError("per-leg speeds with earliest times: the oracle assumes none")
+        c = speeds.model.curve
+        constants = (
+            float(c.blade_w),
+            float(c.tip_speed_mps),
+            float(c.induced_w),
+            float(c.induced_velocity_mps),
+            float(c.parasite_w_s3pm3),
+        )
+        v_min, v_max = float(speeds.model.min_speed_mps), float(speeds.model.max_speed_mps)
+        v_free = _cached_free_speed(constants, v_min, v_max)
+        free_per_m = power_curve_w(v_free, constants) / v_free
+        return cls(np.asarray(speeds.distance, dtype=float), constants, v_max, v_free, free_per_m)
+
+    def extra(self, instance: RoutingInstance, route: tuple[int, ...]) -> float:
+        """The route's least flight energy less its flight energy at the free speed."""
+        nodes = (0, *route, 0)
+        legs = [float(self.distance[i, j]) for i, j in itertools.pairwise(nodes)]
+        available = []
+        collected = float(instance.service[0])
+        for j in route:
+            available.append(float(instance.due[j]) - float(instance.ready[0]) - collected)
+            collected += float(instance.service[j])
+        available.append(float(instance.horizon) - float(instance.ready[0]) - collected)
+        flight = least_flight_energy(legs, available, self.constants, self.v_free, self.v_max)
+        return max(0.0, flight - self.free_per_m * sum(legs))
 
 
 @dataclass(frozen=True)
@@ -112,9 +251,14 @@ def check_route(instance: RoutingInstance, route: tuple[int, ...]) -> RouteCheck
         back = time_now + float(service[last]) + float(travel[last, 0])
         used += float(res[last, 0])
         total += float(arc_cost[last, 0])
-    margin = min(margin, instance.horizon - back, instance.capacity - used)
     if back > instance.horizon + slack(instance.horizon):
         problems.append(f"back at {back:.9g}, horizon {instance.horizon:.9g}")
+    speeds = _Speeds.of(instance)
+    if speeds is not None and route and not problems:  # times at v_max, energy at the least
+        extra = speeds.extra(instance, route)
+        used += extra
+        total += extra
+    margin = min(margin, instance.horizon - back, instance.capacity - used)
     if used > instance.capacity + slack(instance.capacity):
         problems.append(f"uses {used:.9g} of the capacity {instance.capacity:.9g}")
     return RouteCheck(route, tuple(starts), back, used, total, tuple(problems), margin)
@@ -171,6 +315,7 @@ def feasible_routes(
     horizon, capacity = instance.horizon, instance.capacity
     fixed = float(instance.fixed_vehicle_cost)
     customers = range(1, instance.n_nodes)
+    speeds = _Speeds.of(instance)  # None: a route's cost is the sum of its arcs
     best: dict[int, tuple[float, tuple[int, ...]]] = {}
     count = 0
 
@@ -190,9 +335,14 @@ def feasible_routes(
                 continue  # resources are non-negative: only more is used later
             spent = cost + arc_cost[last, j]
             back = begin + service[j] + travel[j, 0]
-            if back <= horizon + slack(horizon) and load + res[j, 0] <= capacity + slack(capacity):
+            # the matrices' sums are the least energies: pruning on them stays exact
+            extra = 0.0
+            if speeds is not None and back <= horizon + slack(horizon):
+                extra = speeds.extra(instance, (*route, j))
+            load_back = load + res[j, 0] + extra
+            if back <= horizon + slack(horizon) and load_back <= capacity + slack(capacity):
                 count += 1
-                total = float(spent + arc_cost[j, 0] + fixed)
+                total = float(spent + arc_cost[j, 0] + fixed + extra)
                 if mask | bit not in best or total < best[mask | bit][0]:
                     best[mask | bit] = (total, (*route, j))
             extend((*route, j), mask | bit, j, float(begin), float(load), float(spent))
