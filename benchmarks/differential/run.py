@@ -17,6 +17,9 @@ the cases and the failures are written atomically beside this script:
 - ``run.json``: the command, the limits, machine facts and the total time.
 
     python benchmarks/differential/run.py --instances 1000 --jobs 2
+
+``--kind K`` runs cases of that kind only, with the seeds ``--first`` onwards (say
+``--kind uav`` to weigh the pipeline, and its per-leg speeds, more than the schedule does).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ from milp_uav.testing.harness import (  # noqa: E402
     run_case,
     tally,
 )
+from milp_uav.testing.instances import KINDS  # noqa: E402
 
 JOURNAL = "journal.jsonl"
 TALLY_FIELDS = [
@@ -151,6 +155,9 @@ def main() -> int:
     parser.add_argument("--time-limit", type=float, default=Limits.time_limit_s)
     parser.add_argument("--out", type=Path, default=HERE)
     parser.add_argument("--fresh", action="store_true", help="ignore the journal of an earlier run")
+    parser.add_argument(
+        "--kind", choices=KINDS, help="cases of this kind only, seeds --first onwards"
+    )
     args = parser.parse_args()
     if args.instances < 1 or args.jobs < 1:
         parser.error("--instances and --jobs must be at least 1")
@@ -161,7 +168,11 @@ def main() -> int:
     journal = args.out / JOURNAL
     if args.fresh:
         journal.unlink(missing_ok=True)
-    wanted = case_list(args.instances, args.first)
+    wanted = (
+        case_list(args.instances, args.first)
+        if args.kind is None
+        else [(args.kind, seed) for seed in range(args.first, args.first + args.instances)]
+    )
     done = read_journal(journal, limits)
     reports = [done[c] for c in wanted if c in done]
     todo = [c for c in wanted if c not in done]

@@ -5,7 +5,10 @@ least-energy speeds. Every other router solves the fixed-speed restriction (ever
 the maximum speed, :meth:`~milp_uav.problems.routing.RoutingInstance.at_fixed_speed`),
 whose routes are all feasible with per-leg speeds at no more energy; each route is then
 flown at its least-energy speeds (re-timed). What the router proved was about the
-restriction, so the record keeps it in ``details`` and reports no bound.
+restriction, so the record keeps it under ``details["fixed_speed"]`` (its objective,
+bound, termination and, for the exact routers, its lexicographic levels) and reports no
+bound: the restriction's level bounds are no bounds with speeds (it may serve fewer CHs,
+its least energy is higher).
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import SolutionStatus, Termination
 from milp_uav.routing.base import RoutingSolution
 
+# What an exact router records of its lexicographic levels (milp_uav.routing.lexicographic).
+_RESTRICTION_KEYS = ("levels", "gap_level")
+
 
 def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolution:
     """The fixed-speed solution's routes flown at their least-energy speeds on ``instance``."""
@@ -23,6 +29,9 @@ def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolutio
     info = fixed.info
     note = "routes planned with every leg at v_max, then flown at their least-energy speeds"
     proven = info.termination is Termination.OPTIMAL
+    # the restriction's levels and open level move under fixed_speed: not this instance's
+    kept = {k: v for k, v in info.details.items() if k not in _RESTRICTION_KEYS}
+    restriction_levels = {k: info.details[k] for k in _RESTRICTION_KEYS if k in info.details}
     record = dataclasses.replace(
         info,
         termination=Termination.COMPLETED if proven else info.termination,
@@ -32,12 +41,13 @@ def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolutio
         gap=None,
         message=(info.message + "; " if info.message else "") + note,
         details={
-            **info.details,
+            **kept,
             "speeds": "re-timed",
             "fixed_speed": {
                 "objective": info.objective,
                 "best_bound": info.best_bound,
                 "termination": info.termination.value,
+                **restriction_levels,
             },
         },
     )

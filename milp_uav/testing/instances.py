@@ -18,7 +18,8 @@ same case. Kinds (:data:`KINDS`):
 - ``uav``: a :class:`~milp_uav.scenario.Scenario` of a few sensors on a small area
   with a varied dock (centre, random, corner), deadline, battery, reserve S_min, mission
   time, speed, altitude, data volume, hover radius, d_safe and fleet limit, for the whole
-  pipeline;
+  pipeline; with hover points above the CHs and no d_safe, half of them let each leg's
+  speed be chosen (``uav.speed_profile = "optimal"``, a floor of 5 m/s to v_max);
 - ``clustering``: a scenario of 2-9 sensors with a varied range and capacity, for P2.
 """
 
@@ -279,6 +280,11 @@ def uav_case(seed: int) -> Case:
         "data.packets_per_ch": int(rng.integers(5_000, 120_000)),
         "mission.max_uavs": None if rng.random() < 0.6 else int(rng.integers(1, 5)),
     }
+    # drawn after every other parameter, so that a seed keeps those it had before speeds
+    optimal = rng.random() < 0.5
+    floor = float(rng.uniform(5.0, float(changes["uav.max_speed_mps"])))  # type: ignore[arg-type]
+    if optimal and changes["uav.hover_radius_m"] == 0 and changes["uav.safety_distance_m"] == 0:
+        changes.update({"uav.speed_profile": "optimal", "uav.min_speed_mps": floor})
     scenario = Scenario(name=f"uav-{seed}", seed=seed).replace(**changes)
     shown = ", ".join(f"{k.split('.')[-1]}={_short(v)}" for k, v in changes.items())
     return Case("uav", seed, shown, scenario=scenario)

@@ -253,6 +253,7 @@ def judge_routing_run(
                 f"objective {info.objective!r}, recomputed cost {value.cost!r}",
             )
     _judge_claims(judge, instance, method, value, info, oracle)
+    _judge_retimed(judge, instance, method, info)
     if oracle is not None and oracle.feasible:
         _judge_bounds(judge, instance, method, value, info, oracle)
         if value.feasible and _better(instance, value, _key(oracle)):
@@ -313,6 +314,29 @@ def _judge_claims(
             "wrong optimum",
             f"claims optimal with ({value.served}, {value.vehicles}, {value.cost!r}); the oracle "
             f"has {_key(oracle)} with routes {oracle.routes} (margin {oracle.margin:.3g})",
+        )
+
+
+def retimed_router(instance: RoutingInstance, method: str) -> bool:
+    """Whether the method plans at v_max and re-times (per-leg speeds it cannot price)."""
+    from milp_uav.routing import SPEED_ROUTERS
+
+    return instance.speeds is not None and method.split("+")[-1] not in SPEED_ROUTERS
+
+
+def _judge_retimed(judge: Judge, instance: RoutingInstance, method: str, info: SolveInfo) -> None:
+    """A re-timed run proved something of the fixed-speed restriction only: no claim, no bound."""
+    if not retimed_router(instance, method):
+        return
+    bounds = {name: b for name, (_, b) in _level_bounds(info).items() if b is not None}
+    if _claims_optimal(info) or info.best_bound is not None or info.gap is not None or bounds:
+        judge.fail(
+            method,
+            "disagreement",
+            "re-timed claim",
+            f"planned at v_max and re-timed, yet termination {info.termination.value}, status "
+            f"{info.status.value}, bound {info.best_bound!r}, gap {info.gap!r}, level bounds "
+            f"{bounds}",
         )
 
 

@@ -235,3 +235,19 @@ def test_other_routers_are_re_timed_and_never_claim_a_proof(router: str) -> None
     assert sol.info.details["speeds"] == "re-timed"
     exact = route(inst, "exact", time_limit_s=30.0)
     assert exact.lex <= sol.lex
+
+
+@pytest.mark.parametrize("router", ["milp", "bpc"])
+def test_re_timed_records_keep_the_restrictions_levels_apart(router: str) -> None:
+    """An exact router's levels bound the fixed-speed restriction, not the speed model (with
+    speeds it may serve more CHs at less energy): they move under details["fixed_speed"]."""
+    from milp_uav.routing.lexicographic import levels_of
+
+    rng = np.random.default_rng(3)
+    sc = OPTIMAL.replace(deadline_s=120.0, mission_time_s=240.0, battery_mah=900.0)
+    inst = uav_routing_instance(sc, rng.uniform(1000, 4000, size=(4, 2)))
+    sol = route(inst, router, time_limit_s=10.0)
+    assert levels_of(sol.info) == [] and "gap_level" not in sol.info.details
+    fixed = sol.info.details["fixed_speed"]
+    assert fixed["levels"]["cost"]["bound"] == pytest.approx(fixed["best_bound"])
+    assert sol.info.best_bound is None and sol.value.cost < fixed["levels"]["cost"]["value"]

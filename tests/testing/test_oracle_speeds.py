@@ -145,3 +145,48 @@ def test_oracle_optimum_matches_set_partitioning(seed: int) -> None:
     sp = route(inst, "sp", time_limit_s=20.0)  # type: ignore[arg-type]
     assert (sp.value.served, sp.value.vehicles) == (opt.served, opt.vehicles)
     assert sp.value.cost == pytest.approx(opt.cost, rel=1e-6)
+
+
+def test_judge_holds_speed_runs_to_the_speed_optimum() -> None:
+    """On a speed instance: the oracle's routes priced at their speeds pass for 'sp'; the
+    same value at the matrices' sum is misreported; a re-timed router's proof, bound or
+    level bounds are flagged."""
+    from milp_uav.result import SolutionStatus, SolveInfo, Termination
+    from milp_uav.testing.harness import Judge, judge_routing_run
+    from milp_uav.testing.instances import make_case
+    from milp_uav.testing.oracle import check_route_set
+
+    inst = speed_instance(1, 80.0)
+    oracle = routing_optimum(inst)  # type: ignore[arg-type]
+    case = make_case("uav", 0)
+    v = check_route_set(inst, oracle.routes)  # type: ignore[arg-type]
+    at_free = sum(
+        float(inst.cost[i, j])  # type: ignore[attr-defined]
+        for r in oracle.routes
+        for i, j in itertools.pairwise((0, *r, 0))
+    )
+    assert v.cost > at_free + 1.0  # the deadlines make some legs faster than the free speed
+
+    def verdict(method: str, reported: tuple[int, int, float], info: SolveInfo) -> set[str]:
+        judge = Judge(case)
+        judge_routing_run(judge, inst, method, oracle.routes, reported, info, oracle)  # type: ignore[arg-type]
+        return {f.check for f in judge.failures}
+
+    key = (v.served, v.vehicles, v.cost)
+    proven = SolveInfo(
+        "planted", Termination.OPTIMAL, SolutionStatus.OPTIMAL, v.cost, best_bound=v.cost
+    )
+    feasible = SolveInfo("planted", Termination.COMPLETED, SolutionStatus.FEASIBLE, v.cost)
+    assert verdict("kmeans+sp", key, proven) == set()
+    assert verdict("tabu", key, feasible) == set()
+    assert verdict("tabu", key, proven) == {"re-timed claim"}
+    with_levels = SolveInfo(
+        "planted",
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE,
+        v.cost,
+        details={"levels": {"served": {"value": v.served, "bound": v.served}}},
+    )
+    assert verdict("milp", key, with_levels) == {"re-timed claim"}
+    low = SolveInfo("planted", Termination.COMPLETED, SolutionStatus.FEASIBLE, at_free)
+    assert "misreported" in verdict("sp", (v.served, v.vehicles, at_free), low)
