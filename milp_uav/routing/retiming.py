@@ -28,7 +28,9 @@ def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolutio
     solution = RoutingSolution.of(instance, fixed.routes, fixed.info)
     info = fixed.info
     note = "routes planned with every leg at v_max, then flown at their least-energy speeds"
-    proven = info.termination is Termination.OPTIMAL
+    # an optimum or an infeasibility proven for the restriction proves neither here: a
+    # 'cost' instance the restriction cannot serve may be served at lower speeds' energy
+    proven = info.termination in (Termination.OPTIMAL, Termination.INFEASIBLE)
     # the restriction's levels and open level move under fixed_speed: not this instance's
     kept = {k: v for k, v in info.details.items() if k not in _RESTRICTION_KEYS}
     restriction_levels = {k: info.details[k] for k in _RESTRICTION_KEYS if k in info.details}

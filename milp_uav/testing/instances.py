@@ -20,7 +20,12 @@ same case. Kinds (:data:`KINDS`):
   time, speed, altitude, data volume, hover radius, d_safe and fleet limit, for the whole
   pipeline; with hover points above the CHs and no d_safe, half of them let each leg's
   speed be chosen (``uav.speed_profile = "optimal"``, a floor of 5 m/s to v_max);
-- ``clustering``: a scenario of 2-9 sensors with a varied range and capacity, for P2.
+- ``clustering``: a scenario of 2-9 sensors with a varied range and capacity, for P2;
+- ``speeds`` (outside the harness's schedule: ``--kind speeds``): a generic instance whose
+  legs' speeds are decisions (:class:`~milp_uav.problems.routing.LegSpeeds` from the
+  default rotor, a random speed box), 1-7 customers up to 1.5 km apart with hover times,
+  deadlines from none to tight, either objective, a fleet limit and a fixed vehicle cost
+  or none: what a UAV case never draws (the 'cost' objective, a vehicle cost).
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from numpy.typing import NDArray
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.scenario import Scenario
 
-KINDS = ("routing", "nonmetric", "solomon", "uav", "clustering")
+KINDS = ("routing", "nonmetric", "solomon", "uav", "clustering", "speeds")
 
 
 @dataclass(frozen=True)
@@ -59,6 +64,7 @@ def make_case(kind: str, seed: int) -> Case:
         "solomon": solomon_case,
         "uav": uav_case,
         "clustering": clustering_case,
+        "speeds": speeds_case,
     }
     if kind not in makers:
         raise ValueError(f"kind {kind!r} not understood; use one of {', '.join(KINDS)}")
@@ -304,6 +310,53 @@ def clustering_case(seed: int) -> Case:
     scenario = Scenario(name=f"clustering-{seed}", seed=seed).replace(**changes)
     shown = ", ".join(f"{k.split('.')[-1]}={_short(v)}" for k, v in changes.items())
     return Case("clustering", seed, shown, scenario=scenario)
+
+
+def speeds_case(seed: int) -> Case:
+    """A generic instance with per-leg speeds (see the module docstring)."""
+    from milp_uav.physics.speed import PowerCurve, SpeedModel
+    from milp_uav.problems.routing import LegSpeeds
+
+    rng = _rng("speeds", seed)
+    n = int(rng.integers(1, 8))
+    objective = "cost" if rng.random() < 0.35 else "lexicographic"
+    rotor = Scenario().rotor
+    v_max = float(rng.uniform(12.0, 40.0))
+    model = SpeedModel(PowerCurve.of(rotor), float(rng.uniform(5.0, v_max)), v_max)
+    dist = _distances(rng.uniform(0.0, 1500.0, size=(n + 1, 2)))
+    free_per_m = float(model.energy_per_metre_j(model.free_speed_mps))
+    faster = (float(model.energy_per_metre_j(v_max)) - free_per_m) * dist
+    service = np.concatenate([[0.0], rng.uniform(0.0, 20.0, n) * (rng.random() < 0.8)])
+    hover_w = rotor.blade_profile_power_w + rotor.induced_power_w
+    energy = free_per_m * dist + hover_w * service[None, :]
+    for matrix in (energy, faster):
+        np.fill_diagonal(matrix, 0.0)
+    travel = dist / v_max
+    round_trip = (energy + faster)[0, :] + (energy + faster)[:, 0]
+    capacity = float(rng.uniform(0.8, 3.0) * np.median(round_trip[1:]))
+    capacity = max(capacity, float(round_trip.max()) * rng.uniform(0.5, 1.0))
+    reach = travel[0, :] + service
+    horizon = float(np.max(reach + travel[:, 0]) * rng.uniform(1.0, 3.0))
+    due = np.full(n + 1, horizon)
+    tight = rng.uniform(0.0, 1.0)  # share of customers with a deadline
+    for j in range(1, n + 1):
+        if rng.random() < tight:
+            due[j] = min(horizon, float(travel[0, j] * rng.uniform(1.0, 3.0)))
+    inst = RoutingInstance(
+        name=f"speeds-{seed}",
+        travel_time=travel,
+        cost=energy,
+        resource=energy.copy(),
+        capacity=capacity,
+        ready=np.zeros(n + 1),
+        due=due,
+        service=service,
+        horizon=horizon,
+        speeds=LegSpeeds(model, dist, faster),
+        **_limits(rng, n, objective),
+    )
+    extra = f"speeds {model.min_speed_mps:.3g}-{v_max:.3g} m/s"
+    return Case("speeds", seed, _describe_routing(inst, extra), routing=inst)
 
 
 def _short(value: object) -> str:

@@ -251,3 +251,26 @@ def test_re_timed_records_keep_the_restrictions_levels_apart(router: str) -> Non
     fixed = sol.info.details["fixed_speed"]
     assert fixed["levels"]["cost"]["bound"] == pytest.approx(fixed["best_bound"])
     assert sol.info.best_bound is None and sol.value.cost < fixed["levels"]["cost"]["value"]
+
+
+@pytest.mark.parametrize("router", ["milp", "bpc", "tabu"])
+def test_re_timed_routers_never_claim_infeasible_what_speeds_serve(router: str) -> None:
+    """A 'cost' instance whose one CH the battery reaches only below v_max: the fixed-speed
+    restriction is infeasible, which proves nothing with speeds ('exact' serves it)."""
+    import dataclasses
+
+    from milp_uav.result import Termination
+
+    sc = OPTIMAL.replace(deadline_s=200.0, mission_time_s=400.0)
+    chs = np.array([[2500.0, 4400.0]])
+    at_vmax = evaluate_route(uav_routing_instance(sc.replace(speed_profile="fixed"), chs), (1,))
+    least = evaluate_route(uav_routing_instance(sc, chs).with_free_speeds(), (1,))
+    mah = (least.resource_used + at_vmax.resource_used) / 2 / (3.6 * sc.uav.battery_voltage_v)
+    inst = dataclasses.replace(
+        uav_routing_instance(sc.replace(battery_mah=mah), chs), objective="cost"
+    )
+    sol = route(inst, router, time_limit_s=10.0)
+    assert sol.info.termination is not Termination.INFEASIBLE
+    assert sol.info.details["fixed_speed"]["termination"] in ("infeasible", "completed")
+    exact = route(inst, "exact", time_limit_s=10.0)
+    assert exact.routes == ((1,),) and exact.info.proven_optimal

@@ -12,6 +12,7 @@ import pytest
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.testing.harness import (
+    SCHEDULE,
     Judge,
     Limits,
     case_list,
@@ -283,10 +284,37 @@ def test_differential_subset() -> None:
         f"{f.category}/{f.check}: {f.reproducer}: {f.message}" for r in reports for f in r.failures
     ]
     assert total["instances"] + total["skipped"] == 20
-    assert {r.kind for r in reports} == set(KINDS)
+    assert {r.kind for r in reports} == set(SCHEDULE)
     assert (total["crashes"], total["invalid"], total["disagreements"]) == (0, 0, 0), "\n".join(
         failures
     )
+
+
+# UAV cases whose legs' speeds are decisions: one where only the speed-aware routers serve
+# every CH, a few more judged against the oracle, and one above its size (52: the proven
+# optima against each other).
+SPEED_SEEDS = (17, 26, 43, 55, 83, 52)
+
+
+@pytest.mark.solver
+def test_differential_speed_subset() -> None:
+    """The pipeline with per-leg speeds: 'sp' and 'exact' proven optima are the oracle's,
+    the re-timed routers claim no proof or bound and never beat it, every document passes
+    the checker."""
+    limits = Limits(time_limit_s=5.0, heuristic_time_limit_s=0.5)
+    cases = [make_case("uav", seed) for seed in SPEED_SEEDS]
+    assert all(c.scenario is not None and c.scenario.uav.speed_profile == "optimal" for c in cases)
+    reports = [run_case("uav", seed, limits) for seed in SPEED_SEEDS]
+    failures = [
+        f"{f.category}/{f.check}: {f.reproducer}: {f.message}" for r in reports for f in r.failures
+    ]
+    assert failures == []
+    proven = [
+        run for r in reports for run in r.runs if run.status == "optimal" and "served" in r.oracle
+    ]
+    assert any(run.method.endswith("+sp") for run in proven)
+    retimed = [run for r in reports for run in r.runs if run.method.endswith("+tabu")]
+    assert retimed and all(run.bound is None and run.status != "optimal" for run in retimed)
 
 
 def test_shrink_keeps_what_the_failure_needs_and_prints_runnable_code() -> None:
