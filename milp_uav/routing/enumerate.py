@@ -248,7 +248,8 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
     tt, svc = instance.travel_time, instance.service
     least, most = instance.resource, instance.resource + speeds.at_max_speed
     paths: list[tuple[int, int]] = [(-1, 0)]
-    closed: dict[int, list[int]] = {}  # mask -> ids of the labels that close into a route
+    closed: set[int] = set()  # customer sets with a label that closes into a route
+    best: dict[int, tuple[float, int, float, float]] = {}  # mask -> cheapest priced order
     level: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
     t0 = float(instance.ready[0] + svc[0])
     for j in customers:
@@ -260,11 +261,20 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
     created = len(paths) - 1
     length = 1
     stop = "complete"
+    out_of_time = f"time budget of {budget.max_seconds:g} s reached"
     while level:
+        # close and price every label of this length (its speeds: the costly part, so the
+        # time budget is checked per front, not only per length)
         for (mask, last), front in level.items():
             for s, lo, _, lid in front:
                 if lo + least[last, 0] <= cap and s + svc[last] + tt[last, 0] <= horizon:
-                    closed.setdefault(mask, []).append(lid)
+                    closed.add(mask)
+                    _price_closing(instance, best, mask, lid, paths)
+            if time.perf_counter() - start > budget.max_seconds:
+                stop = out_of_time
+                break
+        if stop == out_of_time:
+            break
         if len(closed) >= budget.max_routes:
             stop = f"route budget of {budget.max_routes} reached"
             break
@@ -272,7 +282,7 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
             stop = f"route length limit of {budget.max_length} reached"
             break
         if time.perf_counter() - start > budget.max_seconds:
-            stop = f"time budget of {budget.max_seconds:g} s reached"
+            stop = out_of_time
             break
         nxt: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
         for (mask, last), front in level.items():
@@ -291,7 +301,6 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
         created += sum(len(f) for f in nxt.values())
         level = nxt
         length += 1
-    best = _cheapest_orders(instance, closed, paths, cap)
     return _route_set(best, paths, stop, created, time.perf_counter() - start, unreachable)
 
 
@@ -314,24 +323,21 @@ def _add_speed_label(
     front.append((t, lo, hi, len(paths) - 1))
 
 
-def _cheapest_orders(
+def _price_closing(
     instance: RoutingInstance,
-    closed: dict[int, list[int]],
+    best: dict[int, tuple[float, int, float, float]],
+    mask: int,
+    lid: int,
     paths: list[tuple[int, int]],
-    cap: float,
-) -> dict[int, tuple[float, int, float, float]]:
-    """Per customer set, the closed label whose route at its least-energy speeds costs least
-    within the battery: (cost, label id, energy, return time)."""
-    best: dict[int, tuple[float, int, float, float]] = {}
-    for mask, lids in closed.items():
-        for lid in lids:
-            value = evaluate_route(instance, _order(lid, paths))
-            if not value.feasible:
-                continue
-            known = best.get(mask)
-            if known is None or value.cost < known[0] - 1e-12:
-                best[mask] = (value.cost, lid, value.resource_used, value.return_time)
-    return best
+) -> None:
+    """Keep the closed label's route if, at its least-energy speeds, it is within the battery
+    and the cheapest order of its customer set so far: (cost, label id, energy, return)."""
+    value = evaluate_route(instance, _order(lid, paths))
+    if not value.feasible:
+        return
+    known = best.get(mask)
+    if known is None or value.cost < known[0] - 1e-12:
+        best[mask] = (value.cost, lid, value.resource_used, value.return_time)
 
 
 def _order(lid: int, paths: list[tuple[int, int]]) -> tuple[int, ...]:

@@ -9,13 +9,18 @@ restriction, so the record keeps it under ``details["fixed_speed"]`` (its object
 bound, termination and, for the exact routers, its lexicographic levels) and reports no
 bound: the restriction's level bounds are no bounds with speeds (it may serve fewer CHs,
 its least energy is higher).
+
+A CH the restriction cannot serve at all (its round trip at v_max beyond the battery) may
+still be served alone at lower speeds: under P4's order, each such CH is given its own
+route while the fleet allows (``details["lone_routes_added"]``), since serving one more
+CH outranks any cost.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.routing import RoutingInstance, evaluate_route
 from milp_uav.result import SolutionStatus, Termination
 from milp_uav.routing.base import RoutingSolution
 
@@ -25,8 +30,10 @@ _RESTRICTION_KEYS = ("levels", "gap_level")
 
 def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolution:
     """The fixed-speed solution's routes flown at their least-energy speeds on ``instance``."""
-    solution = RoutingSolution.of(instance, fixed.routes, fixed.info)
     info = fixed.info
+    lone = _lone_routes(instance, fixed.routes) if instance.objective == "lexicographic" else ()
+    solution = RoutingSolution.of(instance, (*fixed.routes, *lone), fixed.info)
+    has_solution = info.has_solution or bool(lone)
     note = "routes planned with every leg at v_max, then flown at their least-energy speeds"
     # an optimum or an infeasibility proven for the restriction proves neither here: a
     # 'cost' instance the restriction cannot serve may be served at lower speeds' energy
@@ -37,14 +44,15 @@ def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolutio
     record = dataclasses.replace(
         info,
         termination=Termination.COMPLETED if proven else info.termination,
-        status=SolutionStatus.FEASIBLE if info.has_solution else info.status,
-        objective=float(solution.value.cost) if info.has_solution else None,
+        status=SolutionStatus.FEASIBLE if has_solution else info.status,
+        objective=float(solution.value.cost) if has_solution else None,
         best_bound=None,
         gap=None,
         message=(info.message + "; " if info.message else "") + note,
         details={
             **kept,
             "speeds": "re-timed",
+            "lone_routes_added": len(lone),
             "fixed_speed": {
                 "objective": info.objective,
                 "best_bound": info.best_bound,
@@ -54,3 +62,20 @@ def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolutio
         },
     )
     return dataclasses.replace(solution, info=record)
+
+
+def _lone_routes(
+    instance: RoutingInstance, routes: tuple[tuple[int, ...], ...]
+) -> tuple[tuple[int, ...], ...]:
+    """Unserved customers that one vehicle serves alone at least-energy speeds, in order,
+    while the fleet has a vehicle to spare."""
+    served = {j for r in routes for j in r}
+    used = sum(1 for r in routes if r)
+    spare = None if instance.max_vehicles is None else instance.max_vehicles - used
+    out: list[tuple[int, ...]] = []
+    for j in instance.customers:
+        if spare is not None and len(out) >= spare:
+            break
+        if j not in served and evaluate_route(instance, (j,)).feasible:
+            out.append((j,))
+    return tuple(out)

@@ -8,6 +8,7 @@ every order of every subset, each order's energy from that oracle.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -221,7 +222,12 @@ def test_routes_feasible_only_at_least_energy_speeds_are_used() -> None:
     assert not evaluate_route(inst.at_fixed_speed(), (1,)).feasible
     sol = route(inst, "exact", time_limit_s=10.0)
     assert sol.routes == ((1,),) and sol.info.proven_optimal
-    assert route(inst, "tabu", time_limit_s=1.0).value.served == 0
+    # the restriction serves nobody; the re-timed router gives the CH a route of its own
+    tabu = route(inst, "tabu", time_limit_s=1.0)
+    assert tabu.routes == ((1,),) and tabu.info.details["lone_routes_added"] == 1
+    assert not tabu.info.proven_optimal and tabu.info.best_bound is None
+    fleet = dataclasses.replace(inst, max_vehicles=1)
+    assert route(fleet, "tabu", time_limit_s=1.0).routes == ((1,),)
 
 
 @pytest.mark.parametrize("router", ["tabu", "bpc"])
@@ -257,8 +263,6 @@ def test_re_timed_records_keep_the_restrictions_levels_apart(router: str) -> Non
 def test_re_timed_routers_never_claim_infeasible_what_speeds_serve(router: str) -> None:
     """A 'cost' instance whose one CH the battery reaches only below v_max: the fixed-speed
     restriction is infeasible, which proves nothing with speeds ('exact' serves it)."""
-    import dataclasses
-
     from milp_uav.result import Termination
 
     sc = OPTIMAL.replace(deadline_s=200.0, mission_time_s=400.0)
@@ -274,3 +278,21 @@ def test_re_timed_routers_never_claim_infeasible_what_speeds_serve(router: str) 
     assert sol.info.details["fixed_speed"]["termination"] in ("infeasible", "completed")
     exact = route(inst, "exact", time_limit_s=10.0)
     assert exact.routes == ((1,),) and exact.info.proven_optimal
+
+
+def test_the_speed_enumeration_keeps_its_time_budget() -> None:
+    """Pricing the closed labels at their speeds is the costly part: it counts against the
+    budget (it once ran for half a minute after a 4 s budget had run out)."""
+    import time
+
+    from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
+
+    rng = np.random.default_rng(5)
+    sc = OPTIMAL.replace(deadline_s=200.0, mission_time_s=400.0, battery_mah=6000.0)
+    chs = np.asarray(sc.field.dock) + rng.uniform(-500.0, 500.0, size=(16, 2))
+    inst = uav_routing_instance(sc, chs)
+    start = time.perf_counter()
+    got = enumerate_routes(inst, EnumerationBudget(max_seconds=0.5))
+    seconds = time.perf_counter() - start
+    assert not got.complete and "time budget" in got.stop_reason
+    assert len(got.routes) > 0 and seconds < 3.0
