@@ -574,14 +574,23 @@ def _check_stage_claims(
 
 
 def _servable_alone(doc: SolutionDocument, ch: tuple[float, float]) -> bool:
-    """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin."""
+    """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin:
+    at v_u with the fixed profile; else at some speed of [v_min, v_max] (a grid of them)."""
     sc = doc.scenario
-    leg = phys.flight_time_s(_distance(doc.dock, ch), sc.uav.speed_mps)
+    if sc.uav.speed_profile == "fixed":
+        speeds = [sc.uav.speed_mps]
+    else:
+        speeds = list(np.linspace(sc.uav.min_speed_mps, sc.uav.max_speed_mps, 65))
+    return any(_lone_trip_fits(sc, _distance(doc.dock, ch), float(v)) for v in speeds)
+
+
+def _lone_trip_fits(sc: Scenario, distance_m: float, speed_mps: float) -> bool:
+    leg = phys.flight_time_s(distance_m, speed_mps)
     collect = phys.collection_time_s(0.0, sc)
-    energy = phys.energy_j(phys.propulsion_power_w(sc.uav.speed_mps, sc.rotor), 2 * leg)
+    energy = phys.energy_j(phys.propulsion_power_w(speed_mps, sc.rotor), 2 * leg)
     energy += phys.energy_j(phys.hover_power_w(sc.rotor), collect)
     margin = 1 - 10 * REL_TOL  # a clear margin: near a limit the router may rightly decline
-    return (
+    return bool(
         leg + collect <= sc.mission.deadline_s * margin
         and 2 * leg + collect <= sc.mission.mission_time_s * margin
         and energy <= phys.usable_energy_j(sc.uav) * margin

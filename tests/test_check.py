@@ -556,3 +556,27 @@ def test_leg_speeds_must_match_the_legs_in_a_file(tiny_document: SolutionDocumen
     for r in data["routes"]:
         r.pop("leg_speeds_mps", None)
     assert SolutionDocument.from_dict(data).routes[1].leg_speeds_mps == ()
+
+
+@pytest.mark.solver
+def test_a_ch_servable_alone_only_below_the_speed_floor_is_not_claimed_servable() -> None:
+    """With optimal speeds and a floor above v_u, a lone trip at v_u proves nothing: here the
+    floor (36.7 m/s) makes every lone trip too costly, and set partitioning's optimum that
+    leaves CHs unvisited is right (the checker once flagged it, flying at v_u = 18.6 m/s)."""
+    from milp_uav.pipeline import run_pipeline
+    from milp_uav.testing.instances import uav_case
+
+    sc = uav_case(14194).scenario
+    assert sc is not None and sc.uav.speed_mps < sc.uav.min_speed_mps
+    result = run_pipeline(sc, "kmeans", "sp", routing_time_limit_s=10.0)
+    assert result.routing.info.termination is Termination.OPTIMAL
+    assert result.routing.value.served < result.instance.n_nodes - 1  # CHs left unvisited
+    assert check_solution(result.document) == []
+    visited = {j - 1 for r in result.routing.routes for j in r}
+    dock = np.asarray(sc.field.dock, dtype=float)
+    left = [p for k, p in enumerate(result.clustering.ch_positions) if k not in visited]
+    at_vu = [
+        check._lone_trip_fits(sc, float(np.linalg.norm(p - dock)), sc.uav.speed_mps) for p in left
+    ]
+    assert any(at_vu)  # what the old rule, flying at v_u, took for servable
+    assert not any(check._servable_alone(result.document, tuple(p)) for p in left)
