@@ -17,7 +17,11 @@ judges each result against the oracles of :mod:`milp_uav.testing.oracle`:
   vehicles, cost within a relative 1e-6), an "infeasible" claim on a feasible instance,
   termination and status that contradict each other, a bound on the wrong side of the
   optimum, any result better than the optimum (or than another method's proven one),
-  two proven optima that differ, a clustering with fewer CHs than the fewest possible;
+  two proven optima that differ, a clustering with fewer CHs than the fewest possible,
+  and, on an instance whose legs' speeds are decisions, a router that plans at v_max and
+  re-times (all but 'sp' and 'exact') claiming a proof, a bound or a level bound (the
+  oracle prices every route at its least-energy speeds, so what they claim of the
+  fixed-speed restriction is judged against the speed optimum);
 - ``overtime`` (not a wrong answer, but recorded): a run that took more than twice its
   time limit plus 5 s.
 
