@@ -637,16 +637,28 @@ def _servable_alone(
     deadline_s: float | None = None,
 ) -> bool:
     """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin
-    (the CH holding ``packets``, default the scenario's, with its deadline, default T_d)."""
+    (the CH holding ``packets``, default the scenario's, with its deadline, default T_d): at
+    v_u with the fixed profile; else at some speed of [v_min, v_max] (a grid of them)."""
     sc = doc.scenario
-    leg = phys.flight_time_s(_distance(doc.dock, ch), sc.uav.speed_mps)
-    collect = phys.collection_time_s(0.0, sc, packets)
+    if sc.uav.speed_profile == "fixed":
+        speeds = [sc.uav.speed_mps]
+    else:
+        speeds = list(np.linspace(sc.uav.min_speed_mps, sc.uav.max_speed_mps, 65))
     deadline = sc.mission.deadline_s if deadline_s is None else deadline_s
-    energy = phys.energy_j(phys.propulsion_power_w(sc.uav.speed_mps, sc.rotor), 2 * leg)
+    distance = _distance(doc.dock, ch)
+    return any(_lone_trip_fits(sc, distance, float(v), packets, deadline) for v in speeds)
+
+
+def _lone_trip_fits(
+    sc: Scenario, distance_m: float, speed_mps: float, packets: int | None, deadline_s: float
+) -> bool:
+    leg = phys.flight_time_s(distance_m, speed_mps)
+    collect = phys.collection_time_s(0.0, sc, packets)
+    energy = phys.energy_j(phys.propulsion_power_w(speed_mps, sc.rotor), 2 * leg)
     energy += phys.energy_j(phys.hover_power_w(sc.rotor), collect)
     margin = 1 - 10 * REL_TOL  # a clear margin: near a limit the router may rightly decline
-    return (
-        leg + collect <= deadline * margin
+    return bool(
+        leg + collect <= deadline_s * margin
         and 2 * leg + collect <= sc.mission.mission_time_s * margin
         and energy <= phys.usable_energy_j(sc.uav) * margin
     )
