@@ -650,8 +650,13 @@ def _servable_alone(
 
 
 def _lone_trip_fits(
-    sc: Scenario, distance_m: float, speed_mps: float, packets: int | None, deadline_s: float
+    sc: Scenario,
+    distance_m: float,
+    speed_mps: float,
+    packets: int | None = None,
+    deadline_s: float | None = None,
 ) -> bool:
+    deadline_s = sc.mission.deadline_s if deadline_s is None else deadline_s
     leg = phys.flight_time_s(distance_m, speed_mps)
     collect = phys.collection_time_s(0.0, sc, packets)
     energy = phys.energy_j(phys.propulsion_power_w(speed_mps, sc.rotor), 2 * leg)
