@@ -1,6 +1,6 @@
 """The tables of benchmarks/best_plan/README.md from results.csv (printed as markdown).
 
-    python benchmarks/best_plan/report.py
+python benchmarks/best_plan/report.py
 """
 
 from __future__ import annotations
