@@ -72,6 +72,14 @@ def add_parser(sub: Any) -> None:
             metavar="S",
             help=f"{text} (default {default:g})",
         )
+    p.add_argument(
+        "--best-plan",
+        type=opt.time_limit,
+        default=None,
+        metavar="S",
+        help="also draw the best plan (milp-uav run) in Figs. 3-6, S seconds a point "
+        "(default: the paper's curves only)",
+    )
     opt.add_sweep_options(p, "data points computed in parallel (default 1)", "out/figures")
     p.set_defaults(handler=run, outputs=sweep_outputs)
 
@@ -86,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
         heuristic_time_s=args.heuristic_time,
         exact_time_s=args.exact_time,
         milp_clustering_time_s=args.milp_time,
+        best_plan_s=args.best_plan or 0.0,
     )
     scenario = opt.load_scenario(args)
     out = Path(args.out)

@@ -120,7 +120,7 @@ def write_fig2(result: dict[str, Any], out: Path) -> list[Path]:
 def _routing_rows(results: list[dict[str, Any]], axis: str) -> list[dict[str, Any]]:
     rows = []
     for r in results:
-        for router in ("tabu", "sa", "gls", "sp"):
+        for router in ("tabu", "sa", "gls", "sp", "best"):
             if router in r:
                 rec = r[router]
                 rows.append(
@@ -129,7 +129,7 @@ def _routing_rows(results: list[dict[str, Any]], axis: str) -> list[dict[str, An
                         "variant": r.get("variant", "algo1"),
                         axis: r[axis],
                         "router": router,
-                        "chs": r["chs"],
+                        "chs": rec.get("chs", r["chs"]),  # the best plan has its own
                         "served": rec["served"],
                         "uavs": rec["uavs"],
                         "energy_kj": round(rec["energy_kj"], 4),
@@ -148,6 +148,8 @@ def write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
     plt = _pyplot()
     xs = sorted({row["battery_mah"] for row in rows})
     names = {"tabu": "Tabu", "sa": "SA", "gls": "GLS", "sp": "optimum (set partitioning)"}
+    if any(row["router"] == "best" for row in rows):
+        names["best"] = BEST_PLAN_LABEL
     files = [_write_rows(out / "fig34.csv", rows)]
     fields = len({row["seed"] for row in rows})
 
@@ -164,7 +166,7 @@ def write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
                 xs,
                 series(router, "energy_kj"),
                 label,
-                linestyle="--" if router == "sp" else "-",
+                **_style(router),
             )
         title = f"Fig. 3: energy against battery, {fields} fields"
         axes = (rows, "battery_mah", "battery capacity (mAh)", title)
@@ -175,7 +177,7 @@ def write_fig34(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
                 label,
                 series(router, "served"),
                 series(router, "uavs"),
-                {"linestyle": "--" if router == "sp" else "-"},
+                _style(router),
             )
             for router, label in names.items()
         ]
@@ -211,6 +213,7 @@ def write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
         ]
 
     colours = {"algo1": "tab:blue", "algo1-short": "tab:orange", "algo1-range": "tab:green"}
+    with_best = any(row["router"] == "best" for row in rows)
     if 5 in figures:
         fig, ax = plt.subplots(figsize=(6.4, 4.4))
         for variant, label in labels.items():
@@ -229,6 +232,8 @@ def write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
                 color=colours[variant],
                 linestyle="--",
             )
+        if with_best:
+            _band(ax, xs, series("algo1", "best", "energy_kj"), BEST_PLAN_LABEL, **_style("best"))
         title = f"Fig. 5: energy against deadline, {fields} fields"
         axes = (rows, "deadline_s", "deadline T_d (s)", title)
         files.append(_save_energy_figure(fig, ax, *axes, out / "fig5.png"))
@@ -243,11 +248,26 @@ def write_fig56(results: list[dict[str, Any]], out: Path, figures: list[int]) ->
             for variant, label in labels.items()
             for router, style in (("tabu", "-"), ("sp", "--"))
         ]
+        if with_best:
+            best = ("algo1", "best")
+            lines.append(
+                (BEST_PLAN_LABEL, series(*best, "served"), series(*best, "uavs"), _style("best"))
+            )
         title = f"Fig. 6: CHs visited and UAVs against deadline, {fields} fields"
         files.append(
             _counts_figure(xs, lines, rows, "deadline_s", title, out / "fig6.png", legend_size=6)
         )
     return files
+
+
+BEST_PLAN_LABEL = "best plan (milp-uav run; its own CHs)"
+
+
+def _style(router: str) -> dict[str, Any]:
+    """The optimum dashed, the best plan thick and black, the heuristics plain."""
+    if router == "best":
+        return {"color": "black", "linewidth": 2.2}
+    return {"linestyle": "--" if router == "sp" else "-"}
 
 
 def _save_energy_figure(

@@ -10,6 +10,10 @@
 - Figs. 5-6: the same against the deadline for Algorithm 1, Algorithm 1 (Short) and
   Algorithm 1 (Range), routed by Tabu and exactly.
 
+With ``best_plan_s`` > 0 (``milp-uav figures --best-plan S``), Figs. 3-6 also draw the
+package's best plan (:func:`milp_uav.planner.best_plan` within S seconds per point: its
+own CHs, least-energy speeds, route-aware moves) beside the paper's curves.
+
 Every data point is one cached task (``<out>/cache``): an interrupted run resumes, and
 the same tasks run in a local process pool or on a Dask cluster.
 """
@@ -42,6 +46,7 @@ class FigureConfig:
     exact_time_s: float = 60.0
     milp_clustering_time_s: float = 15.0
     range_radius_m: float = 150.0
+    best_plan_s: float = 0.0  # > 0: the best plan's curve in Figs. 3-6, this budget a point
 
     def __post_init__(self) -> None:
         if self.scenarios < 1:
@@ -51,6 +56,10 @@ class FigureConfig:
         for name in ("heuristic_time_s", "exact_time_s", "milp_clustering_time_s"):
             if not getattr(self, name) > 0:
                 raise InputError(f"{name}: must be a positive number of seconds")
+        if not self.best_plan_s >= 0:
+            raise InputError(
+                f"--best-plan: must be 0 (none) or a number of seconds, got {self.best_plan_s!r}"
+            )
 
 
 def figure_tasks(scenario: Scenario, figures: list[int], config: FigureConfig) -> list[Any]:
@@ -60,6 +69,7 @@ def figure_tasks(scenario: Scenario, figures: list[int], config: FigureConfig) -
     base = scenario.to_dict()
     conf = asdict(config)
     tasks = []
+    best = f"-best{config.best_plan_s:g}" if config.best_plan_s > 0 else ""
     # fields: the scenario's own seed first (Fig. 2's field), then the next ones
     seeds = [scenario.seed + i for i in range(config.scenarios)]
     routing_seeds = (
@@ -94,7 +104,7 @@ def figure_tasks(scenario: Scenario, figures: list[int], config: FigureConfig) -
             for b in config.batteries_mah:
                 tasks.append(
                     Task(
-                        f"fig34-seed{seed}-battery{b:g}-t{config.heuristic_time_s:g}",
+                        f"fig34-seed{seed}-battery{b:g}-t{config.heuristic_time_s:g}{best}",
                         {
                             "kind": "fig34",
                             "scenario": base,
@@ -110,7 +120,8 @@ def figure_tasks(scenario: Scenario, figures: list[int], config: FigureConfig) -
                 for variant in VARIANTS:
                     tasks.append(
                         Task(
-                            f"fig56-seed{seed}-deadline{d:g}-{variant}-t{config.heuristic_time_s:g}",
+                            f"fig56-seed{seed}-deadline{d:g}-{variant}-t{config.heuristic_time_s:g}"
+                            + (best if variant == "algo1" else ""),
                             {
                                 "kind": "fig56",
                                 "scenario": base,
@@ -241,7 +252,27 @@ def _routing_point(
     exact = route(instance, "sp", time_limit_s=config.exact_time_s, warm_start=best)
     out["sp"] = _summary(exact)
     out["sp"]["proven"] = exact.info.proven_optimal
+    if config.best_plan_s > 0 and variant == "algo1":
+        out["best"] = _best_plan_point(routed, config.best_plan_s)
     return out
+
+
+def _best_plan_point(scenario: Scenario, budget_s: float) -> dict[str, Any]:
+    """The best plan's point: its own CHs (their count in ``chs``), UAVs, energy."""
+    from milp_uav.planner import BestPlanOptions, best_plan
+
+    result = best_plan(scenario, BestPlanOptions(budget_s))
+    doc = result.document
+    routing = doc.solver["routing"]
+    return {
+        "served": doc.totals.chs_visited,
+        "uavs": doc.totals.uavs_used,
+        "energy_kj": doc.totals.energy_j / 1e3,
+        "feasible": True,
+        "termination": routing.termination.value,
+        "runtime_s": result.timings_s.get("total", 0.0),
+        "chs": len(doc.cluster_heads),
+    }
 
 
 @dataclass(frozen=True)

@@ -56,3 +56,23 @@ def test_bad_figure_numbers_and_options() -> None:
     with pytest.raises(InputError, match="--scenarios"):
         FigureConfig(scenarios=0)
     assert main(["figures", "--fig", "x"]) == 2  # one line, no usage block
+
+
+@pytest.mark.solver
+def test_the_best_plan_curves_stand_beside_the_papers(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    config = replace(CONFIG, batteries_mah=(3500.0,), deadlines_s=(140.0,), best_plan_s=10.0)
+    run = run_figures(TINY, [3, 4, 5, 6], config, tmp_path)
+    assert run.failed == 0 and {"fig3.png", "fig5.png"} <= {p.name for p in run.files}
+    for name, axis in (("fig34.csv", "battery_mah"), ("fig56.csv", "deadline_s")):
+        rows = list(csv.DictReader((tmp_path / name).open()))
+        best = [r for r in rows if r["router"] == "best"]
+        tabu = [r for r in rows if r["router"] == "tabu" and r["variant"] == "algo1"]
+        assert len(best) == 1 and len(tabu) == 1
+        # the best plan serves its own CHs: all of them here, at no more UAVs than Tabu
+        assert int(best[0]["served"]) == int(best[0]["chs"])
+        if int(tabu[0]["served"]) == int(tabu[0]["chs"]):
+            assert int(best[0]["uavs"]) <= int(tabu[0]["uavs"])
+    with pytest.raises(InputError, match="--best-plan"):
+        FigureConfig(best_plan_s=-1.0)
