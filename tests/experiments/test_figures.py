@@ -65,7 +65,7 @@ def test_the_best_plan_curves_stand_beside_the_papers(tmp_path: Path) -> None:
     config = replace(CONFIG, batteries_mah=(3500.0,), deadlines_s=(140.0,), best_plan_s=10.0)
     run = run_figures(TINY, [3, 4, 5, 6], config, tmp_path)
     assert run.failed == 0 and {"fig3.png", "fig5.png"} <= {p.name for p in run.files}
-    for name, axis in (("fig34.csv", "battery_mah"), ("fig56.csv", "deadline_s")):
+    for name in ("fig34.csv", "fig56.csv"):
         rows = list(csv.DictReader((tmp_path / name).open()))
         best = [r for r in rows if r["router"] == "best"]
         tabu = [r for r in rows if r["router"] == "tabu" and r["variant"] == "algo1"]
