@@ -21,9 +21,10 @@ def add_parser(sub: Any) -> None:
         help="plan a mission: the best plan within a budget (default), or a chosen pipeline",
         description="Generate the sensor field, cluster it, route the UAVs, print a summary "
         "and optionally write the solution document. Without --clustering, --router or "
-        "--paper: the best plan the package finds and proves within --budget (the P2 MILP, "
-        "CHs moved towards the dock, exact routing with least-energy speeds, route-aware "
-        "CH moves). --paper: the paper's pipeline (Algorithm 1, then Tabu search at v_u).",
+        "--paper: the best plan the package finds and proves within --budget (Algorithm 1 and "
+        "the P2 MILP, their CHs as placed and moved towards the dock, exact routing with "
+        "least-energy speeds, route-aware CH moves). --paper: the paper's pipeline "
+        "(Algorithm 1, then Tabu search at v_u).",
     )
     opt.add_scenario_options(p)
     p.add_argument(
