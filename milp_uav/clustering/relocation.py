@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +33,19 @@ CONE_TIME_LIMIT_S = 30.0
 
 RELOCATION_METHODS = ("socp", "stepwise")
 DEFAULT_RELOCATION = "socp"
+
+
+def solve_cone(problem: Any, time_limit_s: float) -> None:
+    """Solve a cvxpy problem with Clarabel, its "may be inaccurate" warning kept quiet: the
+    callers accept 'optimal_inaccurate' and re-check every point they keep (nothing from a
+    solver reaches the output)."""
+    import warnings
+
+    import cvxpy as cp
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+        problem.solve(solver=cp.CLARABEL, time_limit=time_limit_s)
 
 
 def relocate_socp(
@@ -57,7 +71,7 @@ def relocate_socp(
     objective = cp.Minimize(cp.sum(cp.norm(q - d[None, :], 2, axis=1)))
     problem = cp.Problem(objective, constraints)
     try:
-        problem.solve(solver=cp.CLARABEL, time_limit=CONE_TIME_LIMIT_S)
+        solve_cone(problem, CONE_TIME_LIMIT_S)
     except cp.error.SolverError as err:  # pragma: no cover - solver failure
         raise InputError(f"CH relocation: Clarabel failed: {err}") from None
     if problem.status not in ("optimal", "optimal_inaccurate") or q.value is None:
@@ -96,7 +110,7 @@ def project_onto_discs(
     ]
     problem = cp.Problem(cp.Minimize(cp.sum_squares(q - target)), cons)
     try:
-        problem.solve(solver=cp.CLARABEL, time_limit=CONE_TIME_LIMIT_S)
+        solve_cone(problem, CONE_TIME_LIMIT_S)
     except cp.error.SolverError:
         return None
     if q.value is None:

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from milp_uav.clustering.relocation import CONE_TIME_LIMIT_S, moved_record
+from milp_uav.clustering.relocation import CONE_TIME_LIMIT_S, moved_record, solve_cone
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.objective import LexValue
@@ -217,7 +217,7 @@ def relocate_along_routes(
     problem = cp.Problem(cp.Minimize(objective), cons)  # RR.1
     # [end snippet]
     try:
-        problem.solve(solver=cp.CLARABEL, time_limit=max(float(time_limit_s), 0.1))
+        solve_cone(problem, max(float(time_limit_s), 0.1))
     except cp.error.SolverError as err:  # pragma: no cover - solver failure
         raise InputError(f"CH move along the routes: Clarabel failed: {err}") from None
     if problem.status not in ("optimal", "optimal_inaccurate") or q.value is None:
