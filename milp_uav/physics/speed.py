@@ -126,6 +126,11 @@ class SpeedModel:
         """The speed in the box where energy per metre P(v) / v is least."""
         return _free_speed(self.curve, self.min_speed_mps, self.max_speed_mps)
 
+    @cached_property
+    def free_energy_per_metre_j(self) -> float:
+        """P(v_f) / v_f: the least energy per metre in the box."""
+        return float(self.energy_per_metre_j(self.free_speed_mps))
+
     def energy_per_metre_j(self, speed_mps: ArrayLike) -> NDArray[np.float64]:
         v = np.asarray(speed_mps, dtype=float)
         return self.curve.power_w(v) / v

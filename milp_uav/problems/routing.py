@@ -28,7 +28,6 @@ nodes.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -63,35 +62,33 @@ class LegSpeeds:
     distance: NDArray[np.float64]
     at_max_speed: NDArray[np.float64]
 
-    def extra_j(self, route: tuple[int, ...], speeds: NDArray[np.float64]) -> float:
-        """The route's flight energy at these speeds less its energy at the free speed."""
-        d = np.array([self.distance[i, j] for i, j in _legs(route)])
-        free = self.model.energy_per_metre_j(self.model.free_speed_mps)
-        return self.model.flight_energy_j(d, speeds) - float(free * d.sum())
+    def leg_lengths(self, route: tuple[int, ...]) -> NDArray[np.float64]:
+        """The route's leg lengths, depot first, return last."""
+        nodes = np.array((0, *route, 0))
+        return self.distance[nodes[:-1], nodes[1:]]
+
+    def extra_j(self, lengths: NDArray[np.float64], speeds: NDArray[np.float64]) -> float:
+        """The legs' flight energy at these speeds less their energy at the free speed."""
+        free = self.model.free_energy_per_metre_j
+        return self.model.flight_energy_j(lengths, speeds) - free * float(lengths.sum())
 
     def speeds_of(
-        self, instance: RoutingInstance, route: tuple[int, ...]
+        self, instance: RoutingInstance, route: tuple[int, ...], lengths: NDArray[np.float64]
     ) -> NDArray[np.float64] | None:
-        """The route's least-energy speed per leg (depot first, return last); None if even
-        the maximum speed misses a deadline or the horizon."""
+        """The least-energy speed of each of the route's legs (``lengths``, depot first,
+        return last); None if even the maximum speed misses a deadline or the horizon."""
         available = []
         collected = float(instance.service[0])
         for j in route:
             available.append(float(instance.due[j]) - instance.ready[0] - collected)
             collected += float(instance.service[j])
         available.append(instance.horizon - instance.ready[0] - collected)
-        d = np.array([self.distance[i, j] for i, j in _legs(route)])
         for slack in (0.0, FEASIBILITY_TOL):  # the windows are kept up to the tolerance
             try:
-                return self.model.least_energy_speeds(d, np.array(available) + slack)
+                return self.model.least_energy_speeds(lengths, np.array(available) + slack)
             except ValueError:
                 continue
         return None
-
-
-def _legs(route: tuple[int, ...]) -> list[tuple[int, int]]:
-    nodes = (0, *route, 0)
-    return list(itertools.pairwise(nodes))
 
 
 @dataclass(frozen=True, eq=False)
@@ -348,18 +345,18 @@ def _at_least_energy(
     """A route that keeps its windows at the maximum speed, flown at its least-energy speeds."""
     speeds = instance.speeds
     assert speeds is not None
-    v = speeds.speeds_of(instance, route)
+    lengths = speeds.leg_lengths(route)
+    v = speeds.speeds_of(instance, route, lengths)
     assert v is not None  # the windows hold at the maximum speed
-    extra = speeds.extra_j(route, v)
+    extra = speeds.extra_j(lengths, v)
     t = float(instance.ready[0])
     starts = []
     prev = 0
-    for (i, j), vl in zip(_legs(route)[:-1], v[:-1], strict=True):
-        d = speeds.distance[i, j]
+    for j, d, vl in zip(route, lengths[:-1], v[:-1], strict=True):
         t += float(instance.service[prev]) + (d / vl if d > 0 else 0.0)
         starts.append(t)
         prev = j
-    back = t + float(instance.service[prev]) + speeds.distance[prev, 0] / v[-1]
+    back = t + float(instance.service[prev]) + lengths[-1] / v[-1]
     used += extra
     violations = []
     if used > instance.capacity + FEASIBILITY_TOL:

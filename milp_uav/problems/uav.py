@@ -65,7 +65,7 @@ def uav_routing_instance(
         hover_j = hover_power_w(scenario.rotor) * service[None, :]
         speeds = None
         if model is not None:
-            free_per_m = float(model.energy_per_metre_j(model.free_speed_mps))
+            free_per_m = model.free_energy_per_metre_j
             faster = np.maximum(flight - free_per_m * distance, 0.0)
             flight = free_per_m * distance
         energy = flight + hover_j

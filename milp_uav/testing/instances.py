@@ -324,7 +324,7 @@ def speeds_case(seed: int) -> Case:
     v_max = float(rng.uniform(12.0, 40.0))
     model = SpeedModel(PowerCurve.of(rotor), float(rng.uniform(5.0, v_max)), v_max)
     dist = _distances(rng.uniform(0.0, 1500.0, size=(n + 1, 2)))
-    free_per_m = float(model.energy_per_metre_j(model.free_speed_mps))
+    free_per_m = model.free_energy_per_metre_j
     faster = (float(model.energy_per_metre_j(v_max)) - free_per_m) * dist
     service = np.concatenate([[0.0], rng.uniform(0.0, 20.0, n) * (rng.random() < 0.8)])
     hover_w = rotor.blade_profile_power_w + rotor.induced_power_w
