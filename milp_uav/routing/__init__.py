@@ -68,16 +68,15 @@ def route(
     if router not in ROUTERS:
         raise InputError(f"router {router!r} not understood; use one of {', '.join(ROUTERS)}")
     if instance.speeds is not None and router not in SPEED_ROUTERS:
-        from milp_uav.routing.retiming import retimed
+        from milp_uav.routing.retiming import solved_on_restriction
 
-        restriction = instance.at_fixed_speed()
-        start = (
-            None
-            if warm_start is None
-            else RoutingSolution.of(restriction, warm_start.routes, warm_start.info)
+        return solved_on_restriction(
+            instance,
+            warm_start,
+            lambda fixed, start: route(
+                fixed, router, time_limit_s=time_limit_s, warm_start=start, **options
+            ),
         )
-        fixed = route(restriction, router, time_limit_s=time_limit_s, warm_start=start, **options)
-        return retimed(instance, fixed)
     what = f"router {router!r}"
     if router == "pyvrp":
         from milp_uav.routing.pyvrp_router import PyvrpOptions, solve_pyvrp

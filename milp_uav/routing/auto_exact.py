@@ -20,7 +20,7 @@ from milp_uav.problems.routing import RoutingInstance
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.branch_price_cut import BranchPriceCutOptions, solve_branch_price_cut
 from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
-from milp_uav.routing.retiming import retimed
+from milp_uav.routing.retiming import solved_on_restriction
 from milp_uav.routing.set_partitioning import (
     HUGE_MODEL_COLUMNS,
     SetPartitioningOptions,
@@ -80,13 +80,11 @@ def solve_exact(
         if instance.speeds is None:
             solution = solve_branch_price_cut(instance, bpc, warm_start, started=started)
         else:  # BPC's arc costs cannot price least-energy speeds: plan at v_max, re-time
-            fixed = instance.at_fixed_speed()
-            start = (
-                None
-                if warm_start is None
-                else RoutingSolution.of(fixed, warm_start.routes, warm_start.info)
+            solution = solved_on_restriction(
+                instance,
+                warm_start,
+                lambda fixed, start: solve_branch_price_cut(fixed, bpc, start, started=started),
             )
-            solution = retimed(instance, solve_branch_price_cut(fixed, bpc, start, started=started))
         why = (
             f"branch-price-and-cut: the route enumeration stopped ({route_set.stop_reason})"
             if not route_set.complete

@@ -19,6 +19,7 @@ CH outranks any cost.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 from milp_uav.problems.routing import RoutingInstance, evaluate_route
 from milp_uav.result import SolutionStatus, Termination
@@ -26,6 +27,22 @@ from milp_uav.routing.base import RoutingSolution
 
 # What an exact router records of its lexicographic levels (milp_uav.routing.lexicographic).
 _RESTRICTION_KEYS = ("levels", "gap_level")
+
+
+def solved_on_restriction(
+    instance: RoutingInstance,
+    warm_start: RoutingSolution | None,
+    solve: Callable[[RoutingInstance, RoutingSolution | None], RoutingSolution],
+) -> RoutingSolution:
+    """``solve`` run on the fixed-speed restriction (the warm start re-evaluated there), its
+    routes then re-timed on ``instance``."""
+    restriction = instance.at_fixed_speed()
+    start = (
+        None
+        if warm_start is None
+        else RoutingSolution.of(restriction, warm_start.routes, warm_start.info)
+    )
+    return retimed(instance, solve(restriction, start))
 
 
 def retimed(instance: RoutingInstance, fixed: RoutingSolution) -> RoutingSolution:
