@@ -12,20 +12,9 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 from common import markdown_table, read_rows  # noqa: E402
+from run import FIELDS  # noqa: E402
 
-COLUMNS = [
-    "field",
-    "deadline_s",
-    "config",
-    "chs",
-    "unserved_sensors",
-    "uavs",
-    "energy_kj",
-    "proven",
-    "time_s",
-    "peak_mb",
-    "valid",
-]
+COLUMNS = [f for f in FIELDS if f != "error"]  # every plan ran without one
 
 
 def main() -> None:
