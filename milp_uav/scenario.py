@@ -39,7 +39,8 @@ DEFAULT_SCENARIO_NAME = "paper-default.toml"
 
 # Upper limits on sizes, so that a typo (10**18 sensors) is refused before it allocates
 # memory: each is far above the paper's scale (2,000 sensors, 5 km, 240 s in 0.1 s slots).
-MAX_SENSORS = 100_000  # Algorithm 1 takes about 100 s at 20,000 sensors
+MAX_SENSORS = 200_000  # a city-size field (the scaling benchmark goes to 128,000)
+MAX_DOCKS = 10_000
 MAX_SIDE_M = 1.0e6  # a 1,000 km square
 MAX_UAVS = 10_000  # the OR-Tools routers allocate one vehicle per UAV allowed
 MAX_TIME_SLOTS = 10_000_000  # the trajectory check samples every slot of the mission
@@ -75,6 +76,9 @@ class _Group:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             _check_value(f"{self.group_name}.{f.name}", value, hints[f.name], f.metadata)
+            if getattr(hints[f.name], "__origin__", None) is tuple:  # points, as float pairs
+                value = tuple((float(x), float(y)) for x, y in value)
+                object.__setattr__(self, f.name, value)
             if isinstance(value, int) and float in getattr(
                 hints[f.name], "__args__", (hints[f.name],)
             ):
@@ -114,6 +118,9 @@ def _check_value(key: str, value: Any, hint: Any, meta: Any) -> None:
             return
         raise ScenarioError(f"{key}: a value is required", key=key)
     base = next((a for a in getattr(hint, "__args__", (hint,)) if a is not type(None)), hint)
+    if getattr(hint, "__origin__", None) is tuple:
+        _check_points(key, value)
+        return
     if base is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(
@@ -146,6 +153,27 @@ def _check_value(key: str, value: Any, hint: Any, meta: Any) -> None:
             sign = {"gt": ">", "ge": ">=", "le": "<="}[bound]
             raise ScenarioError(
                 f"{key}: must be {sign} {_bound_text(meta[bound])}, got {_shown(value)}", key=key
+            )
+
+
+def _check_points(key: str, value: Any) -> None:
+    """A list of [x, y] pairs of finite numbers (at most MAX_DOCKS)."""
+    if not isinstance(value, list | tuple):
+        raise ScenarioError(
+            f"{key}: expected a list of [x, y] pairs, got {_shown(value)} ({_type_name(value)})",
+            key=key,
+        )
+    if len(value) > MAX_DOCKS:
+        raise ScenarioError(f"{key}: {len(value):,} points; at most {MAX_DOCKS:,}", key=key)
+    for k, point in enumerate(value):
+        if (
+            not isinstance(point, list | tuple)
+            or len(point) != 2
+            or any(isinstance(c, bool) or not isinstance(c, int | float) for c in point)
+            or not all(math.isfinite(_as_float(c)) for c in point)
+        ):
+            raise ScenarioError(
+                f"{key}[{k}]: expected [x, y], two finite numbers, got {_shown(point)}", key=key
             )
 
 
@@ -183,22 +211,90 @@ class FieldParams(_Group):
         "from a corner, far CHs are unreachable within a 140 s deadline)",
     )
     dock_y_m: float | None = param(None, "dock y position, m; omitted: the centre of the area")
+    docks: tuple[tuple[float, float], ...] = param(
+        (),
+        "several docks as [[x, y], ...] in m (each UAV starts and lands at its own dock); "
+        "omitted: the one dock of dock_x_m/dock_y_m [at most 10,000 docks]",
+    )
+    dock_grid_m: float | None = param(
+        None,
+        "a dock at the centre of every square cell of this side, m (for studies); omitted: no grid",
+        gt=0,
+    )
 
     def _check_relations(self) -> None:
-        x, y = self.dock
-        if not (0.0 <= x <= self.width_m and 0.0 <= y <= self.height_m):
-            raise ScenarioError(
-                f"field.dock_x_m/dock_y_m: the dock ({x:g}, {y:g}) lies outside the "
-                f"{self.width_m:g} x {self.height_m:g} m area",
-                key="field.dock_x_m",
+        single = self.dock_x_m is not None or self.dock_y_m is not None
+        given = [
+            k
+            for k, v in (
+                ("dock_x_m/dock_y_m", single),
+                ("docks", bool(self.docks)),
+                ("dock_grid_m", self.dock_grid_m is not None),
             )
+            if v
+        ]
+        if len(given) > 1:
+            raise ScenarioError(
+                f"field: give the docks one way, not {' and '.join(given)}",
+                key="field.docks" if self.docks else "field.dock_grid_m",
+            )
+        if self.dock_grid_m is not None:
+            cells = math.ceil(self.width_m / self.dock_grid_m) * math.ceil(
+                self.height_m / self.dock_grid_m
+            )
+            if cells > MAX_DOCKS:
+                raise ScenarioError(
+                    f"field.dock_grid_m: {self.dock_grid_m:g} m cells make {cells:,} docks; at "
+                    f"most {MAX_DOCKS:,}",
+                    key="field.dock_grid_m",
+                )
+        for k, (x, y) in enumerate(self.dock_positions):
+            if not (0.0 <= x <= self.width_m and 0.0 <= y <= self.height_m):
+                key = "field.docks" if self.docks else "field.dock_x_m"
+                which = f"dock {k} " if self.docks else "the dock "
+                raise ScenarioError(
+                    f"{key}: {which}({x:g}, {y:g}) lies outside the "
+                    f"{self.width_m:g} x {self.height_m:g} m area",
+                    key=key,
+                )
+
+    @property
+    def dock_positions(self) -> tuple[tuple[float, float], ...]:
+        """Every dock (x, y) in m, in order (dock k of a plan is this k-th entry)."""
+        if self.docks:
+            return self.docks
+        if self.dock_grid_m is not None:
+            step = self.dock_grid_m
+            nx, ny = math.ceil(self.width_m / step), math.ceil(self.height_m / step)
+            # the centre of each cell, clipped to the area for a last partial cell
+            return tuple(
+                (min((i + 0.5) * step, self.width_m), min((j + 0.5) * step, self.height_m))
+                for j in range(ny)
+                for i in range(nx)
+            )
+        x = self.width_m / 2 if self.dock_x_m is None else self.dock_x_m
+        y = self.height_m / 2 if self.dock_y_m is None else self.dock_y_m
+        return ((float(x), float(y)),)
+
+    @property
+    def n_docks(self) -> int:
+        return len(self.dock_positions)
 
     @property
     def dock(self) -> tuple[float, float]:
-        """Dock position (x, y) in m; the centre of the area unless set."""
-        x = self.width_m / 2 if self.dock_x_m is None else self.dock_x_m
-        y = self.height_m / 2 if self.dock_y_m is None else self.dock_y_m
-        return (float(x), float(y))
+        """The one dock (x, y) in m (the centre of the area unless set).
+
+        A step that knows one dock only asks for this; with several docks it refuses in one
+        line rather than plan from the wrong dock.
+        """
+        docks = self.dock_positions
+        if len(docks) > 1:
+            raise ScenarioError(
+                f"field: this step plans from one dock only; the scenario has {len(docks)} "
+                "(field.docks / field.dock_grid_m)",
+                key="field.docks",
+            )
+        return docks[0]
 
 
 @dataclass(frozen=True)
@@ -380,6 +476,9 @@ class MissionParams(_Group):
     max_uavs: int | None = param(
         None, "fleet limit; omitted: as many UAVs as needed", ge=1, le=MAX_UAVS
     )
+    max_uavs_per_dock: int | None = param(
+        None, "most UAVs from any one dock; omitted: no limit per dock", ge=1, le=MAX_UAVS
+    )
 
 
 def mah_to_joules(mah: float, voltage_v: float) -> float:
@@ -498,7 +597,7 @@ class Scenario:
             out[group_name] = {
                 f.name: getattr(group, f.name)
                 for f in dataclasses.fields(group)
-                if getattr(group, f.name) is not None
+                if getattr(group, f.name) is not None and getattr(group, f.name) != ()
             }
         return out
 
@@ -645,6 +744,8 @@ def _toml_value(value: Any) -> str:
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
+    if isinstance(value, tuple | list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return str(value)
 
 

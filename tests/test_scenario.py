@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -118,7 +119,7 @@ def test_every_integer_and_size_has_an_upper_limit_listed_by_keys() -> None:
             if "int" in str(f.type):
                 assert f.metadata["le"] is not None, f.name
     docs = {key: doc for key, _, doc in parameter_docs()}
-    assert docs["field.n_sensors"].endswith("[>= 1, <= 100,000]")
+    assert docs["field.n_sensors"].endswith("[>= 1, <= 200,000]")
     assert docs["mission.max_uavs"].endswith("[>= 1, <= 10,000]")
     assert "at most 10,000,000 slots" in docs["mission.mission_time_s"]
 
@@ -126,7 +127,7 @@ def test_every_integer_and_size_has_an_upper_limit_listed_by_keys() -> None:
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"n_sensors": 10**18}, "field.n_sensors: must be <= 100,000, got 1000000000000000000"),
+        ({"n_sensors": 10**18}, "field.n_sensors: must be <= 200,000, got 1000000000000000000"),
         ({"width_m": 10**400}, "field.width_m: must be finite, got an integer of 401 digits"),
         ({"packets_per_ch": 10**5000}, "got an integer of about 5001 digits"),
         ({"seed": 2**64}, "seed: expected a non-negative integer up to 2**63 - 1"),
@@ -162,3 +163,48 @@ def test_hostile_scenario_files(tmp_path: Path) -> None:
         with pytest.raises(ScenarioError) as err:
             Scenario.from_toml(path)
         assert expected[name] in str(err.value)
+
+
+def test_several_docks_round_trip_and_keep_their_order() -> None:
+    s = Scenario().with_overrides(["field.docks=[[1000, 1000], [4000, 4000.5]]"])
+    assert s.field.dock_positions == ((1000.0, 1000.0), (4000.0, 4000.5))
+    assert s.field.n_docks == 2
+    assert Scenario.from_toml_text(s.to_toml()) == s
+    # one dock: the documents' scenario record does not change
+    assert "docks" not in Scenario().to_dict()["field"]
+
+
+def test_a_dock_grid_puts_a_dock_at_every_cell_centre_inside_the_area() -> None:
+    s = Scenario().replace(width_m=5000, height_m=3000, dock_grid_m=2000)
+    docks = s.field.dock_positions
+    assert len(docks) == 3 * 2
+    assert all(0 <= x <= 5000 and 0 <= y <= 3000 for x, y in docks)
+    assert docks[0] == (1000.0, 1000.0)
+    assert len(set(docks)) == len(docks)
+
+
+@pytest.mark.parametrize(
+    ("override", "words"),
+    [
+        ("field.docks=[[1, 2, 3]]", "field.docks[0]: expected [x, y]"),
+        ("field.docks=5", "expected a list of [x, y] pairs"),
+        ("field.docks=[[9000, 1]]", "dock 0 (9000, 1) lies outside"),
+        ("field.docks=[[1, true]]", "field.docks[0]"),
+        ("field.docks=[[1, nan]]", "two finite numbers"),
+        ("field.dock_grid_m=1", "at most 10,000"),
+    ],
+)
+def test_bad_docks_are_refused_in_one_line(override: str, words: str) -> None:
+    with pytest.raises(ScenarioError, match=re.escape(words)):
+        Scenario().with_overrides([override])
+
+
+def test_docks_given_two_ways_are_refused() -> None:
+    with pytest.raises(ScenarioError, match="one way"):
+        Scenario().with_overrides(["dock_x_m=10", "dock_grid_m=2500"])
+
+
+def test_a_one_dock_step_refuses_a_field_with_several() -> None:
+    s = Scenario().with_overrides(["dock_grid_m=2500"])
+    with pytest.raises(ScenarioError, match="one dock only; the scenario has 4"):
+        _ = s.field.dock

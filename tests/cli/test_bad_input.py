@@ -191,7 +191,7 @@ CATALOGUE: list[tuple[dict[str, str | bytes], list[str], str]] = [
     ({"f.txt": FILE}, ["figures", "--out", "f.txt/figs"], "f.txt is a file, not a folder"),
     ({"m.lp/": ""}, ["export", "--problem", "p2", "--out", "m.lp"], "--out m.lp: is a directory"),
     # absurd scenario values
-    ({}, ["run", "--set", "n_sensors=1000000000000000000"], "field.n_sensors: must be <= 100,000"),
+    ({}, ["run", "--set", "n_sensors=1000000000000000000"], "field.n_sensors: must be <= 200,000"),
     ({}, ["scenario", "--set", "max_uavs=1000000000"], "mission.max_uavs: must be <= 10,000"),
     ({}, ["scenario", "--set", "width_m=1e400"], "field.width_m: must be finite, got inf"),
     ({}, ["scenario", "--set", "slot_s=1e-9"], "makes 2.4e+11 time slots; at most 10,000,000"),

@@ -117,7 +117,7 @@ def test_too_many_sensors_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixt
     path.write_text("x,y\n" + "1,2\n" * (MAX_SENSORS + 1))
     assert main(["cluster", "--sensors", str(path)]) == EXIT_INPUT
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"many.csv:{MAX_SENSORS + 2}: more than 100,000 sensors" in err
+    assert err.count("\n") == 1 and f"many.csv:{MAX_SENSORS + 2}: more than 200,000 sensors" in err
 
 
 @pytest.mark.parametrize(
