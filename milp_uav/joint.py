@@ -69,7 +69,7 @@ def candidate_sites(
     grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
     sensors = np.asarray(field.sensors, dtype=float).reshape(-1, 2)
     more = np.zeros((0, 2)) if extra is None else np.asarray(extra, dtype=float).reshape(-1, 2)
-    sites = np.unique(np.round(np.vstack([grid, sensors, more]), 9), axis=0)
+    sites: NDArray[np.float64] = np.unique(np.round(np.vstack([grid, sensors, more]), 9), axis=0)
     near = _pairs(sensors, sites, scenario.cluster.range_m)
     sites = sites[np.unique(near[:, 1])]
     if len(sites) > MAX_SITES:
