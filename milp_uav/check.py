@@ -6,9 +6,10 @@ document alone it recomputes, with its own implementation of the paper's equatio
 every flight and collection time, every completion time and the energy of every
 route, and verifies:
 
-- the field: as many sensors as the scenario says, all in the area, the dock where the
-  scenario puts it, the recorded SHA-256 of sensors and dock, and, for a field the
-  document says was generated, the very positions the scenario's seed generates;
+- the field: as many sensors as the scenario says, all in the area, the docks where the
+  scenario puts them (as many, in its order), the recorded SHA-256 of sensors and docks,
+  and, for a field the document says was generated, the very positions the scenario's seed
+  generates;
 - every sensor is assigned to exactly one CH, within range d_th (P2.a), and no CH has
   more than F members (P2.b) or none; CH ids are unique and CHs lie in the area;
 - every CH is visited at most once (P4.a); once there is a routing stage, every CH is
@@ -17,11 +18,14 @@ route, and verifies:
   solution holds no routes; a claimed optimum leaves no CH unvisited that a spare UAV
   could serve on its own;
 - each UAV hovers within the allowed radius of the CH it collects (0: directly above);
-- the deadline holds at every stop (eq. 11, P1.c) and every UAV is back at the dock by
+- every route takes off from and lands at its own dock, one of the scenario's (each
+  flight is timed from the scenario's position of that dock, not the document's);
+- the deadline holds at every stop (eq. 11, P1.c) and every UAV is back at its dock by
   T_F; when the document holds the sensors' own packets and deadlines, a CH's collection
   time is that of its members' packets together and its deadline the least of theirs;
 - the battery never falls below S_min (P1.b, P4.d);
-- the fleet limit, when there is one, and one route per UAV;
+- the fleet limit over all docks and the limit per dock, when there are any, and one
+  route per UAV;
 - on the time-slotted trajectories, UAVs at least d_safe apart (P1.d) and at most
   v_max delta per slot (P1.e);
 - the reported completion times, return times, route energies and totals equal the
@@ -36,6 +40,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -132,17 +137,46 @@ def _distance(p: tuple[float, float], q: tuple[float, float]) -> float:
     return math.hypot(p[0] - q[0], p[1] - q[1])
 
 
+def route_dock(
+    doc: SolutionDocument,
+    route: RouteRecord,
+    docks: tuple[tuple[float, float], ...] | None = None,
+) -> tuple[float, float] | None:
+    """The scenario's position of the route's dock (None: the index names no dock).
+
+    ``docks``: the scenario's ``field.dock_positions``, when the caller already has them."""
+    docks = doc.scenario.field.dock_positions if docks is None else docks
+    return docks[route.dock] if 0 <= route.dock < len(docks) else None
+
+
+def _timed_routes(
+    doc: SolutionDocument,
+    positions: dict[int, tuple[float, float]],
+    packets: dict[int, int] | None,
+) -> dict[int, RouteTiming]:
+    """Timings of the routes that can be timed: some CHs, all known, from a known dock."""
+    docks = doc.scenario.field.dock_positions
+    return {
+        i: route_timing(doc, i, positions, packets, docks)
+        for i, r in enumerate(doc.routes)
+        if r.chs and all(c in positions for c in r.chs) and 0 <= r.dock < len(docks)
+    }
+
+
 def route_timing(
     doc: SolutionDocument,
     route_index: int,
     ch_positions: dict[int, tuple[float, float]] | None = None,
     packets: dict[int, int] | None = None,
+    docks: tuple[tuple[float, float], ...] | None = None,
 ) -> RouteTiming:
     """Recompute the timeline and energy of one route from positions and the scenario.
 
-    A stop at a CH the document does not have is timed as if hovering right above it
-    (the unknown CH is reported elsewhere). ``packets``: each CH's volume
-    (:func:`ch_packets`), computed from the document when not given.
+    The route leaves from and returns to its own dock, where the scenario puts it. A stop
+    at a CH the document does not have is timed as if hovering right above it (the
+    unknown CH is reported elsewhere). ``packets``: each CH's volume (:func:`ch_packets`),
+    computed from the document when not given; ``docks``: the scenario's dock positions.
+    Raises ValueError for a route whose dock index names no dock.
     """
     sc = doc.scenario
     positions = _ch_positions(doc) if ch_positions is None else ch_positions
@@ -150,7 +184,10 @@ def route_timing(
     route = doc.routes[route_index]
     speeds = list(route.leg_speeds_mps) or [sc.uav.speed_mps] * (len(route.chs) + 1)
     hover_w = phys.hover_power_w(sc.rotor)
-    here = doc.dock
+    dock = route_dock(doc, route, docks)
+    if dock is None:
+        raise ValueError(f"route {route_index}: dock {route.dock} is not one of the scenario's")
+    here = dock
     t = route.departure_s  # waiting on the ground before take-off uses no energy
     energy = 0.0
     stops = []
@@ -168,7 +205,7 @@ def route_timing(
         energy += phys.energy_j(hover_w, collect)
         stops.append(StopTiming(ch_id, arrival, collect, t, energy))
         here = hover
-    leg = phys.flight_time_s(_distance(here, doc.dock), speeds[-1])
+    leg = phys.flight_time_s(_distance(here, dock), speeds[-1])
     t += leg
     energy += phys.energy_j(phys.propulsion_power_w(speeds[-1], sc.rotor), leg)
     return RouteTiming(tuple(stops), t, energy)
@@ -195,12 +232,7 @@ def _shown(items: list[int]) -> str:
 def check_solution(doc: SolutionDocument) -> list[Violation]:
     """Every violation found in the document; an empty list means it is valid."""
     positions = _ch_positions(doc)
-    packets = ch_packets(doc)
-    timings = {
-        i: route_timing(doc, i, positions, packets)
-        for i, r in enumerate(doc.routes)
-        if r.chs and all(c in positions for c in r.chs)
-    }
+    timings = _timed_routes(doc, positions, ch_packets(doc))
     out: list[Violation] = []
     out += _check_field(doc)
     out += _check_clustering(doc)
@@ -244,16 +276,7 @@ def _check_field(doc: SolutionDocument) -> list[Violation]:
                 f"outside the {sc.field.width_m:g} x {sc.field.height_m:g} m area",
             )
         )
-    dock = sc.field.dock
-    if tuple(doc.dock) != tuple(dock):
-        out.append(
-            Violation(
-                "field",
-                "dock",
-                f"at ({doc.dock[0]!r}, {doc.dock[1]!r}), the "
-                f"scenario puts it at ({dock[0]!r}, {dock[1]!r})",
-            )
-        )
+    out += _check_docks(doc)
     for key, values in (
         ("sensor_packets", doc.sensor_packets),
         ("sensor_deadlines_s", doc.sensor_deadlines_s),
@@ -268,17 +291,48 @@ def _check_field(doc: SolutionDocument) -> list[Violation]:
         if doc.sensor_packets is None and doc.sensor_deadlines_s is None
         else " (with their data)"
     )
-    if field_sha256(s, doc.dock, doc.sensor_packets, doc.sensor_deadlines_s) != origin.sha256:
+    if field_sha256(s, doc.docks, doc.sensor_packets, doc.sensor_deadlines_s) != origin.sha256:
+        docks = "dock" if len(doc.docks) == 1 else "docks"
         out.append(
             Violation(
                 "field",
                 "field.sha256",
-                f"the sensors and dock{own} do not have the recorded hash "
+                f"the sensors and {docks}{own} do not have the recorded hash "
                 f"{origin.sha256[:16]}... (moved, added or removed since it was recorded)",
             )
         )
     if origin.source == "generated" and n == sc.field.n_sensors:
         out += _check_generated_field(doc, s)
+    return out
+
+
+def _check_docks(doc: SolutionDocument) -> list[Violation]:
+    """The document's docks are the scenario's: as many, each exactly where it puts it."""
+    expected = doc.scenario.field.dock_positions
+    got = doc.docks
+    if len(got) != len(expected):
+        return [
+            Violation(
+                "field",
+                "docks",
+                f"{len(got)} docks, the scenario has {len(expected)}",
+                len(got),
+                len(expected),
+            )
+        ]
+    out = []
+    for k, (mine, theirs) in enumerate(zip(got, expected, strict=True)):
+        if tuple(mine) != tuple(theirs):
+            out.append(
+                Violation(
+                    "field",
+                    "dock" if len(got) == 1 else f"dock {k}",
+                    f"at ({mine[0]!r}, {mine[1]!r}), the "
+                    f"scenario puts it at ({theirs[0]!r}, {theirs[1]!r})",
+                )
+            )
+        if len(out) >= _SHOWN:
+            break
     return out
 
 
@@ -389,6 +443,20 @@ def _check_routes(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> lis
                 limit,
             )
         )
+    per_dock = sc.mission.max_uavs_per_dock
+    if per_dock is not None:
+        for k, count in sorted(Counter(r.dock for r in flying).items()):
+            if count > per_dock:
+                out.append(
+                    Violation(
+                        "fleet",
+                        f"dock {k}",
+                        f"{count} UAVs fly from dock {k}, the limit per dock is {per_dock}",
+                        count,
+                        per_dock,
+                    )
+                )
+    n_docks = sc.field.n_docks
     visits: Counter[int] = Counter()
     deadlines = ch_deadlines_s(doc)
     for i, r in enumerate(doc.routes):
@@ -400,6 +468,18 @@ def _check_routes(doc: SolutionDocument, timings: dict[int, RouteTiming]) -> lis
         unknown = [c for c in r.chs if c not in positions]
         if unknown:
             out.append(Violation("route", where, f"visits CHs that do not exist: {unknown}"))
+            continue
+        if not 0 <= r.dock < n_docks:
+            out.append(
+                Violation(
+                    "route",
+                    where,
+                    f"flies from dock {r.dock}, which does not exist (the scenario has docks "
+                    f"0 to {n_docks - 1})",
+                    r.dock,
+                    n_docks - 1,
+                )
+            )
             continue
         out += _check_route(doc, r, where, timings[i], positions, deadlines)
     for ch_id, count in visits.items():
@@ -565,12 +645,13 @@ def _check_stage_claims(
     visited = {c for r in doc.routes for c in r.chs}
     stage = f"solver.routing ({info.method}: {info.termination.value}, {info.status.value})"
     packets, deadlines = ch_packets(doc), ch_deadlines_s(doc)
-
-    def alone(c: int) -> bool:
-        own = None if packets is None else packets[c]
-        return _servable_alone(doc, positions[c], own, deadlines[c])
-
     flying = [r for r in doc.routes if r.chs]
+    spare_docks = np.asarray(_docks_with_spare_uavs(doc, flying), dtype=float).reshape(-1, 2)
+
+    def alone(c: int, docks: Any = None) -> bool:
+        own = None if packets is None else packets[c]
+        return _servable_alone(doc, positions[c], own, deadlines[c], docks)
+
     if not info.has_solution and flying:
         out.append(
             Violation(
@@ -589,9 +670,9 @@ def _check_stage_claims(
                 )
             )
     limit = doc.scenario.mission.max_uavs
-    spare = limit is None or len(flying) < limit
+    spare = (limit is None or len(flying) < limit) and len(spare_docks) > 0
     if info.status is SolutionStatus.OPTIMAL and spare and doc.scenario.uav.hover_radius_m == 0:
-        left = sorted(c for c in ch_ids - visited if alone(c))
+        left = sorted(c for c in ch_ids - visited if alone(c, spare_docks))
         if left:
             out.append(
                 Violation(
@@ -630,22 +711,44 @@ def _check_stage_claims(
     return out
 
 
+def _docks_with_spare_uavs(
+    doc: SolutionDocument, flying: list[RouteRecord]
+) -> tuple[tuple[float, float], ...]:
+    """The scenario's docks that may launch one more UAV under the limit per dock."""
+    docks = doc.scenario.field.dock_positions
+    per_dock = doc.scenario.mission.max_uavs_per_dock
+    if per_dock is None:
+        return docks
+    used = Counter(r.dock for r in flying)
+    return tuple(p for k, p in enumerate(docks) if used[k] < per_dock)
+
+
 def _servable_alone(
     doc: SolutionDocument,
     ch: tuple[float, float],
     packets: int | None = None,
     deadline_s: float | None = None,
+    docks: Any = None,
 ) -> bool:
     """Whether a UAV can fly dock -> above a CH at ch -> dock within every limit, with margin
     (the CH holding ``packets``, default the scenario's, with its deadline, default T_d): at
-    v_u with the fixed profile; else at some speed of [v_min, v_max] (a grid of them)."""
+    v_u with the fixed profile; else at some speed of [v_min, v_max] (a grid of them). The
+    dock is the nearest of ``docks`` (default: the scenario's), every limit growing with
+    the distance."""
     sc = doc.scenario
     if sc.uav.speed_profile == "fixed":
         speeds = [sc.uav.speed_mps]
     else:
         speeds = list(np.linspace(sc.uav.min_speed_mps, sc.uav.max_speed_mps, 65))
     deadline = sc.mission.deadline_s if deadline_s is None else deadline_s
-    distance = _distance(doc.dock, ch)
+    at = np.asarray(sc.field.dock_positions if docks is None else docks, dtype=float)
+    at = at.reshape(-1, 2)
+    if not len(at):
+        return False
+    if len(at) == 1:
+        distance = _distance((float(at[0, 0]), float(at[0, 1])), ch)
+    else:
+        distance = float(np.hypot(at[:, 0] - ch[0], at[:, 1] - ch[1]).min())
     return any(_lone_trip_fits(sc, distance, float(v), packets, deadline) for v in speeds)
 
 
@@ -745,18 +848,24 @@ def slot_positions(
     route_index: int,
     times: np.ndarray,
     timing: RouteTiming | None = None,
+    dock: tuple[float, float] | None = None,
 ) -> np.ndarray:
     """Where a UAV is at the given times: straight legs at v_u, hovering while collecting,
-    at the dock before take-off and after landing."""
+    at its dock before take-off and after landing (``dock``: where the scenario puts the
+    route's dock, looked up when not given)."""
     timing = route_timing(doc, route_index) if timing is None else timing
     route = doc.routes[route_index]
+    if dock is None:
+        dock = route_dock(doc, route)
+        if dock is None:
+            raise ValueError(f"route {route_index}: dock {route.dock} is not one of the scenario's")
     knots_t = [0.0, route.departure_s]
-    knots_p = [doc.dock, doc.dock]
+    knots_p = [dock, dock]
     for stop, point in zip(timing.stops, route.hover_points, strict=True):
         knots_t += [stop.arrival_s, stop.completion_s]
         knots_p += [point, point]
     knots_t.append(timing.return_time_s)
-    knots_p.append(doc.dock)
+    knots_p.append(dock)
     kt = np.array(knots_t)
     kp = np.array(knots_p, dtype=float)
     return np.column_stack([np.interp(times, kt, kp[:, 0]), np.interp(times, kt, kp[:, 1])])
@@ -767,20 +876,15 @@ def check_trajectories(
 ) -> TrajectoryReport:
     """Sample every UAV each slot delta over the mission and check P1.d and P1.e.
 
-    Separation is checked only between UAVs that are both farther than d_safe from the
-    dock: all UAVs take off from and land at the one dock, which the model treats as a
-    point (take-off and landing are not modelled). Routes visiting unknown CHs are left
-    out (they are reported by :func:`check_solution`).
+    Separation is checked only between UAVs that are both farther than d_safe from their
+    own docks: the UAVs of a dock take off from and land at it, which the model treats as a
+    point (take-off and landing are not modelled). UAVs of different docks are checked
+    alike, each exempt near its own dock only. Routes visiting unknown CHs or flying from
+    a dock that does not exist are left out (they are reported by :func:`check_solution`).
     """
     sc = doc.scenario
     if timings is None:
-        positions = _ch_positions(doc)
-        packets = ch_packets(doc)
-        timings = {
-            i: route_timing(doc, i, positions, packets)
-            for i, r in enumerate(doc.routes)
-            if r.chs and all(c in positions for c in r.chs)
-        }
+        timings = _timed_routes(doc, _ch_positions(doc), ch_packets(doc))
     delta = sc.data.slot_s
     limit = sc.uav.max_speed_mps * delta
     d_safe = sc.uav.safety_distance_m
@@ -822,6 +926,9 @@ class _TrajectorySampler:
         self.doc = doc
         self.routes = routes
         self.timings = timings
+        docks = doc.scenario.field.dock_positions
+        self.docks = [docks[doc.routes[i].dock] for i in routes]
+        self.dock_xy = np.asarray(self.docks, dtype=float).reshape(-1, 2)  # (U, 2)
         self.step_limit = step_limit
         self.d_safe = d_safe
         u = len(routes)
@@ -833,7 +940,10 @@ class _TrajectorySampler:
 
     def add(self, first: int, times: np.ndarray) -> None:
         paths = np.stack(
-            [slot_positions(self.doc, i, times, self.timings[i]) for i in self.routes]
+            [
+                slot_positions(self.doc, i, times, self.timings[i], dock)
+                for i, dock in zip(self.routes, self.docks, strict=True)
+            ]
         )  # (U, T, 2)
         if self.last is not None:
             paths_with_last = np.concatenate([self.last[:, None, :], paths], axis=1)
@@ -849,9 +959,9 @@ class _TrajectorySampler:
             self.max_step[better] = best[better]
             self.max_step_slot[better] = k[better] + offset
         self.last = paths[:, -1, :]
-        dock = np.asarray(self.doc.dock, dtype=float)
+        dock = self.dock_xy[:, None, :]  # each UAV's own dock
         x, y = paths[..., 0], paths[..., 1]
-        away = np.hypot(x - dock[0], y - dock[1]) > max(self.d_safe, POSITION_TOL_M)  # (U, T)
+        away = np.hypot(x - dock[..., 0], y - dock[..., 1]) > max(self.d_safe, POSITION_TOL_M)
         for a in range(len(self.routes) - 1):
             dx, dy = x[a + 1 :] - x[a], y[a + 1 :] - y[a]
             gaps = dx * dx + dy * dy  # squared, (U - a - 1, T); the root of the least only

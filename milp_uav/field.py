@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from milp_uav.errors import ScenarioError
 from milp_uav.scenario import Scenario
 
 
@@ -48,8 +49,10 @@ class FieldFrame:
 
 @dataclass(frozen=True, eq=False)
 class SensorField:
-    """Sensor positions (M x 2, m), the area and the dock.
+    """Sensor positions (M x 2, m), the area and the docks.
 
+    ``docks`` holds every dock (x, y) in m, in order (dock k of a plan is entry k); a
+    single (x, y) pair is read as one dock, so that a one-dock field is written as before.
     ``packets`` (per sensor, whole packets of S_p) and ``deadlines_s`` (per sensor, s) are
     None unless a file gave them; ``frame`` is None for a generated field; ``source`` names
     where the field came from ("" for a generated one).
@@ -58,15 +61,46 @@ class SensorField:
     sensors: NDArray[np.float64]
     width_m: float
     height_m: float
-    dock: tuple[float, float]
+    docks: tuple[tuple[float, float], ...]
     packets: NDArray[np.int64] | None = None
     deadlines_s: NDArray[np.float64] | None = None
     frame: FieldFrame | None = None
     source: str = ""
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "docks", dock_tuple(self.docks))
+
     @property
     def n_sensors(self) -> int:
         return int(self.sensors.shape[0])
+
+    @property
+    def n_docks(self) -> int:
+        return len(self.docks)
+
+    @property
+    def dock(self) -> tuple[float, float]:
+        """The one dock; a step that plans from one dock only asks for this, and with
+        several it refuses in one line rather than plan from the wrong one."""
+        if len(self.docks) > 1:
+            raise ScenarioError(
+                f"field: this step plans from one dock only; the field has {len(self.docks)} "
+                "(field.docks / field.dock_grid_m)",
+                key="field.docks",
+            )
+        return self.docks[0]
+
+    def nearest_docks(self, points: Any) -> NDArray[np.int64]:
+        """The index of the dock nearest each point (n x 2); ties go to the lower index."""
+        xy = np.asarray(points, dtype=float).reshape(-1, 2)
+        docks = np.asarray(self.docks, dtype=float)
+        if len(docks) == 1:
+            return np.zeros(len(xy), dtype=np.int64)
+        from scipy.spatial import cKDTree
+
+        dist, idx = cKDTree(docks).query(xy, k=2)  # the two nearest: a tie goes to the lower
+        tie = dist[:, 0] == dist[:, 1]
+        return np.where(tie, idx.min(axis=1), idx[:, 0]).astype(np.int64)
 
     def ch_packets(self, members: Sequence[Any]) -> NDArray[np.int64] | None:
         """Each CH's packets, the sum of its members' (None without per-sensor packets)."""
@@ -92,4 +126,18 @@ def generate_field(scenario: Scenario) -> SensorField:
     rng = np.random.default_rng(scenario.seed)
     sensors = rng.uniform(0.0, 1.0, size=(f.n_sensors, 2)) * np.array([f.width_m, f.height_m])
     sensors.setflags(write=False)
-    return SensorField(sensors=sensors, width_m=f.width_m, height_m=f.height_m, dock=f.dock)
+    return SensorField(
+        sensors=sensors, width_m=f.width_m, height_m=f.height_m, docks=f.dock_positions
+    )
+
+
+def dock_tuple(docks: Any) -> tuple[tuple[float, float], ...]:
+    """Docks as a tuple of (x, y) float pairs; one (x, y) pair of numbers is one dock.
+
+    Raises ValueError for anything else (no dock, or not pairs)."""
+    values = tuple(docks)
+    if len(values) == 2 and all(isinstance(v, int | float | np.number) for v in values):
+        values = (values,)
+    if not values or any(len(tuple(p)) != 2 for p in values):
+        raise ValueError(f"docks: expected (x, y) pairs, at least one, got {docks!r:.80}")
+    return tuple((float(x), float(y)) for x, y in values)

@@ -1,6 +1,6 @@
 """The solution document: one JSON format for everything milp-uav produces.
 
-A document holds the scenario, the sensors, the dock, where the field came from
+A document holds the scenario, the sensors, the dock (or the docks), where the field came from
 (generated from the scenario's seed, or given, with a hash, and for a field read from a
 file the frame its coordinates map back to), the sensors' own packets and deadlines when
 the field has them, the cluster heads with their
@@ -25,13 +25,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import DocumentError, ScenarioError
-from milp_uav.field import FieldFrame, generate_field
+from milp_uav.field import FieldFrame, dock_tuple, generate_field
 from milp_uav.io import parse_json, read_text_file, write_text_atomic
 from milp_uav.result import SolveInfo
 from milp_uav.scenario import Scenario
 
 FORMAT_NAME = "milp-uav-solution"
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 # Version 1 had no "field" record; every version-1 document's field was generated from
 # the scenario's seed, so it is read as such (and checked against the regeneration).
 # Version 3 added a route's "departure_s"; older documents' UAVs all leave at time 0.
@@ -39,21 +39,32 @@ FORMAT_VERSION = 4
 # "frame" and a route's "leg_speeds_mps" (older documents fly every leg at v_u); a
 # document without any of them is still written as version 3, so that an older milp-uav
 # reads every document of a generated field flown at fixed speed.
-SUPPORTED_VERSIONS = (1, 2, 3, 4)
+# Version 5 added several docks: "docks" ([[x, y], ...]) in place of "dock", and a route's
+# "dock" (its index in "docks"); only a document with several docks is written as version
+# 5, so a one-dock document is byte for byte what version 3 or 4 wrote.
+SUPPORTED_VERSIONS = (1, 2, 3, 4, 5)
+MULTI_DOCK_VERSION = 5
 FIELD_SOURCES = ("generated", "given")
 STAGES = ("field", "clustering", "routing")
 
 
 def field_sha256(
     sensors: NDArray[np.float64],
-    dock: tuple[float, float],
+    dock: Any,
     packets: Any = None,
     deadlines_s: Any = None,
 ) -> str:
     """SHA-256 of a field: the sensors' (x, y), then the dock's, as little-endian float64;
-    then, when the field has them, the sensors' packets (int64) and deadlines (float64)."""
+    then, when the field has them, the sensors' packets (int64) and deadlines (float64).
+
+    ``dock`` is one (x, y) or a sequence of docks. With several docks the bytes ``docks``
+    come before the docks' (x, y) in order (so that M sensors and two docks never hash as
+    M + 1 sensors and one dock); one dock hashes as it always has."""
+    docks = dock_tuple(dock)
     data = np.ascontiguousarray(np.asarray(sensors, dtype="<f8").reshape(-1, 2)).tobytes()
-    data += np.asarray(dock, dtype="<f8").tobytes()
+    if len(docks) > 1:
+        data += b"docks"
+    data += np.asarray(docks, dtype="<f8").tobytes()
     if packets is not None:
         data += b"packets" + np.ascontiguousarray(np.asarray(packets, dtype="<i8")).tobytes()
     if deadlines_s is not None:
@@ -68,7 +79,7 @@ class FieldOrigin:
     ``"generated"``: drawn from the scenario and its seed (:func:`milp_uav.field.generate_field`);
     the checker regenerates it and requires the same positions bit for bit. ``"given"``:
     supplied from elsewhere, not regenerable; the checker verifies ``sha256``
-    (:func:`field_sha256`) instead. Both carry the hash of the sensors and the dock.
+    (:func:`field_sha256`) instead. Both carry the hash of the sensors and the docks.
     """
 
     source: str
@@ -87,8 +98,10 @@ class ClusterHead:
 
 @dataclass(frozen=True)
 class RouteRecord:
-    """One UAV's mission: dock -> CHs in order -> dock.
+    """One UAV's mission: its dock -> CHs in order -> the same dock.
 
+    ``dock`` is the index of the UAV's dock in the scenario's ``field.dock_positions``
+    (0 with one dock): every UAV takes off from and lands at its own dock.
     ``hover_points[i]`` is where the UAV hovers (at altitude H) to collect ``chs[i]``;
     ``completion_times_s[i]`` is when that collection ends, counted from the mission
     start; ``return_time_s`` is the landing time at the dock; ``energy_j`` the energy
@@ -106,6 +119,7 @@ class RouteRecord:
     energy_j: float
     departure_s: float = 0.0
     leg_speeds_mps: tuple[float, ...] = ()
+    dock: int = 0
 
 
 @dataclass(frozen=True)
@@ -130,7 +144,7 @@ class SolutionDocument:
 
     scenario: Scenario
     sensors: NDArray[np.float64]
-    dock: tuple[float, float]
+    docks: tuple[tuple[float, float], ...]  # one (x, y) pair is read as one dock
     cluster_heads: tuple[ClusterHead, ...]
     routes: tuple[RouteRecord, ...] = ()
     unvisited: tuple[Unvisited, ...] = ()
@@ -144,13 +158,32 @@ class SolutionDocument:
     frame: FieldFrame | None = None  # how local metres map back to the file's coordinates
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "docks", dock_tuple(self.docks))
         if self.field_origin is None:
             origin = FieldOrigin("given", self.field_hash())
             object.__setattr__(self, "field_origin", origin)
 
     def field_hash(self) -> str:
         """The SHA-256 of this document's field (:func:`field_sha256`)."""
-        return field_sha256(self.sensors, self.dock, self.sensor_packets, self.sensor_deadlines_s)
+        return field_sha256(self.sensors, self.docks, self.sensor_packets, self.sensor_deadlines_s)
+
+    @property
+    def dock(self) -> tuple[float, float]:
+        """The one dock; with several, a step that knows one dock only refuses in one line."""
+        if len(self.docks) > 1:
+            raise DocumentError(
+                f"docks: this step reads one-dock plans only; the document has {len(self.docks)}"
+            )
+        return self.docks[0]
+
+    @property
+    def multi_dock(self) -> bool:
+        """Whether the document needs version 5: several docks, or a route from a dock > 0."""
+        return len(self.docks) > 1 or any(r.dock != 0 for r in self.routes)
+
+    def route_dock(self, route: RouteRecord) -> tuple[float, float] | None:
+        """Where a route takes off and lands (None: its index names no dock)."""
+        return self.docks[route.dock] if 0 <= route.dock < len(self.docks) else None
 
     @property
     def origin(self) -> FieldOrigin:
@@ -190,7 +223,7 @@ class SolutionDocument:
         """
         routes = tuple(routes)
         sensors = np.asarray(sensors, dtype=float)
-        dock = scenario.field.dock
+        docks = scenario.field.dock_positions
         if field_source is None:
             field_source = "generated" if _is_generated_field(scenario, sensors) else "given"
         if field_source not in FIELD_SOURCES:
@@ -213,7 +246,7 @@ class SolutionDocument:
         return cls(
             scenario=scenario,
             sensors=sensors,
-            dock=dock,
+            docks=docks,
             cluster_heads=tuple(cluster_heads),
             routes=routes,
             unvisited=tuple(unvisited),
@@ -221,7 +254,7 @@ class SolutionDocument:
             solver=dict(solver or {}),
             notes=tuple(notes),
             field_origin=FieldOrigin(
-                field_source, field_sha256(sensors, dock, sensor_packets, sensor_deadlines_s)
+                field_source, field_sha256(sensors, docks, sensor_packets, sensor_deadlines_s)
             ),
             sensor_packets=sensor_packets,
             sensor_deadlines_s=sensor_deadlines_s,
@@ -240,12 +273,18 @@ class SolutionDocument:
         if self.sensor_deadlines_s is not None:
             extra["sensor_deadlines_s"] = [float(d) for d in self.sensor_deadlines_s]
         with_speeds = any(r.leg_speeds_mps for r in self.routes)
-        version = FORMAT_VERSION if extra or self.frame is not None or with_speeds else 3
+        multi = self.multi_dock
+        version = 4 if extra or self.frame is not None or with_speeds else 3
+        if multi:
+            version = MULTI_DOCK_VERSION
+            docks: dict[str, Any] = {"docks": [list(p) for p in self.docks]}
+        else:
+            docks = {"dock": list(self.docks[0])}
         return {
             "format": FORMAT_NAME,
             "version": version,
             "scenario": self.scenario.to_dict(),
-            "dock": list(self.dock),
+            **docks,
             "field": field_record,
             "sensors": [[float(x), float(y)] for x, y in np.asarray(self.sensors)],
             **extra,
@@ -256,6 +295,7 @@ class SolutionDocument:
             "routes": [
                 {
                     "uav": r.uav,
+                    **({"dock": r.dock} if multi else {}),
                     "departure_s": r.departure_s,
                     "chs": list(r.chs),
                     "hover_points": [list(p) for p in r.hover_points],
@@ -293,7 +333,7 @@ class SolutionDocument:
         d = _Reader(data, "document")
         version = _read_format(d)
         d.only(
-            "format", "version", "scenario", "dock", "field", "sensors", "cluster_heads",
+            "format", "version", "scenario", "dock", "docks", "field", "sensors", "cluster_heads",
             "routes", "unvisited", "totals", "solver", "notes", "sensor_packets",
             "sensor_deadlines_s",
         )  # fmt: skip
@@ -307,7 +347,7 @@ class SolutionDocument:
             [d.point(p, f"sensors[{i}]") for i, p in enumerate(d.get("sensors", list))]
         )
         sensors = sensors.reshape(-1, 2).astype(float)
-        dock = d.point(d.get("dock", list), "dock")
+        docks = _read_docks(d, version, scenario)
         heads = []
         for i, raw in enumerate(d.get("cluster_heads", list)):
             c = _Reader(raw, f"cluster_heads[{i}]")
@@ -315,7 +355,7 @@ class SolutionDocument:
             members = tuple(c.int_list("members"))
             heads.append(ClusterHead(c.get("id", int), c.number("x"), c.number("y"), members))
         routes = [
-            _read_route(raw, f"routes[{i}]")
+            _read_route(raw, f"routes[{i}]", len(docks) if version >= MULTI_DOCK_VERSION else None)
             for i, raw in enumerate(d.get("routes", list, required=False) or [])
         ]
         unvisited = []
@@ -341,14 +381,14 @@ class SolutionDocument:
         notes = tuple(str(n) for n in d.get("notes", list, required=False) or [])
         frame = None
         if version == 1 and "field" not in d.data:
-            origin = FieldOrigin("generated", field_sha256(sensors, dock))
+            origin = FieldOrigin("generated", field_sha256(sensors, docks))
         else:
             origin, frame = _read_field_origin(d.get("field", dict))
         packets, deadlines = _read_sensor_data(d, len(sensors))
         return cls(
             scenario,
             sensors,
-            dock,
+            docks,
             tuple(heads),
             tuple(routes),
             tuple(unvisited),
@@ -403,6 +443,36 @@ def _read_format(d: _Reader) -> int:
     return int(version)
 
 
+def _read_docks(d: _Reader, version: int, scenario: Scenario) -> tuple[tuple[float, float], ...]:
+    """The document's docks: "dock" (one) before version 5; "docks" from version 5, which
+    must be the scenario's, in its order (a route names its dock by that order)."""
+    if version < MULTI_DOCK_VERSION:
+        if "docks" in d.data:
+            raise DocumentError(
+                f"docks: several docks need version {MULTI_DOCK_VERSION} (this document says "
+                f"version {version}, which has one 'dock')"
+            )
+        return (d.point(d.get("dock", list), "dock"),)
+    if "dock" in d.data:
+        raise DocumentError(
+            f"dock: a version-{MULTI_DOCK_VERSION} document lists its docks under 'docks'"
+        )
+    raw = d.get("docks", list)
+    if not raw:
+        raise DocumentError("docks: empty; a plan has at least one dock")
+    docks = tuple(d.point(p, f"docks[{k}]") for k, p in enumerate(raw))
+    expected = scenario.field.dock_positions
+    if len(docks) != len(expected):
+        raise DocumentError(f"docks: {len(docks)} docks, the scenario has {len(expected)}")
+    for k, (got, want) in enumerate(zip(docks, expected, strict=True)):
+        if got != want:
+            raise DocumentError(
+                f"docks[{k}]: ({got[0]!r}, {got[1]!r}), the scenario puts dock {k} at "
+                f"({want[0]!r}, {want[1]!r})"
+            )
+    return docks
+
+
 def _read_sensor_data(
     d: _Reader, n_sensors: int
 ) -> tuple[NDArray[np.int64] | None, NDArray[np.float64] | None]:
@@ -448,12 +518,19 @@ def _read_field_origin(raw: Any) -> tuple[FieldOrigin, FieldFrame | None]:
     return FieldOrigin(source, sha), frame
 
 
-def _read_route(raw: Any, where: str) -> RouteRecord:
+def _read_route(raw: Any, where: str, n_docks: int | None = None) -> RouteRecord:
+    """One route; ``n_docks``: the document's docks from version 5 (each route then names
+    its dock), None before (every route flies from the one dock)."""
     r = _Reader(raw, where)
-    r.only(
-        "uav", "departure_s", "chs", "hover_points", "completion_times_s", "return_time_s",
-        "energy_j", "leg_speeds_mps",
-    )  # fmt: skip
+    keys = ("uav", "departure_s", "chs", "hover_points", "completion_times_s", "return_time_s")
+    r.only(*keys, "energy_j", "leg_speeds_mps", *(("dock",) if n_docks is not None else ()))
+    dock = 0
+    if n_docks is not None:
+        dock = r.get("dock", int)
+        if not 0 <= dock < n_docks:
+            raise DocumentError(
+                f"{where}.dock: {dock} names no dock of this document (docks 0 to {n_docks - 1})"
+            )
     chs = tuple(r.int_list("chs"))
     points = tuple(
         r.point(p, f"{where}.hover_points[{k}]") for k, p in enumerate(r.get("hover_points", list))
@@ -484,6 +561,7 @@ def _read_route(raw: Any, where: str) -> RouteRecord:
         r.number("energy_j"),
         departure,
         speeds,
+        dock,
     )
 
 

@@ -411,7 +411,7 @@ def test_a_given_field_carries_a_hash_that_is_verified(tiny_document: SolutionDo
 
 
 def test_the_dock_must_be_the_scenarios_exactly(tiny_document: SolutionDocument) -> None:
-    doc = replace(tiny_document, dock=(500.0, 500.0 + 1e-7))
+    doc = replace(tiny_document, docks=((500.0, 500.0 + 1e-7),))
     assert {v.where for v in check_solution(doc) if v.kind == "field"} == {"dock", "field.sha256"}
 
 
