@@ -315,7 +315,7 @@ def _check_docks(doc: SolutionDocument) -> list[Violation]:
             Violation(
                 "field",
                 "docks",
-                f"{len(got)} docks, the scenario has {len(expected)}",
+                f"{len(got)} listed, the scenario has {len(expected)} docks",
                 len(got),
                 len(expected),
             )

@@ -463,7 +463,7 @@ def _read_docks(d: _Reader, version: int, scenario: Scenario) -> tuple[tuple[flo
     docks = tuple(d.point(p, f"docks[{k}]") for k, p in enumerate(raw))
     expected = scenario.field.dock_positions
     if len(docks) != len(expected):
-        raise DocumentError(f"docks: {len(docks)} docks, the scenario has {len(expected)}")
+        raise DocumentError(f"docks: {len(docks)} listed, the scenario has {len(expected)} docks")
     for k, (got, want) in enumerate(zip(docks, expected, strict=True)):
         if got != want:
             raise DocumentError(

@@ -79,6 +79,52 @@ def tiny_document(tiny_scenario: Scenario) -> SolutionDocument:
 
 
 @pytest.fixture(scope="session")
+def two_dock_scenario() -> Scenario:
+    """6 sensors in a 1 x 1 km area, dock 0 at (200, 500) and dock 1 at (800, 500)."""
+    return Scenario().replace(
+        n_sensors=6,
+        width_m=1000.0,
+        height_m=1000.0,
+        capacity=2,
+        name="two-docks",
+        docks=[[200.0, 500.0], [800.0, 500.0]],
+    )
+
+
+@pytest.fixture()
+def two_dock_document(two_dock_scenario: Scenario) -> SolutionDocument:
+    """CH A 300 m north of dock 0, CHs B and C 300 m north and south of dock 1; two UAVs.
+
+    UAV 0 flies dock 0 -> A -> dock 0: legs of 300 m each at 30 m/s (10 s) and one 4.2 s
+    collection. UAV 1 flies dock 1 -> B -> C -> dock 1: legs of 300, 600 and 300 m (10, 20
+    and 10 s) and two collections. Every number below is written by hand.
+    """
+    sensors = np.array(
+        [[200, 850], [250, 800], [800, 850], [750, 800], [800, 150], [750, 200]], dtype=float
+    )
+    heads = (
+        ClusterHead(0, 200.0, 800.0, (0, 1)),
+        ClusterHead(1, 800.0, 800.0, (2, 3)),
+        ClusterHead(2, 800.0, 200.0, (4, 5)),
+    )
+    t_a = 10 + COLLECT_S
+    r0 = RouteRecord(
+        0, (0,), ((200.0, 800.0),), (t_a,), t_a + 10, FLY_W * 20 + HOVER_W * COLLECT_S, dock=0
+    )
+    t_c = t_a + 20 + COLLECT_S
+    r1 = RouteRecord(
+        1,
+        (1, 2),
+        ((800.0, 800.0), (800.0, 200.0)),
+        (t_a, t_c),
+        t_c + 10,
+        FLY_W * 40 + HOVER_W * 2 * COLLECT_S,
+        dock=1,
+    )
+    return SolutionDocument.build(two_dock_scenario, sensors, heads, routes=(r0, r1))
+
+
+@pytest.fixture(scope="session")
 def data_dir() -> Path:
     """The public benchmark data (../shared/data or $MILP_UAV_DATA); skips when absent."""
     found = find_data_dir()

@@ -580,3 +580,193 @@ def test_a_ch_servable_alone_only_below_the_speed_floor_is_not_claimed_servable(
     ]
     assert any(at_vu)  # what the old rule, flying at v_u, took for servable
     assert not any(check._servable_alone(result.document, tuple(p)) for p in left)
+
+
+# -- several docks --------------------------------------------------------------------
+
+
+def test_a_two_dock_plan_written_by_hand_is_valid(two_dock_document: SolutionDocument) -> None:
+    """Each UAV flies from its own dock; the hand-computed times and energy hold."""
+    assert check_solution(two_dock_document) == []
+    t = route_timing(two_dock_document, 1)
+    assert [s.arrival_s for s in t.stops] == pytest.approx([10.0, 10 + COLLECT_S + 20])
+    assert t.return_time_s == pytest.approx(40 + 2 * COLLECT_S)
+    assert t.energy_j == pytest.approx(FLY_W * 40 + HOVER_W * 2 * COLLECT_S)
+
+
+def test_a_route_timed_from_the_wrong_dock_is_rejected(
+    two_dock_document: SolutionDocument,
+) -> None:
+    """UAV 1's route said to leave from dock 0: its first leg is then 671 m, not 300 m, so
+    its times and energy no longer match the ones recorded (computed from dock 1)."""
+    r0, r1 = two_dock_document.routes
+    doc = rebuilt(two_dock_document, routes=(r0, replace(r1, dock=0)))
+    found = check_solution(doc)
+    assert {v.kind for v in found} == {"report"}
+    energy = next(v for v in found if "reported energy" in v.message)
+    first, last = math.hypot(600, 300), math.hypot(600, 300)
+    assert energy.limit == pytest.approx(
+        FLY_W * (first + 600 + last) / 30 + HOVER_W * 2 * COLLECT_S
+    )
+
+
+def test_energy_computed_from_the_wrong_dock_is_rejected(
+    two_dock_document: SolutionDocument,
+) -> None:
+    """UAV 1's recorded energy is that of the same CHs flown from dock 0."""
+    r0, r1 = two_dock_document.routes
+    wrong = FLY_W * (2 * math.hypot(600, 300) + 600) / 30 + HOVER_W * 2 * COLLECT_S
+    doc = rebuilt(two_dock_document, routes=(r0, replace(r1, energy_j=wrong)))
+    found = check_solution(doc)
+    assert [(v.kind, v.where) for v in found] == [
+        ("report", "route 1 (UAV 1)"),
+        ("report", "totals"),
+    ]
+    assert found[0].quantity == wrong
+    assert found[0].limit == pytest.approx(two_dock_document.routes[1].energy_j)
+
+
+def test_a_dock_index_beyond_the_scenarios_docks_is_rejected(
+    two_dock_document: SolutionDocument,
+) -> None:
+    r0, r1 = two_dock_document.routes
+    for bad in (2, -1):
+        doc = rebuilt(two_dock_document, routes=(r0, replace(r1, dock=bad)))
+        found = [v for v in check_solution(doc) if v.kind == "route"]
+        assert [v.where for v in found] == ["route 1 (UAV 1)"]
+        assert f"flies from dock {bad}, which does not exist" in found[0].message
+
+
+def test_too_many_uavs_at_one_dock(two_dock_document: SolutionDocument) -> None:
+    """UAV 1's two CHs flown by two UAVs of dock 1: fine without a limit per dock, one
+    violation at dock 1 with a limit of 1, none with a limit of 2."""
+    t_a = 10 + COLLECT_S
+    alone = FLY_W * 20 + HOVER_W * COLLECT_S
+    split = (
+        two_dock_document.routes[0],
+        RouteRecord(1, (1,), ((800.0, 800.0),), (t_a,), t_a + 10, alone, dock=1),
+        RouteRecord(2, (2,), ((800.0, 200.0),), (t_a,), t_a + 10, alone, dock=1),
+    )
+    doc = rebuilt(two_dock_document, routes=split)
+    assert check_solution(doc) == []
+    found = check_solution(with_scenario(doc, max_uavs_per_dock=1))
+    assert [(v.kind, v.where, v.quantity, v.limit) for v in found] == [("fleet", "dock 1", 2, 1)]
+    assert check_solution(with_scenario(doc, max_uavs_per_dock=2)) == []
+    # the fleet limit counts every dock's UAVs
+    assert [v.where for v in check_solution(with_scenario(doc, max_uavs=2))] == ["routes"]
+
+
+def test_the_docks_must_be_the_scenarios_in_its_order(
+    two_dock_document: SolutionDocument,
+) -> None:
+    swapped = replace(two_dock_document, docks=two_dock_document.docks[::-1])
+    wheres = {v.where for v in check_solution(swapped) if v.kind == "field"}
+    assert wheres == {"dock 0", "dock 1", "field.sha256"}
+    one = replace(two_dock_document, docks=two_dock_document.docks[:1])
+    found = [v for v in check_solution(one) if v.kind == "field" and v.where == "docks"]
+    assert [(v.quantity, v.limit) for v in found] == [(1, 2)]
+
+
+def test_the_hash_of_several_docks_covers_each_in_order(
+    two_dock_document: SolutionDocument,
+) -> None:
+    """The rule written out here (sensors, b"docks", every dock as float64), not the code's."""
+    import hashlib
+
+    data = np.asarray(two_dock_document.sensors, dtype="<f8").tobytes() + b"docks"
+    data += np.asarray([[200.0, 500.0], [800.0, 500.0]], dtype="<f8").tobytes()
+    assert two_dock_document.origin.sha256 == hashlib.sha256(data).hexdigest()
+    one = np.asarray(two_dock_document.sensors, dtype="<f8").tobytes()
+    one += np.asarray([200.0, 500.0], dtype="<f8").tobytes()
+    assert field_sha256(two_dock_document.sensors, (200.0, 500.0)) == (
+        hashlib.sha256(one).hexdigest()
+    )
+
+
+def test_an_optimum_claim_counts_spare_uavs_per_dock(two_dock_document: SolutionDocument) -> None:
+    """CH C unvisited under an optimum claim: a spare UAV of dock 1 could serve it alone (a
+    stage violation), unless dock 1 has flown its one UAV allowed; dock 0's spare UAV is
+    671 m from C, still in reach, so the claim also fails while dock 0 has room."""
+    t_a = 10 + COLLECT_S
+    r1 = RouteRecord(
+        1, (1,), ((800.0, 800.0),), (t_a,), t_a + 10, FLY_W * 20 + HOVER_W * COLLECT_S, dock=1
+    )
+    left = (Unvisited(2, "not served"),)
+    routes = (two_dock_document.routes[0], r1)
+    optimum = routed(two_dock_document, SolutionStatus.OPTIMAL, routes=routes, unvisited=left)
+    assert [v.kind for v in check_solution(optimum)] == ["stage"]
+    assert [v.kind for v in check_solution(with_scenario(optimum, max_uavs_per_dock=2))] == [
+        "stage"
+    ]
+    assert check_solution(with_scenario(optimum, max_uavs_per_dock=1)) == []
+
+
+def test_uavs_of_different_docks_keep_d_safe_while_airborne(
+    two_dock_scenario: Scenario,
+) -> None:
+    """Two UAVs of the two docks fly towards each other to CHs 2 x 20 m apart halfway
+    between the docks (at (500, 500 -/+ 20)): 40 m apart while collecting, and at least
+    39.91 m just before (the least of 600^2 (1 - f)^2 + 40^2 f^2 over the fraction f flown),
+    so a d_safe of 50 m is broken, one of 30 m is not."""
+    sensors = np.array(
+        [[500, 480], [500, 520], [200, 800], [200, 810], [800, 200], [800, 210]], dtype=float
+    )
+    heads = (
+        ClusterHead(0, 500.0, 480.0, (0,)),
+        ClusterHead(1, 500.0, 520.0, (1,)),
+        ClusterHead(2, 200.0, 805.0, (2, 3)),
+        ClusterHead(3, 800.0, 205.0, (4, 5)),
+    )
+    leg = math.hypot(300.0, 20.0) / 30
+    routes = [
+        RouteRecord(
+            k,
+            (k,),
+            ((500.0, y),),
+            (leg + COLLECT_S,),
+            2 * leg + COLLECT_S,
+            FLY_W * 2 * leg + HOVER_W * COLLECT_S,
+            dock=k,
+        )
+        for k, y in ((0, 480.0), (1, 520.0))
+    ]
+    unvisited = (Unvisited(2, "not served"), Unvisited(3, "not served"))
+    doc = SolutionDocument.build(two_dock_scenario, sensors, heads, routes, unvisited)
+    assert check_solution(doc) == []
+    found = check_solution(with_scenario(doc, safety_distance_m=50.0))
+    assert [v.kind for v in found] == ["separation"]
+    assert 39.91 < found[0].quantity <= 40.0
+    assert check_solution(with_scenario(doc, safety_distance_m=30.0)) == []
+
+
+def test_a_uav_near_another_dock_is_not_exempt(two_dock_scenario: Scenario) -> None:
+    """UAV 0 (of dock 0) hovers 25 m north of dock 1 while UAV 1 (of dock 1) hovers 35 m
+    north of it, 10 m farther: with d_safe = 30 m, UAV 1 is beyond d_safe of its own dock
+    and UAV 0 far from its own, so they break P1.d (within d_safe of dock 1 does not
+    exempt UAV 0: only a UAV's own dock does)."""
+    sensors = np.array(
+        [[800, 525], [800, 535], [200, 800], [200, 810], [500, 200], [500, 210]], dtype=float
+    )
+    heads = (
+        ClusterHead(0, 800.0, 525.0, (0,)),
+        ClusterHead(1, 800.0, 535.0, (1,)),
+        ClusterHead(2, 200.0, 805.0, (2, 3)),
+        ClusterHead(3, 500.0, 205.0, (4, 5)),
+    )
+    out0, out1, wait = math.hypot(600.0, 25.0) / 30, 35.0 / 30, 20.0
+    routes = [
+        RouteRecord(
+            0, (0,), ((800.0, 525.0),), (out0 + COLLECT_S,), 2 * out0 + COLLECT_S,
+            FLY_W * 2 * out0 + HOVER_W * COLLECT_S, dock=0,
+        ),
+        RouteRecord(
+            1, (1,), ((800.0, 535.0),), (wait + out1 + COLLECT_S,), wait + 2 * out1 + COLLECT_S,
+            FLY_W * 2 * out1 + HOVER_W * COLLECT_S, departure_s=wait, dock=1,
+        ),
+    ]  # fmt: skip
+    unvisited = (Unvisited(2, "not served"), Unvisited(3, "not served"))
+    doc = SolutionDocument.build(two_dock_scenario, sensors, heads, routes, unvisited)
+    assert check_solution(doc) == []
+    found = check_solution(with_scenario(doc, safety_distance_m=30.0))
+    assert [v.kind for v in found] == ["separation"]
+    assert 5.0 <= found[0].quantity <= 10.0 + 1e-9  # UAV 1 beyond 530 m north, UAV 0 at 525

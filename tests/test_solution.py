@@ -182,3 +182,75 @@ def test_the_pipeline_records_a_generated_field() -> None:
     doc = run_pipeline(sc, "algo1", "greedy").document
     assert doc.origin.source == "generated"
     assert check_solution(SolutionDocument.from_json(doc.to_json())) == []
+
+
+# -- several docks --------------------------------------------------------------------
+
+
+def test_a_one_dock_document_keeps_its_old_form(tiny_document: SolutionDocument) -> None:
+    """Version 3, one 'dock', no dock per route: what an older milp-uav writes and reads."""
+    data = tiny_document.to_dict()
+    assert data["version"] == 3 and data["dock"] == [500.0, 500.0] and "docks" not in data
+    assert all("dock" not in r for r in data["routes"])
+    assert tiny_document.dock == (500.0, 500.0) and not tiny_document.multi_dock
+
+
+def test_a_two_dock_document_round_trips_as_version_5(
+    two_dock_document: SolutionDocument, tmp_path: Path
+) -> None:
+    data = two_dock_document.to_dict()
+    assert data["version"] == 5 and "dock" not in data
+    assert data["docks"] == [[200.0, 500.0], [800.0, 500.0]]
+    assert [r["dock"] for r in data["routes"]] == [0, 1]
+    back = SolutionDocument.read(two_dock_document.write(tmp_path / "plan.json"))
+    assert back == two_dock_document
+    assert [r.dock for r in back.routes] == [0, 1]
+    assert back.docks == two_dock_document.docks
+    with pytest.raises(DocumentError, match="one-dock plans only; the document has 2"):
+        _ = back.dock
+
+
+def test_a_route_from_a_second_dock_is_never_written_as_one_dock(
+    tiny_document: SolutionDocument,
+) -> None:
+    """A route naming dock 1 of a one-dock plan is written as version 5, so that reading
+    refuses it rather than the dock being lost."""
+    r0, r1 = tiny_document.routes
+    doc = replace(tiny_document, routes=(r0, replace(r1, dock=1)))
+    assert doc.to_dict()["version"] == 5
+    with pytest.raises(DocumentError, match=r"routes\[1\].dock: 1 names no dock"):
+        SolutionDocument.from_json(doc.to_json())
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d["routes"][1].update(dock=2), r"routes\[1\].dock: 2 names no dock"),
+        (lambda d: d["routes"][1].update(dock=-1), r"routes\[1\].dock: -1 names no dock"),
+        (lambda d: d["routes"][1].update(dock="1"), r"routes\[1\].dock: expected int"),
+        (lambda d: d["routes"][0].pop("dock"), r"routes\[0\]: missing key 'dock'"),
+        (lambda d: d["docks"].reverse(), r"docks\[0\]: \(800.0, 500.0\), the scenario puts"),
+        (lambda d: d["docks"].pop(), "docks: 1 listed, the scenario has 2 docks"),
+        (lambda d: d.update(docks=[]), "docks: empty"),
+        (lambda d: d["docks"].__setitem__(1, [1.0]), r"docks\[1\]: expected \[x, y\]"),
+        (lambda d: d.update(dock=[200.0, 500.0]), "dock: a version-5 document lists its docks"),
+        (lambda d: d.pop("docks"), "missing key 'docks'"),
+        (lambda d: d.update(version=4), "docks: several docks need version 5"),
+    ],
+)
+def test_errors_in_the_docks_name_the_key(
+    two_dock_document: SolutionDocument, edit, message
+) -> None:  # type: ignore[no-untyped-def]
+    """Each error is one line naming the key or the route."""
+    data = two_dock_document.to_dict()
+    edit(data)
+    with pytest.raises(DocumentError, match=message) as caught:
+        SolutionDocument.from_json(json.dumps(data), source="doc.json")
+    assert str(caught.value).startswith("doc.json: ") and "\n" not in str(caught.value)
+
+
+def test_a_dock_per_route_is_refused_before_version_5(tiny_document: SolutionDocument) -> None:
+    data = tiny_document.to_dict()
+    data["routes"][0]["dock"] = 0
+    with pytest.raises(DocumentError, match=r"unknown key 'routes\[0\].dock'"):
+        SolutionDocument.from_json(json.dumps(data))
