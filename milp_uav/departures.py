@@ -6,11 +6,15 @@ order, hover points and energy; the route must still end its last collection by 
 deadline and land within the mission time. Each route is sampled every slot delta, as the
 checker samples it. Routes are placed one by one, least slack first, each at the earliest
 departure at which none of its samples comes within d_safe of a route already placed while
-both UAVs are farther than d_safe from the dock (all take off from and land at the dock,
-which the model treats as a point). When some route fits no departure, other orders are
+both UAVs are farther than d_safe from their own docks (the UAVs of a dock take off from and
+land at it, which the model treats as a point). With several docks the rule is the same:
+UAVs of one dock are spaced as with one, and UAVs of different docks wait only where their
+sampled trajectories would come within d_safe (the checker's rule). When some route fits no departure, other orders are
 tried (the route that failed first); when none fits all, the failing route gives up CHs,
 the one whose removal frees a departure first, else the one with the most close
-encounters, until it fits. Those CHs are returned with the reason, for the unvisited list.
+encounters, until it fits; a CH given up gets a UAV of its own from the same dock where the
+fleet limits (in all, and per dock) leave one. The CHs still unserved are returned with the
+reason, for the unvisited list.
 
 The search is greedy: it keeps every route the router found whenever staggering alone
 separates them, and otherwise it is not optimal (no CH is moved to another route).
@@ -61,7 +65,7 @@ class _Track:
 
     record: RouteRecord
     samples: NDArray[np.float64]  # (n, 2), sample k at k delta after take-off
-    away: NDArray[np.bool_]  # farther than d_safe from the dock
+    away: NDArray[np.bool_]  # farther than d_safe from its own dock
     slack_slots: int  # how many whole slots it may wait and still meet every limit
 
     @cached_property
@@ -108,9 +112,9 @@ def stagger_departures(
     dropped: list[int] = []
     given_up = 0
     if failed is not None:
-        placed, dropped = _place_giving_up_chs(scenario, chs, tracks, order, d_safe)
-        given_up = len(dropped)
-        dropped = _serve_alone(scenario, chs, placed, dropped, d_safe)
+        placed, given = _place_giving_up_chs(scenario, chs, tracks, order, d_safe)
+        given_up = len(given)
+        dropped = _serve_alone(scenario, chs, placed, given, d_safe)
     out = [_shifted(track.record, wait * delta) for track, wait in placed]
     reason = (
         f"separation (P1.d): no departure within the deadline and the mission time keeps its "
@@ -126,11 +130,20 @@ def stagger_departures(
     return Departures(tuple(out), tuple(dropped), reason, message, reshaped=given_up > 0)
 
 
+def _dock_of(scenario: Scenario, record: RouteRecord) -> tuple[float, float]:
+    """Where the route takes off and lands: its dock of the scenario's."""
+    docks = scenario.field.dock_positions
+    if not 0 <= record.dock < len(docks):
+        raise ValueError(f"UAV {record.uav}: dock {record.dock} is not one of the scenario's")
+    return docks[record.dock]
+
+
 def _track(scenario: Scenario, chs: NDArray[np.float64], record: RouteRecord) -> _Track:
     """Positions every slot (straight legs, hovering while collecting) and the slack."""
-    dock = np.asarray(scenario.field.dock, dtype=float)
+    home = _dock_of(scenario, record)
+    dock = np.asarray(home, dtype=float)
     points = np.asarray(record.hover_points, dtype=float).reshape(-1, 2)
-    plan = evaluate_hover(scenario, chs[list(record.chs)], points)
+    plan = evaluate_hover(scenario, chs[list(record.chs)], points, home)
     arrivals = plan.completion_s - plan.collection_s
     knots_t = np.concatenate(
         [[0.0], np.column_stack([arrivals, plan.completion_s]).ravel(), [plan.return_s]]
@@ -198,16 +211,17 @@ def _place_giving_up_chs(
     tracks: list[_Track],
     order: list[int],
     d_safe: float,
-) -> tuple[list[tuple[_Track, int]], list[int]]:
-    """Place in order; a route that fits no wait gives up CHs one by one until it fits."""
+) -> tuple[list[tuple[_Track, int]], list[tuple[int, int]]]:
+    """Place in order; a route that fits no wait gives up CHs one by one until it fits
+    (the CHs given up, each with the dock of its route)."""
     placed: dict[int, tuple[_Track, int]] = {}
-    dropped: list[int] = []
+    dropped: list[tuple[int, int]] = []  # (CH, the dock of the route that gave it up)
     for i in order:
         track = tracks[i]
         wait = _earliest(track, list(placed.values()), d_safe)
         while wait is None:
             track, wait, gone = _give_up_one(scenario, chs, track, list(placed.values()), d_safe)
-            dropped.append(gone)
+            dropped.append((gone, track.record.dock))
         placed[i] = (track, wait)
     return [placed[i] for i in range(len(tracks))], dropped
 
@@ -216,20 +230,29 @@ def _serve_alone(
     scenario: Scenario,
     chs: NDArray[np.float64],
     placed: list[tuple[_Track, int]],
-    dropped: list[int],
+    dropped: list[tuple[int, int]],
     d_safe: float,
 ) -> list[int]:
-    """Give CHs given up a UAV of their own where one is left and a departure fits; returns
-    the CHs still unserved. New routes are appended to ``placed``."""
+    """Give CHs given up a UAV of their own, from the dock that served them, where the
+    fleet limits leave one and a departure fits; returns the CHs still unserved. New
+    routes are appended to ``placed``."""
     limit = scenario.mission.max_uavs
+    per_dock = scenario.mission.max_uavs_per_dock
     left = []
-    for ch in dropped:
+    for ch, dock in dropped:
         flying = sum(1 for t, _ in placed if t.record.chs)
+        at_dock = sum(1 for t, _ in placed if t.record.chs and t.record.dock == dock)
         uav = 1 + max(t.record.uav for t, _ in placed)
         point = (float(chs[ch, 0]), float(chs[ch, 1]))
-        new = RouteRecord(uav, (), (), (), 0.0, 0.0)
+        new = RouteRecord(uav, (), (), (), 0.0, 0.0, dock=dock)
+        full = (limit is not None and flying >= limit) or (
+            per_dock is not None and at_dock >= per_dock
+        )
+        if full:
+            left.append(ch)
+            continue
         record, plan = _retimed(scenario, chs, new, (ch,), (point,))
-        if (limit is not None and flying >= limit) or not plan.feasible:
+        if not plan.feasible:
             left.append(ch)
             continue
         track = _track(scenario, chs, record)
@@ -293,7 +316,9 @@ def _retimed(
     points: tuple[tuple[float, float], ...],
 ) -> tuple[RouteRecord, HoverPlan]:
     """The record flying these stops instead, with its timeline and energy, and the plan."""
-    plan = evaluate_hover(scenario, chs[list(ids)], np.asarray(points, dtype=float))
+    plan = evaluate_hover(
+        scenario, chs[list(ids)], np.asarray(points, dtype=float), _dock_of(scenario, record)
+    )
     retimed = dataclasses.replace(
         record,
         chs=ids,

@@ -165,3 +165,80 @@ def test_a_proven_plan_that_loses_chs_to_separation_claims_no_proof() -> None:
     )  # fmt: skip
     assert info.objective == pytest.approx(result.document.totals.energy_j)
     assert check_solution(result.document) == []
+
+
+# -- several docks --------------------------------------------------------------------
+
+
+def meeting_routes() -> tuple[np.ndarray, list[RouteRecord]]:
+    """UAV 0 of dock 0 (200, 500) and UAV 1 of dock 1 (800, 500) fly to CHs halfway
+    between the docks, 40 m apart (500, 480) and (500, 520), and back (times by hand)."""
+    chs = np.array([[500.0, 480.0], [500.0, 520.0], [200.0, 805.0], [800.0, 205.0]])
+    leg = math.hypot(300.0, 20.0) / 30
+    routes = [
+        RouteRecord(
+            k,
+            (k,),
+            ((float(chs[k, 0]), float(chs[k, 1])),),
+            (leg + COLLECT_S,),
+            2 * leg + COLLECT_S,
+            FLY_W * 2 * leg + HOVER_W * COLLECT_S,
+            dock=k,
+        )
+        for k in (0, 1)
+    ]
+    return chs, routes
+
+
+def two_dock_document_of(
+    scenario: Scenario, chs: np.ndarray, routes: tuple[RouteRecord, ...]
+) -> SolutionDocument:
+    sensors = np.repeat(chs, 2, axis=0)
+    heads = tuple(
+        ClusterHead(c, float(x), float(y), (2 * c, 2 * c + 1)) for c, (x, y) in enumerate(chs)
+    )
+    served = {c for r in routes for c in r.chs}
+    unvisited = [Unvisited(c, "not served") for c in range(len(chs)) if c not in served]
+    return SolutionDocument.build(
+        scenario.replace(n_sensors=len(sensors)), sensors, heads, routes, unvisited
+    )
+
+
+def test_uavs_of_two_docks_meeting_halfway_are_staggered(two_dock_scenario: Scenario) -> None:
+    """40 m apart while collecting, d_safe = 50 m: one UAV waits, and the checker (which
+    exempts a UAV near its own dock only) finds the plan valid."""
+    scenario = two_dock_scenario.replace(safety_distance_m=50.0)
+    chs, routes = meeting_routes()
+    assert "separation" in {
+        v.kind for v in check_solution(two_dock_document_of(scenario, chs, tuple(routes)))
+    }
+    result = stagger_departures(scenario, chs, routes)
+    assert result.dropped == () and result.staggered == 1
+    assert [r.dock for r in result.routes] == [0, 1]
+    assert check_solution(two_dock_document_of(scenario, chs, result.routes)) == []
+
+
+def test_uavs_of_far_apart_docks_need_no_wait(two_dock_document: SolutionDocument) -> None:
+    """The two-dock plan's UAVs stay 600 m apart: d_safe = 100 m keeps every departure at 0,
+    where the same CHs flown from one dock would meet at it (exempt there)."""
+    scenario = two_dock_document.scenario.replace(safety_distance_m=100.0)
+    chs = np.array([[c.x, c.y] for c in two_dock_document.cluster_heads])
+    result = stagger_departures(scenario, chs, two_dock_document.routes)
+    assert result.routes == two_dock_document.routes
+
+
+def test_a_ch_given_up_keeps_the_limit_per_dock(two_dock_scenario: Scenario) -> None:
+    """No departure within a 15 s deadline separates the meeting UAVs (each needs 14.2 s of
+    it, and one would wait some 5 s), so one gives up its CH; a UAV of its own from the same
+    dock would meet the other in the same way, so the CH stays unserved; the plan is valid
+    with or without one UAV per dock."""
+    scenario = two_dock_scenario.replace(safety_distance_m=50.0, deadline_s=15.0)
+    chs, routes = meeting_routes()
+    for limit in (None, 1):
+        sc = scenario if limit is None else scenario.replace(max_uavs_per_dock=limit)
+        result = stagger_departures(sc, chs, routes)
+        assert len(result.dropped) == 1
+        kept = tuple(r for r in result.routes if r.chs)
+        assert len(kept) == 1
+        doc = two_dock_document_of(sc, chs, kept)
+        assert check_solution(doc) == []

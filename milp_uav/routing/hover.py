@@ -70,10 +70,16 @@ class HoverPlan:
 
 
 def evaluate_hover(
-    scenario: Scenario, chs: NDArray[np.float64], points: NDArray[np.float64]
+    scenario: Scenario,
+    chs: NDArray[np.float64],
+    points: NDArray[np.float64],
+    dock: tuple[float, float] | None = None,
 ) -> HoverPlan:
-    """The exact timeline of a route through the given hover points (eqs. 8-17)."""
-    dock = np.asarray(scenario.field.dock, dtype=float)
+    """The exact timeline of a route through the given hover points (eqs. 8-17).
+
+    ``dock``: where the route takes off and lands; None: the scenario's one dock (refused
+    in one line when it has several)."""
+    dock = np.asarray(scenario.field.dock if dock is None else dock, dtype=float)
     v = scenario.uav.speed_mps
     path = np.vstack([dock, points, dock])
     legs = np.linalg.norm(np.diff(path, axis=0), axis=1) / v
@@ -99,11 +105,16 @@ class _RouteSocp:
     slot counts does not rebuild the problem.
     """
 
-    def __init__(self, scenario: Scenario, chs: NDArray[np.float64]) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        chs: NDArray[np.float64],
+        dock: tuple[float, float] | None = None,
+    ) -> None:
         cp = import_cvxpy()
 
         k = len(chs)
-        dock = np.asarray(scenario.field.dock, dtype=float)
+        dock = np.asarray(scenario.field.dock if dock is None else dock, dtype=float)
         v = scenario.uav.speed_mps
         self.chs = chs
         self.h = cp.Variable((k, 2))
@@ -161,6 +172,7 @@ def optimise_route_hover(
     *,
     start: NDArray[np.float64] | None = None,
     deadline: float | None = None,
+    dock: tuple[float, float] | None = None,
 ) -> HoverPlan:
     """Hover points for one route (CHs in visiting order) within the scenario's radius.
 
@@ -168,11 +180,14 @@ def optimise_route_hover(
     the result is the best feasible plan among them, the points above the CHs and the
     search's, so a route that was feasible through ``start`` stays feasible. ``deadline``
     (a ``time.perf_counter()`` instant) stops the search with the best plan so far; each
-    cone program is limited to the time left.
+    cone program is limited to the time left. ``dock``: the route's own dock (None: the
+    scenario's one dock).
     """
     chs = np.asarray(chs, dtype=float).reshape(-1, 2)
-    above = evaluate_hover(scenario, chs, chs.copy())
-    given = above if start is None else evaluate_hover(scenario, chs, np.asarray(start, float))
+    above = evaluate_hover(scenario, chs, chs.copy(), dock)
+    given = (
+        above if start is None else evaluate_hover(scenario, chs, np.asarray(start, float), dock)
+    )
     # the plan to fall back on: the cheaper feasible one of the two, else the route's own
     feasible = [p for p in (given, above) if p.feasible]
     fallback = min(feasible, key=lambda p: p.energy_j) if feasible else given
@@ -181,7 +196,7 @@ def optimise_route_hover(
     levels = slot_radii(scenario)
     delta = scenario.data.slot_s
     best = fallback
-    program = _RouteSocp(scenario, chs)
+    program = _RouteSocp(scenario, chs, dock)
     # start from the largest radius (fewest flight metres) and walk the levels down
     choice = [len(levels) - 1] * len(chs)
     for _ in range(max_passes):
@@ -206,7 +221,7 @@ def optimise_route_hover(
                 points = program.solve(radii, collect, time_limit_s=min(CONE_TIME_LIMIT_S, left))
                 if points is None:
                     continue
-                plan = evaluate_hover(scenario, chs, points)
+                plan = evaluate_hover(scenario, chs, points, dock)
                 if plan.feasible and (not best.feasible or plan.energy_j < best.energy_j - 1e-6):
                     best, choice, improved = plan, trial, True
         if not improved:
