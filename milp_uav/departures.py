@@ -9,8 +9,9 @@ departure at which none of its samples comes within d_safe of a route already pl
 both UAVs are farther than d_safe from their own docks (the UAVs of a dock take off from and
 land at it, which the model treats as a point). With several docks the rule is the same:
 UAVs of one dock are spaced as with one, and UAVs of different docks wait only where their
-sampled trajectories would come within d_safe (the checker's rule). When some route fits no departure, other orders are
-tried (the route that failed first); when none fits all, the failing route gives up CHs,
+sampled trajectories would come within d_safe (the checker's rule). When some route fits
+no departure, other orders are tried (the route that failed first); when none fits all,
+the failing route gives up CHs,
 the one whose removal frees a departure first, else the one with the most close
 encounters, until it fits; a CH given up gets a UAV of its own from the same dock where the
 fleet limits (in all, and per dock) leave one. The CHs still unserved are returned with the
