@@ -12,9 +12,9 @@ UAVs of one dock are spaced as with one, and UAVs of different docks wait only w
 sampled trajectories would come within d_safe (the checker's rule). When some route fits
 no departure, other orders are tried (the route that failed first); when none fits all,
 the failing route gives up CHs, the one whose removal frees a departure first, else the one
-with the most close encounters, until it fits; a CH given up gets a UAV of its own from the same dock where the
-fleet limits (in all, and per dock) leave one. The CHs still unserved are returned with the
-reason, for the unvisited list.
+with the most close encounters, until it fits; a CH given up gets a UAV of its own from the
+same dock where the fleet limits (in all, and per dock) leave one. The CHs still unserved
+are returned with the reason, for the unvisited list.
 
 The search is greedy: it keeps every route the router found whenever staggering alone
 separates them, and otherwise it is not optimal (no CH is moved to another route).

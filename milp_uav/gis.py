@@ -1,12 +1,13 @@
-"""A plan as GeoJSON for GIS tools: the dock, the CH sites, their members, the routes.
+"""A plan as GeoJSON for GIS tools: the docks, the CH sites, their members, the routes.
 
-One FeatureCollection: a Point for the dock (``kind`` "dock"); a Point per CH site
+One FeatureCollection: a Point per dock (``kind`` "dock"; with several docks, its index
+``dock``, and every route and collected CH says which dock it flies from); a Point per CH site
 (``kind`` "cluster_head": its id, member count, data volume in packets, deadline, the UAV
 that collects it and when the collection ends); a Point per sensor (``kind`` "sensor":
 its CH, and its own packets and deadline when the field has them), written when the
 field has at most ``MAX_MEMBER_POINTS`` sensors (else left out, and the top-level
-``members_written`` says so); a LineString per route (``kind`` "route": dock, hover
-points, dock; the CHs in order, their completion times, take-off and landing times and
+``members_written`` says so); a LineString per route (``kind`` "route": its dock, hover
+points, its dock; the CHs in order, their completion times, take-off and landing times and
 the energy).
 
 Coordinates. A field read from GeoJSON is written back in longitude/latitude (WGS84, as
@@ -49,9 +50,10 @@ def plan_geojson(doc: SolutionDocument) -> dict[str, Any]:
     with_members = len(sensors) <= MAX_MEMBER_POINTS
     heads = doc.cluster_heads
     hover = [p for r in doc.routes for p in r.hover_points]
+    d = len(doc.docks)
     local = np.vstack(
         [
-            np.asarray([doc.dock], dtype=float),
+            np.asarray(doc.docks, dtype=float).reshape(-1, 2),
             np.asarray([(c.x, c.y) for c in heads], dtype=float).reshape(-1, 2),
             sensors if with_members else np.empty((0, 2)),
             np.asarray(hover, dtype=float).reshape(-1, 2),
@@ -60,11 +62,14 @@ def plan_geojson(doc: SolutionDocument) -> dict[str, Any]:
     out = local if doc.frame is None else doc.frame.to_source(local)
     points = [[float(x), float(y)] for x, y in out]
     k, n = len(heads), len(sensors) if with_members else 0
-    features = [_point(points[0], {"kind": "dock"})]
-    features += _cluster_heads(doc, points[1 : 1 + k])
+    multi = doc.multi_dock  # one dock: the features as they always were, without indices
+    features = [
+        _point(points[j], {"kind": "dock", **({"dock": j} if multi else {})}) for j in range(d)
+    ]
+    features += _cluster_heads(doc, points[d : d + k], multi)
     if with_members:
-        features += _sensors(doc, points[1 + k : 1 + k + n])
-    features += _routes(doc, points[0], points[1 + k + n :])
+        features += _sensors(doc, points[d + k : d + k + n])
+    features += _routes(doc, points[:d], points[d + k + n :], multi)
     t = doc.totals
     return {
         "type": "FeatureCollection",
@@ -92,10 +97,13 @@ def _point(coordinates: list[float], properties: dict[str, Any]) -> dict[str, An
     }
 
 
-def _cluster_heads(doc: SolutionDocument, points: list[list[float]]) -> list[dict[str, Any]]:
+def _cluster_heads(
+    doc: SolutionDocument, points: list[list[float]], multi: bool = False
+) -> list[dict[str, Any]]:
     stops = {
         c: (r.uav, t) for r in doc.routes for c, t in zip(r.chs, r.completion_times_s, strict=True)
     }
+    dock_of = {c: r.dock for r in doc.routes for c in r.chs}
     t_d = doc.scenario.mission.deadline_s
     out = []
     for c, xy in zip(doc.cluster_heads, points, strict=True):
@@ -120,6 +128,8 @@ def _cluster_heads(doc: SolutionDocument, points: list[list[float]]) -> list[dic
             "uav": uav,
             "completion_s": done,
         }
+        if multi:
+            props["dock"] = dock_of.get(c.id)
         out.append(_point(xy, props))
     return out
 
@@ -138,13 +148,18 @@ def _sensors(doc: SolutionDocument, points: list[list[float]]) -> list[dict[str,
 
 
 def _routes(
-    doc: SolutionDocument, dock: list[float], hover: list[list[float]]
+    doc: SolutionDocument, docks: list[list[float]], hover: list[list[float]], multi: bool = False
 ) -> list[dict[str, Any]]:
+    """A LineString per route from its own dock (a route whose dock does not exist is left
+    out: the checker reports it)."""
     out = []
     first = 0
     for r in doc.routes:
         stops = hover[first : first + len(r.chs)]
         first += len(r.chs)
+        if not 0 <= r.dock < len(docks):
+            continue
+        dock = docks[r.dock]
         out.append(
             {
                 "type": "Feature",
@@ -152,6 +167,7 @@ def _routes(
                 "properties": {
                     "kind": "route",
                     "uav": r.uav,
+                    **({"dock": r.dock} if multi else {}),
                     "chs": list(r.chs),
                     "completion_times_s": list(r.completion_times_s),
                     "departure_s": r.departure_s,

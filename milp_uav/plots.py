@@ -1,5 +1,5 @@
-"""Pictures of a solution: sensors by cluster, CHs with their range discs, the dock, and
-the UAV trajectories (like the paper's Fig. 2)."""
+"""Pictures of a solution: sensors by cluster, CHs with their range discs, the docks, and
+the UAV trajectories, each from its own dock (like the paper's Fig. 2)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ import numpy as np
 from milp_uav.errors import InputError
 from milp_uav.io import write_bytes_atomic
 from milp_uav.solution import SolutionDocument
+
+MAX_DOCK_LABELS = 64  # beyond, the docks are drawn without their numbers
 
 
 def _pyplot() -> Any:
@@ -39,7 +41,10 @@ def plot_solution(
 def draw_solution(
     ax: Any, doc: SolutionDocument, *, title: str | None = None, discs: bool = True
 ) -> None:
-    """Sensors coloured by cluster, CHs, range discs, the dock and the routes, on an axis."""
+    """Sensors coloured by cluster, CHs, range discs, the docks and the routes, on an axis.
+
+    Every dock is drawn with one marker (numbered when there are several); each route
+    starts and ends at its own dock."""
     plt = _pyplot()
     sc = doc.scenario
     sensors = np.asarray(doc.sensors, dtype=float).reshape(-1, 2)
@@ -66,9 +71,13 @@ def draw_solution(
         ax.scatter(
             chs[:, 0], chs[:, 1], marker="^", s=28, c="black", label="cluster heads", zorder=3
         )
-    dock = np.asarray(doc.dock)
+    docks = np.asarray(doc.docks, dtype=float).reshape(-1, 2)
     route_colours = plt.get_cmap("turbo")(np.linspace(0.05, 0.95, max(len(doc.routes), 1)))
     for k, r in enumerate(doc.routes):
+        home = doc.route_dock(r)
+        if home is None:  # a dock that does not exist: the checker reports it; no line drawn
+            continue
+        dock = np.asarray(home, dtype=float)
         path_xy = np.vstack([dock, np.asarray(r.hover_points).reshape(-1, 2), dock])
         ax.plot(
             path_xy[:, 0],
@@ -84,16 +93,22 @@ def draw_solution(
     if missed:
         xy = np.array([[c.x, c.y] for c in missed])
         ax.scatter(xy[:, 0], xy[:, 1], marker="x", s=60, c="red", label="unvisited CHs", zorder=5)
+    several = len(docks) > 1
     ax.scatter(
-        [dock[0]],
-        [dock[1]],
+        docks[:, 0],
+        docks[:, 1],
         marker="*",
-        s=260,
+        s=260 if len(docks) <= 16 else 120,
         c="gold",
         edgecolors="black",
-        label="dock",
+        label=f"docks ({len(docks)})" if several else "dock",
         zorder=6,
     )
+    if several and len(docks) <= MAX_DOCK_LABELS:
+        for k, (x, y) in enumerate(docks):
+            ax.annotate(
+                str(k), (x, y), xytext=(5, 5), textcoords="offset points", fontsize=7, zorder=7
+            )
     ax.set_xlim(0, sc.field.width_m)
     ax.set_ylim(0, sc.field.height_m)
     ax.set_aspect("equal")

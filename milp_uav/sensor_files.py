@@ -21,7 +21,10 @@ centred. The shift and the projection are kept in the field's :class:`FieldFrame
 that a plan can be written back in the file's coordinates. The dock is the scenario's, if
 it was set and lies in the box (in the file's metres for a CSV, in the shifted local frame
 for GeoJSON), or the ``dock_lonlat`` given for a GeoJSON file; else the box's centre.
-The scenario's ``field`` group is replaced by the file's: n_sensors, width, height, dock.
+Several docks: the scenario's ``field.docks`` (in the same frames; each must lie in the
+box, else the reading stops at the first that does not), a ``field.dock_grid_m`` grid laid
+over the box, or several ``dock_lonlat`` for a GeoJSON file (each in the box).
+The scenario's ``field`` group is replaced by the file's: n_sensors, width, height, docks.
 
 Every bad input is one :class:`~milp_uav.errors.InputError` naming the file and the line
 (CSV) or the feature index (GeoJSON).
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -86,7 +90,7 @@ def read_sensor_file(
     path: str | Path,
     scenario: Scenario,
     *,
-    dock_lonlat: tuple[float, float] | None = None,
+    dock_lonlat: tuple[float, float] | Sequence[tuple[float, float]] | None = None,
     ch_data: str = "members",
     ch_deadline: str = "members",
 ) -> SensorFile:
@@ -95,6 +99,7 @@ def read_sensor_file(
     ``ch_data`` "members": a CH's data volume is the sum of its members' packets when the
     file has them; "scenario": every CH holds ``data.packets_per_ch`` (the column is
     ignored). ``ch_deadline`` likewise for the least of the members' deadlines against T_d.
+    ``dock_lonlat``: for a GeoJSON file, one dock (lon, lat) or a list of them, in degrees.
     """
     for name, value in (("ch_data", ch_data), ("ch_deadline", ch_deadline)):
         if value not in CH_DATA_RULES:
@@ -107,8 +112,12 @@ def read_sensor_file(
         )
     text = read_text_file(path, kind="sensor file")
     geo = suffix in GEOJSON_SUFFIXES
-    if dock_lonlat is not None and not geo:
-        raise InputError(f"--dock-lonlat: {path} is a CSV in metres; set field.dock_x_m/dock_y_m")
+    lonlats = _lonlat_list(dock_lonlat)
+    if lonlats is not None and not geo:
+        raise InputError(
+            f"--dock-lonlat: {path} is a CSV in metres; set field.dock_x_m/dock_y_m "
+            "(or field.docks)"
+        )
     points = _read_geojson(text, str(path)) if geo else _read_csv(text, str(path))
     notes: list[str] = []
     proj = None
@@ -120,32 +129,71 @@ def read_sensor_file(
     local = np.clip(xy - shift, 0.0, side)
     local.setflags(write=False)
     frame = FieldFrame((float(shift[0]), float(shift[1])), proj)
-    dock, dock_note = _dock(scenario, frame, side, dock_lonlat, str(path))
+    docks, dock_note = _docks(scenario, frame, side, lonlats, str(path))
     if dock_note:
         notes.append(dock_note)
     f = scenario.field
+    grid = f.dock_grid_m is not None and lonlats is None
+    effective = _with_field(scenario, len(local), side, docks, grid)
+    if grid:  # laid over the file's box
+        docks = effective.field.dock_positions
+    where = (
+        f"dock at ({docks[0][0]:.6g}, {docks[0][1]:.6g})"
+        if len(docks) == 1
+        else f"{len(docks)} docks"
+    )
     notes.insert(
         0,
         f"field from {path}: {len(local)} sensors (the scenario's n_sensors = {f.n_sensors} "
-        f"is replaced), area {side[0]:.6g} x {side[1]:.6g} m, dock at "
-        f"({dock[0]:.6g}, {dock[1]:.6g})",
+        f"is replaced), area {side[0]:.6g} x {side[1]:.6g} m, {where}",
     )
     packets = points.packets if ch_data == "members" else None
     deadlines = _deadlines(points.deadlines_s, scenario) if ch_deadline == "members" else None
     notes += _data_notes(points, packets, deadlines, scenario)
-    effective = scenario.replace(
-        **{
-            "field.n_sensors": len(local),
-            "field.width_m": float(side[0]),
-            "field.height_m": float(side[1]),
-            "field.dock_x_m": dock[0],
-            "field.dock_y_m": dock[1],
-        }
-    )
     field = SensorField(
-        local, float(side[0]), float(side[1]), dock, packets, deadlines, frame, str(path)
+        local, float(side[0]), float(side[1]), docks, packets, deadlines, frame, str(path)
     )
     return SensorFile(effective, field, tuple(notes))
+
+
+def _with_field(
+    scenario: Scenario,
+    n_sensors: int,
+    side: NDArray[np.float64],
+    docks: tuple[tuple[float, float], ...],
+    grid: bool,
+) -> Scenario:
+    """The scenario with the file's field group: its size, its area and its docks (one as
+    dock_x_m/dock_y_m, several as docks, or the scenario's grid laid over the box)."""
+    data = scenario.to_dict()
+    group = {
+        k: v
+        for k, v in data["field"].items()
+        if k not in ("dock_x_m", "dock_y_m", "docks", "dock_grid_m")
+    }
+    group.update(n_sensors=n_sensors, width_m=float(side[0]), height_m=float(side[1]))
+    if grid:
+        group["dock_grid_m"] = scenario.field.dock_grid_m
+    elif len(docks) == 1:
+        group.update(dock_x_m=docks[0][0], dock_y_m=docks[0][1])
+    else:
+        group["docks"] = [list(p) for p in docks]
+    data["field"] = group
+    return Scenario.from_dict(data)
+
+
+def _lonlat_list(
+    dock_lonlat: tuple[float, float] | Sequence[tuple[float, float]] | None,
+) -> list[tuple[float, float]] | None:
+    """One (lon, lat) or a list of them, as a list (None: none given)."""
+    if dock_lonlat is None:
+        return None
+    values: list[Any] = list(dock_lonlat)
+    if len(values) == 2 and all(isinstance(v, int | float) for v in values):
+        values = [values]  # one (lon, lat)
+    if not values:
+        raise InputError("--dock-lonlat: no dock given")
+    return [(float(p[0]), float(p[1])) for p in values]
 
 
 def _deadlines(
@@ -204,26 +252,52 @@ def _box(xy: NDArray[np.float64], source: str) -> tuple[NDArray[np.float64], NDA
     return low - (side - span) / 2, side
 
 
-def _dock(
+def _docks(
     scenario: Scenario,
     frame: FieldFrame,
     side: NDArray[np.float64],
-    dock_lonlat: tuple[float, float] | None,
+    lonlats: list[tuple[float, float]] | None,
     source: str,
+) -> tuple[tuple[tuple[float, float], ...], str]:
+    """The docks in the local frame and a note on where they came from ("" for none); a
+    grid of the scenario's is laid over the box by the caller (the centre stands in)."""
+    if lonlats is not None:
+        docks = []
+        for lon, lat in lonlats:
+            _check_lonlat(lon, lat, "--dock-lonlat")
+            assert frame.proj is not None
+            xy = _to_projected(np.array([[lon, lat]]), frame.proj)[0] - np.asarray(frame.shift_m)
+            x, y = float(xy[0]), float(xy[1])
+            if not (0.0 <= x <= side[0] and 0.0 <= y <= side[1]):
+                raise InputError(
+                    f"--dock-lonlat {lon:g},{lat:g}: lies outside the sensors' box in {source} "
+                    f"({x:.1f}, {y:.1f}) m in its {side[0]:.6g} x {side[1]:.6g} m frame"
+                )
+            docks.append((x, y))
+        shown = ", ".join(f"({lon:g}, {lat:g})" for lon, lat in lonlats[:8])
+        many = "s" if len(lonlats) > 1 else ""
+        return tuple(docks), f"dock{many} at lon/lat {shown} (--dock-lonlat)"
+    f = scenario.field
+    if f.docks:
+        offset = (0.0, 0.0) if frame.proj is not None else frame.shift_m
+        local = tuple((x - offset[0], y - offset[1]) for x, y in f.docks)
+        for k, (x, y) in enumerate(local):
+            if not (0.0 <= x <= side[0] and 0.0 <= y <= side[1]):
+                raise InputError(
+                    f"field.docks[{k}] ({f.docks[k][0]:g}, {f.docks[k][1]:g}): lies outside the "
+                    f"sensors' box in {source} ({x:.1f}, {y:.1f}) m in its {side[0]:.6g} x "
+                    f"{side[1]:.6g} m frame; move or drop that dock"
+                )
+        return local, ""
+    dock, note = _one_dock(scenario, frame, side)
+    return (dock,), note
+
+
+def _one_dock(
+    scenario: Scenario, frame: FieldFrame, side: NDArray[np.float64]
 ) -> tuple[tuple[float, float], str]:
-    """The dock in the local frame and a note on where it came from ("" for none)."""
+    """The scenario's one dock in the local frame if it lies in the box, else the centre."""
     centre = (float(side[0] / 2), float(side[1] / 2))
-    if dock_lonlat is not None:
-        lon, lat = dock_lonlat
-        _check_lonlat(lon, lat, "--dock-lonlat")
-        assert frame.proj is not None
-        x, y = _to_projected(np.array([[lon, lat]]), frame.proj)[0] - np.asarray(frame.shift_m)
-        if not (0.0 <= x <= side[0] and 0.0 <= y <= side[1]):
-            raise InputError(
-                f"--dock-lonlat {lon:g},{lat:g}: lies outside the sensors' box in {source} "
-                f"({x:.1f}, {y:.1f}) m in its {side[0]:.6g} x {side[1]:.6g} m frame"
-            )
-        return (float(x), float(y)), f"dock at lon/lat ({lon:g}, {lat:g}) (--dock-lonlat)"
     f = scenario.field
     if f.dock_x_m is None and f.dock_y_m is None:
         return centre, ""

@@ -11,6 +11,7 @@ import pytest
 from pyproj import Geod
 
 from milp_uav.check import check_solution
+from milp_uav.errors import InputError, ScenarioError
 from milp_uav.physics.collection import collection_time_s
 from milp_uav.pipeline import run_pipeline
 from milp_uav.problems.clustering import Clustering
@@ -266,3 +267,46 @@ def test_the_example_field_plans_from_the_python_api() -> None:
     assert result.scenario.field.n_sensors == 200 and check_solution(result.document) == []
     assert result.instance is not None
     assert min(result.instance.due[1:] + result.instance.service[1:]) == 60.0
+
+
+# -- several docks --------------------------------------------------------------------
+
+
+def test_the_scenarios_docks_are_moved_into_the_local_frame(tmp_path: Path) -> None:
+    """Docks in the CSV's own metres; the box starts at (100, 200), so each moves by that."""
+    f = write_csv(tmp_path / "f.csv", ["100,200", "400,600"], header="x,y")
+    sf = read_sensor_file(f, SCENARIO.replace(docks=[[150.0, 250.0], [400.0, 600.0]]))
+    assert sf.field.docks == ((50.0, 50.0), (300.0, 400.0))
+    assert sf.scenario.field.dock_positions == sf.field.docks
+    assert sf.scenario.field.dock_x_m is None
+    assert "2 docks" in sf.notes[0]
+    with pytest.raises(ScenarioError, match="one dock only"):
+        _ = sf.field.dock
+
+
+def test_a_dock_outside_the_box_is_refused_naming_it(tmp_path: Path) -> None:
+    f = write_csv(tmp_path / "f.csv", ["100,200", "400,600"], header="x,y")
+    with pytest.raises(InputError, match=r"field.docks\[1\] \(10, 10\): lies outside the"):
+        read_sensor_file(f, SCENARIO.replace(docks=[[150.0, 250.0], [10.0, 10.0]]))
+
+
+def test_a_dock_grid_is_laid_over_the_files_box(tmp_path: Path) -> None:
+    """A 300 x 400 m box and 200 m cells: 2 x 2 docks at the cells' centres, clipped."""
+    f = write_csv(tmp_path / "f.csv", ["100,200", "400,600"], header="x,y")
+    sf = read_sensor_file(f, SCENARIO.replace(dock_grid_m=200.0))
+    assert sf.field.docks == ((100.0, 100.0), (300.0, 100.0), (100.0, 300.0), (300.0, 300.0))
+    assert sf.scenario.field.dock_positions == sf.field.docks
+    assert sf.scenario.field.dock_grid_m == 200.0
+
+
+def test_several_dock_lonlats_are_projected_into_the_field(tmp_path: Path) -> None:
+    points = lonlat_points(10, 500.0)
+    f = write_geojson(tmp_path / "f.geojson", points)
+    given = [(float(points[k, 0]), float(points[k, 1])) for k in (3, 7)]
+    sf = read_sensor_file(f, SCENARIO, dock_lonlat=given)
+    assert np.allclose(sf.field.docks, sf.field.sensors[[3, 7]], atol=1e-6)
+    assert sf.scenario.field.dock_positions == sf.field.docks
+    one = read_sensor_file(f, SCENARIO, dock_lonlat=given[:1])  # a list of one: one dock
+    assert one.scenario.field.docks == () and one.field.docks == sf.field.docks[:1]
+    with pytest.raises(InputError, match="--dock-lonlat 3,48: lies outside"):
+        read_sensor_file(f, SCENARIO, dock_lonlat=[given[0], (3.0, 48.0)])

@@ -149,9 +149,10 @@ def add_sensor_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--dock-lonlat",
         type=lonlat,
+        action="append",
         metavar="LON,LAT",
-        help="the dock of a GeoJSON field, in degrees (default: the box's centre); a "
-        "negative longitude needs the = form: --dock-lonlat=-75.70,45.42",
+        help="the dock of a GeoJSON field, in degrees (default: the box's centre); repeat it "
+        "for several docks; a negative longitude needs the = form: --dock-lonlat=-75.70,45.42",
     )
     g.add_argument(
         "--ch-data",

@@ -79,9 +79,9 @@ def evaluate_hover(
 
     ``dock``: where the route takes off and lands; None: the scenario's one dock (refused
     in one line when it has several)."""
-    dock = np.asarray(scenario.field.dock if dock is None else dock, dtype=float)
+    home = np.asarray(scenario.field.dock if dock is None else dock, dtype=float)
     v = scenario.uav.speed_mps
-    path = np.vstack([dock, points, dock])
+    path = np.vstack([home, points, home])
     legs = np.linalg.norm(np.diff(path, axis=0), axis=1) / v
     offsets = np.linalg.norm(points - chs, axis=1)
     collect = np.asarray(collection_time_s(offsets, scenario), dtype=float)
@@ -114,15 +114,15 @@ class _RouteSocp:
         cp = import_cvxpy()
 
         k = len(chs)
-        dock = np.asarray(scenario.field.dock if dock is None else dock, dtype=float)
+        home = np.asarray(scenario.field.dock if dock is None else dock, dtype=float)
         v = scenario.uav.speed_mps
         self.chs = chs
         self.h = cp.Variable((k, 2))
         self.radii = cp.Parameter(k, nonneg=True)
         self.collect = cp.Parameter(k, nonneg=True)
         h = self.h
-        legs = [cp.norm(h[0] - dock)] + [cp.norm(h[i] - h[i - 1]) for i in range(1, k)]
-        flight = cp.sum(cp.hstack([*legs, cp.norm(dock - h[k - 1])]))
+        legs = [cp.norm(h[0] - home)] + [cp.norm(h[i] - h[i - 1]) for i in range(1, k)]
+        flight = cp.sum(cp.hstack([*legs, cp.norm(home - h[k - 1])]))
         cons = [cp.norm(h[i] - chs[i]) <= self.radii[i] for i in range(k)]
         elapsed = 0
         for i in range(k):
