@@ -10,6 +10,9 @@ independent, so all of them go into one separable problem.
 
 Stepwise version (the paper's loop, to compare): move the CH along the straight line
 to the dock by ``step_m`` at a time while the farthest member stays within d_th.
+
+With several docks each CH moves towards the dock nearest its site before the move (the
+paper has one dock; the nearest is the one a route from it is likeliest to fly from).
 """
 
 from __future__ import annotations
@@ -51,16 +54,19 @@ def solve_cone(problem: Any, time_limit_s: float) -> None:
 def relocate_socp(
     sensors: NDArray[np.float64],
     clustering: Clustering,
-    dock: tuple[float, float],
+    dock: tuple[float, float] | NDArray[np.float64],
     range_m: float,
     area: tuple[float, float],
 ) -> NDArray[np.float64]:
-    """Exact relocation: per CH, the point nearest the dock within all members' discs."""
+    """Exact relocation: per CH, the point nearest the dock within all members' discs.
+
+    ``dock``: one (x, y) for every CH, or one per CH (k x 2)."""
     cp = import_cvxpy()
 
     k = clustering.n_chs
     q = cp.Variable((k, 2))
     d = np.asarray(dock, dtype=float)
+    targets = d[None, :] if d.ndim == 1 else d
     constraints = [q >= 0, q[:, 0] <= area[0], q[:, 1] <= area[1]]
     for c in range(k):
         members = sensors[clustering.members(c)]
@@ -68,7 +74,7 @@ def relocate_socp(
             constraints.append(
                 cp.norm(members - cp.reshape(q[c], (1, 2), order="C"), 2, axis=1) <= range_m
             )
-    objective = cp.Minimize(cp.sum(cp.norm(q - d[None, :], 2, axis=1)))
+    objective = cp.Minimize(cp.sum(cp.norm(q - targets, 2, axis=1)))
     problem = cp.Problem(objective, constraints)
     try:
         solve_cone(problem, CONE_TIME_LIMIT_S)
@@ -137,16 +143,18 @@ def project_onto_discs(
 def relocate_stepwise(
     sensors: NDArray[np.float64],
     clustering: Clustering,
-    dock: tuple[float, float],
+    dock: tuple[float, float] | NDArray[np.float64],
     range_m: float,
     step_m: float = 1.0,
 ) -> NDArray[np.float64]:
-    """The paper's loop: step towards the dock while the farthest member stays in range."""
+    """The paper's loop: step towards the dock while the farthest member stays in range
+    (``dock``: one (x, y) for every CH, or one per CH)."""
     if not step_m > 0:
         raise InputError(f"relocation step: must be > 0 m, got {step_m}")
-    d = np.asarray(dock, dtype=float)
+    docks = np.asarray(dock, dtype=float)
     out = clustering.ch_positions.copy()
     for c in range(clustering.n_chs):
+        d = docks if docks.ndim == 1 else docks[c]
         members = sensors[clustering.members(c)]
         position = out[c]
         while True:
@@ -197,6 +205,15 @@ def _keep_feasible(
     return out
 
 
+def dock_targets(field: SensorField, sites: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Where each CH moves towards: the one dock (x, y), or with several, the dock nearest
+    each site (k x 2)."""
+    if field.n_docks == 1:
+        return np.asarray(field.docks[0], dtype=float)
+    docks = np.asarray(field.docks, dtype=float)
+    return docks[field.nearest_docks(sites)].reshape(-1, 2)
+
+
 def move_towards_dock(
     scenario: Scenario,
     field: SensorField,
@@ -212,18 +229,18 @@ def move_towards_dock(
         )
     start = time.perf_counter()
     sensors = np.asarray(field.sensors, dtype=float)
+    dock = dock_targets(field, clustering.ch_positions)
     if method == "socp":
         moved = relocate_socp(
             sensors,
             clustering,
-            field.dock,
+            dock,
             scenario.cluster.range_m,
             (field.width_m, field.height_m),
         )
     else:
-        moved = relocate_stepwise(sensors, clustering, field.dock, scenario.cluster.range_m, step_m)
+        moved = relocate_stepwise(sensors, clustering, dock, scenario.cluster.range_m, step_m)
     before = clustering.ch_positions
-    dock = np.asarray(field.dock)
     gain = np.linalg.norm(before - dock, axis=1) - np.linalg.norm(moved - dock, axis=1)
     base = clustering.info
     details = dict(base.details) if base else {}
@@ -309,10 +326,10 @@ def move_chs_towards_dock(
     members' range (the exact SOCP of :func:`relocate_socp`); members do not change."""
     start = time.perf_counter()
     sensors = np.asarray(field.sensors, dtype=float)
+    dock = dock_targets(field, clustering.ch_positions)
     moved = relocate_socp(
-        sensors, clustering, field.dock, scenario.cluster.range_m, (field.width_m, field.height_m)
+        sensors, clustering, dock, scenario.cluster.range_m, (field.width_m, field.height_m)
     )
-    dock = np.asarray(field.dock, dtype=float)
     gain = np.linalg.norm(clustering.ch_positions - dock, axis=1) - np.linalg.norm(
         moved - dock, axis=1
     )

@@ -4,6 +4,7 @@ Every clustering goes through the independent checker."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -242,3 +243,31 @@ def test_cover_decomposition_beats_algorithm1_with_valid_bounds() -> None:
     assert info.details["continuous_bound"] <= milp.n_chs
     assert info.best_bound <= milp.n_chs <= algo1.n_chs
     assert check_solution(clustering_document(sc, field, milp)) == []
+
+
+@pytest.mark.solver
+def test_with_several_docks_each_ch_moves_towards_its_nearest_dock(
+    small_field: SensorField,
+) -> None:
+    """Two docks: each CH ends where the one-dock move towards its nearest dock puts it."""
+    short = cluster(SMALL, small_field, "algo1-short")
+    docks = ((0.25 * small_field.width_m, 0.5 * small_field.height_m), (small_field.width_m, 0.0))
+    two = dataclasses.replace(small_field, docks=docks)
+    moved = move_towards_dock(SMALL, two, short, "stepwise", step_m=1.0)
+    nearest = np.argmin(
+        np.linalg.norm(short.ch_positions[:, None, :] - np.asarray(docks)[None], axis=2), axis=1
+    )
+    assert set(nearest) == {0, 1}  # both docks draw CHs
+    for k, dock in enumerate(docks):
+        alone = move_towards_dock(
+            SMALL, dataclasses.replace(small_field, docks=(dock,)), short, "stepwise", step_m=1.0
+        )
+        mine = nearest == k
+        assert np.array_equal(moved.ch_positions[mine], alone.ch_positions[mine])
+    socp = move_towards_dock(SMALL, two, short, "socp")
+    target = np.asarray(docks)[nearest]
+    assert np.all(
+        np.linalg.norm(socp.ch_positions - target, axis=1)
+        <= np.linalg.norm(moved.ch_positions - target, axis=1) + 1e-3
+    )
+    assert np.nanmax(socp.distances(small_field.sensors)) <= SMALL.cluster.range_m
