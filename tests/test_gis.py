@@ -49,3 +49,35 @@ def test_members_are_left_out_of_a_large_field(
     kinds = [f["properties"]["kind"] for f in plan["features"]]
     assert plan["members_written"] is False and "sensor" not in kinds
     assert kinds.count("cluster_head") == len(tiny_document.cluster_heads)
+
+
+def test_every_dock_is_a_point_and_each_route_leaves_from_its_own(
+    two_dock_document: SolutionDocument,
+) -> None:
+    """Two docks (200, 500) and (800, 500): two dock points with their index; UAV 0's line
+    starts and ends at dock 0, UAV 1's at dock 1; each route and collected CH names its dock."""
+    plan = gis.plan_geojson(two_dock_document)
+    docks = [f for f in plan["features"] if f["properties"]["kind"] == "dock"]
+    assert [(f["properties"]["dock"], f["geometry"]["coordinates"]) for f in docks] == [
+        (0, [200.0, 500.0]),
+        (1, [800.0, 500.0]),
+    ]
+    routes = [f for f in plan["features"] if f["properties"]["kind"] == "route"]
+    ends = [(f["properties"]["dock"], f["geometry"]["coordinates"]) for f in routes]
+    assert [(k, line[0], line[-1]) for k, line in ends] == [
+        (0, [200.0, 500.0], [200.0, 500.0]),
+        (1, [800.0, 500.0], [800.0, 500.0]),
+    ]
+    assert ends[1][1][1:-1] == [[800.0, 800.0], [800.0, 200.0]]
+    heads = {
+        f["properties"]["ch"]: f["properties"]["dock"]
+        for f in plan["features"]
+        if f["properties"]["kind"] == "cluster_head"
+    }
+    assert heads == {0: 0, 1: 1, 2: 1}
+
+
+def test_a_one_dock_plan_carries_no_dock_indices(tiny_document: SolutionDocument) -> None:
+    """One dock: the features as before the docks were several (no 'dock' property)."""
+    plan = gis.plan_geojson(tiny_document)
+    assert all("dock" not in f["properties"] for f in plan["features"])
