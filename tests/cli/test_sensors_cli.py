@@ -238,3 +238,20 @@ def test_instance_writes_each_chs_own_service_and_window(
     ends = [s + d for s, d in zip(service, due, strict=True)]
     assert min(ends) == 30.0 and max(ends) == 140.0 and len(set(service)) >= 2
     assert ends[int(np.argmax(service))] == 140.0  # the CH of 90,000 packets
+
+
+def test_dock_lonlat_may_be_repeated_for_several_docks(tmp_path: Path) -> None:
+    """Two --dock-lonlat: the field read has two docks, at the two sensors' points."""
+    from milp_uav.cli import build_parser
+    from milp_uav.cli.options import load_field, load_scenario
+
+    geo = tmp_path / "f.geojson"
+    geo.write_text(collection(*POINTS))
+    args = build_parser().parse_args(
+        ["cluster", "--sensors", str(geo), f"--dock-lonlat={LON},{LAT}"]
+        + [f"--dock-lonlat={LON + 0.001},{LAT}"]
+    )
+    sf = load_field(args, load_scenario(args))
+    assert sf is not None and sf.field.n_docks == 2
+    assert np.allclose(sf.field.docks, sf.field.sensors, atol=1e-6)
+    assert sf.scenario.field.dock_positions == sf.field.docks
