@@ -28,6 +28,7 @@ from milp_uav.clustering.route_relocation import (
     RouteTimes,
     SiteRegion,
     move_along_routes,
+    refuse_several_docks,
     route_lengths,
     route_sites,
     route_times,
@@ -157,6 +158,7 @@ def improve_plan(
             "improvement loop: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
         )
+    refuse_several_docks("improvement loop", field.n_docks)
     clock = _Budget(time.perf_counter(), budget_s, routing_time_limit_s)
     options = dict(routing_options or {})
     instance = field_routing_instance(scenario, field, clustering)

@@ -88,6 +88,23 @@ def test_the_pipeline_refuses_an_unknown_move_and_loop_options_without_the_loop(
         run_pipeline(_small(1), move_chs="dock", improve_options={"max_rounds": 2})
 
 
+def test_moves_along_routes_refuse_several_docks_in_one_line() -> None:
+    """The loop measures routes from one dock: with two it refuses before any work."""
+    from milp_uav.clustering.route_relocation import check_move_chs, move_along_routes
+
+    sc = _small(1).replace(docks=[[250.0, 500.0], [750.0, 500.0]])
+    for move in ("routes", "dock+routes"):
+        with pytest.raises(InputError, match="plans from one dock only; the scenario has 2 docks"):
+            check_move_chs(move, sc)
+    check_move_chs("dock", sc)  # the move towards the (nearest) dock takes several
+    field = generate_field(sc)
+    clustering = cluster(sc, field, "algo1-short")
+    with pytest.raises(InputError, match="improvement loop: plans from one dock only"):
+        improve_plan(sc, field, clustering)
+    with pytest.raises(InputError, match="along the routes: plans from one dock only"):
+        move_along_routes(sc, field, clustering, [[0]])
+
+
 def test_joining_two_routes_saves_a_uav_where_moving_along_them_cannot() -> None:
     sc = _small(2)
     field = generate_field(sc)

@@ -72,6 +72,18 @@ def check_move_chs(
             "move CHs along the routes: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
         )
+    if move_chs in LOOP_MOVES:
+        refuse_several_docks("move CHs along the routes", scenario.field.n_docks)
+
+
+def refuse_several_docks(step: str, n_docks: int) -> None:
+    """One line for a step that moves CHs along routes of one dock only (the routes'
+    lengths and times are measured from it)."""
+    if n_docks > 1:
+        raise InputError(
+            f"{step}: plans from one dock only; the scenario has {n_docks} docks "
+            "(use --move-chs none or dock)"
+        )
 
 
 @dataclass(frozen=True)
@@ -315,6 +327,7 @@ def move_along_routes(
             "move CHs along the routes: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
         )
+    refuse_several_docks("move CHs along the routes", field.n_docks)
     stops = [int(c) for r in routes for c in r]
     if any(not 0 <= c < clustering.n_chs for c in stops) or len(set(stops)) < len(stops):
         raise InputError(

@@ -248,8 +248,10 @@ def test_dock_lonlat_may_be_repeated_for_several_docks(tmp_path: Path) -> None:
     geo = tmp_path / "f.geojson"
     geo.write_text(collection(*POINTS))
     args = build_parser().parse_args(
-        ["cluster", "--sensors", str(geo), f"--dock-lonlat={LON},{LAT}"]
-        + [f"--dock-lonlat={LON + 0.001},{LAT}"]
+        [
+            *("cluster", "--sensors", str(geo)),
+            *(f"--dock-lonlat={LON},{LAT}", f"--dock-lonlat={LON + 0.001},{LAT}"),
+        ]
     )
     sf = load_field(args, load_scenario(args))
     assert sf is not None and sf.field.n_docks == 2
