@@ -98,9 +98,14 @@ class SensorField:
             return np.zeros(len(xy), dtype=np.int64)
         from scipy.spatial import cKDTree
 
-        dist, idx = cKDTree(docks).query(xy, k=2)  # the two nearest: a tie goes to the lower
-        tie = dist[:, 0] == dist[:, 1]
-        return np.where(tie, idx.min(axis=1), idx[:, 0]).astype(np.int64)
+        dist, idx = cKDTree(docks).query(xy, k=2)
+        out = np.asarray(idx[:, 0], dtype=np.int64)
+        # a tie (a point as near two docks): the lowest index among all the nearest, by brute
+        # force over every dock for those few points
+        for i in np.flatnonzero(dist[:, 0] == dist[:, 1]):
+            d2 = ((docks - xy[i]) ** 2).sum(axis=1)
+            out[i] = int(np.argmin(d2))
+        return out
 
     def ch_packets(self, members: Sequence[Any]) -> NDArray[np.int64] | None:
         """Each CH's packets, the sum of its members' (None without per-sensor packets)."""
