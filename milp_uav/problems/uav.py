@@ -10,7 +10,7 @@ i -> j plus the hover at j: the paper's edge cost chi(e_ij).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,7 @@ from milp_uav.physics.energy import hover_power_w, propulsion_power_w
 from milp_uav.physics.flight import flight_time_s
 from milp_uav.physics.speed import speed_model
 from milp_uav.problems.clustering import Clustering
+from milp_uav.problems.depots import MultiDepotInstance
 from milp_uav.problems.routing import LegSpeeds, RoutingInstance
 from milp_uav.scenario import Scenario
 
@@ -41,6 +42,46 @@ def uav_routing_instance(
     ``ch_packets``: each CH's data volume in packets (the service time follows from it),
     else ``data.packets_per_ch``; ``ch_deadlines_s``: each CH's deadline, else T_d.
     """
+    dock = np.asarray(scenario.field.dock, dtype=float).reshape(1, 2)
+    arrays = _mission_arrays(
+        scenario, dock, ch_positions, hover_points, ch_ids, ch_packets, ch_deadlines_s
+    )
+    return RoutingInstance(name=name or scenario.name, **arrays)
+
+
+def uav_multi_depot_instance(
+    scenario: Scenario,
+    ch_positions: NDArray[np.float64],
+    ch_ids: tuple[int, ...] | None = None,
+    name: str = "",
+    ch_packets: NDArray[np.int64] | None = None,
+    ch_deadlines_s: NDArray[np.float64] | None = None,
+) -> MultiDepotInstance:
+    """The mission from every dock of the scenario (``field.dock_positions``) over the CHs,
+    hovering directly above them; nodes 0..D-1 are the docks, D.. the CHs (same physics
+    as :func:`uav_routing_instance`, which it equals, node for node, with one dock)."""
+    docks = np.asarray(scenario.field.dock_positions, dtype=float).reshape(-1, 2)
+    arrays = _mission_arrays(
+        scenario, docks, ch_positions, None, ch_ids, ch_packets, ch_deadlines_s
+    )
+    return MultiDepotInstance(
+        name=name or scenario.name,
+        n_depots=len(docks),
+        max_vehicles_per_depot=scenario.mission.max_uavs_per_dock,
+        **arrays,
+    )
+
+
+def _mission_arrays(
+    scenario: Scenario,
+    docks: NDArray[np.float64],
+    ch_positions: NDArray[np.float64],
+    hover_points: NDArray[np.float64] | None,
+    ch_ids: tuple[int, ...] | None,
+    ch_packets: NDArray[np.int64] | None,
+    ch_deadlines_s: NDArray[np.float64] | None,
+) -> dict[str, Any]:
+    """The fields of a routing instance whose first ``len(docks)`` nodes are docks."""
     chs = np.asarray(ch_positions, dtype=float).reshape(-1, 2)
     hover = (
         chs.copy() if hover_points is None else np.asarray(hover_points, dtype=float).reshape(-1, 2)
@@ -48,8 +89,8 @@ def uav_routing_instance(
     if hover.shape != chs.shape:
         raise ValueError("one hover point per CH")
     ids = tuple(range(len(chs))) if ch_ids is None else tuple(ch_ids)
-    dock = np.asarray(scenario.field.dock, dtype=float)
-    points = np.vstack([dock, hover])
+    n_docks = len(docks)
+    points = np.vstack([docks, hover])
     distance = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
     model = speed_model(scenario)
     # with per-leg speeds, time feasibility is decided at v_max and the arcs' energies
@@ -57,7 +98,10 @@ def uav_routing_instance(
     fly_speed = scenario.uav.speed_mps if model is None else model.max_speed_mps
     travel = flight_time_s(distance, fly_speed)
     service = np.concatenate(
-        [[0.0], collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario, ch_packets)]
+        [
+            np.zeros(n_docks),
+            collection_time_s(np.linalg.norm(hover - chs, axis=1), scenario, ch_packets),
+        ]
     )
     fly_w = float(propulsion_power_w(fly_speed, scenario.rotor))
     with np.errstate(over="ignore", invalid="ignore"):
@@ -83,25 +127,24 @@ def uav_routing_instance(
         speeds = LegSpeeds(model, _finite_beyond(distance, 1e300), faster)
     n = len(points)
     deadline = scenario.mission.deadline_s if ch_deadlines_s is None else ch_deadlines_s
-    due = np.concatenate([[0.0], deadline + np.zeros(len(chs))]) - service
-    due[0] = scenario.mission.mission_time_s
-    return RoutingInstance(
-        name=name or scenario.name,
-        travel_time=travel,
-        cost=energy,
-        resource=energy,
-        capacity=scenario.uav.usable_energy_j,
-        ready=np.zeros(n),
-        due=due,
-        service=service,
-        horizon=scenario.mission.mission_time_s,
-        objective="lexicographic",
-        max_vehicles=scenario.mission.max_uavs,
-        coordinates=points,
-        labels=(-1, *ids),
-        details={"hover_points": hover, "ch_positions": chs},
-        speeds=speeds,
-    )
+    due = np.concatenate([np.zeros(n_docks), deadline + np.zeros(len(chs))]) - service
+    due[:n_docks] = scenario.mission.mission_time_s
+    return {
+        "travel_time": travel,
+        "cost": energy,
+        "resource": energy,
+        "capacity": scenario.uav.usable_energy_j,
+        "ready": np.zeros(n),
+        "due": due,
+        "service": service,
+        "horizon": scenario.mission.mission_time_s,
+        "objective": "lexicographic",
+        "max_vehicles": scenario.mission.max_uavs,
+        "coordinates": points,
+        "labels": (*(-1 - k for k in range(n_docks)), *ids),
+        "details": {"hover_points": hover, "ch_positions": chs},
+        "speeds": speeds,
+    }
 
 
 def _finite_beyond(values: NDArray[np.float64], beyond: float) -> NDArray[np.float64]:
