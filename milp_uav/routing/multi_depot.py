@@ -1,0 +1,676 @@
+"""Routing from several depots (formulations/multi-dock.md).
+
+:func:`route_from_depots` splits a :class:`MultiDepotInstance` into *depot components*:
+two depots are in one component when some customer is reachable from both
+(:meth:`MultiDepotInstance.reachable_from`), and a component holds every customer its
+depots reach [MD.split]. Components share no customer, so without a fleet limit over all
+depots the lexicographic optimum (most served, fewest vehicles, least cost) is the sum of
+the components' optima, level by level [MD.sum]; with one, the sum is optimal whenever it
+keeps the limit (the components solve a relaxation), and otherwise every component is
+solved as one coupled problem.
+
+- A component with one depot is that depot's single-depot view, solved by any router of
+  :func:`milp_uav.routing.route` with its own proof, bound and gap.
+- A component with several depots (a *coupled* one) is solved exactly by set partitioning
+  over the routes enumerated from each of its depots (``exact``, ``sp``: the depot serving
+  each customer is the optimiser's choice) [MD.sp], or by a heuristic that assigns each
+  customer to its nearest reaching depot, routes each depot alone, and offers the customers
+  left unserved to their other depots [MD.assign] (every other router; no bound).
+
+Independent components can run in parallel processes (``workers``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+
+from milp_uav.errors import InputError
+from milp_uav.objective import LexValue, relative_gap
+from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
+from milp_uav.problems.routing import RouteSetValue
+from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
+from milp_uav.routing.lexicographic import LevelKind, LevelRecord, levels_of, time_left
+from milp_uav.routing.set_partitioning import SetPartitioningOptions
+from milp_uav.solve import CompiledModel, solve_compiled
+
+COUPLED_EXACT_ROUTERS = ("exact", "sp")
+# a level of the coupled master is not started with less time than this
+MIN_LEVEL_S = 0.05
+DEFAULT_COUPLED_TIME_S = 60.0
+
+
+@dataclass(frozen=True)
+class DepotComponent:
+    """Depots linked by the customers they share, and every customer they reach."""
+
+    depots: tuple[int, ...]
+    customers: tuple[int, ...]
+
+    @property
+    def coupled(self) -> bool:
+        return len(self.depots) > 1
+
+
+@dataclass(frozen=True)
+class MultiDepotSolution:
+    """Routes as (depot, customer nodes), their float evaluation, and the solve record.
+
+    ``info.details["components"]`` holds one summary per depot component.
+    """
+
+    routes: tuple[DepotRoute, ...]
+    value: RouteSetValue
+    info: SolveInfo
+    components: tuple[DepotComponent, ...] = ()
+    component_infos: tuple[SolveInfo, ...] = field(default=(), repr=False)
+
+    @property
+    def lex(self) -> LexValue:
+        return LexValue.of(self.value.served, self.value.vehicles, self.value.cost)
+
+
+def depot_components(instance: MultiDepotInstance) -> tuple[DepotComponent, ...]:
+    """The depot components [MD.split], depots in order; depots that reach no customer
+    are left out (they fly nothing)."""
+    reach = [instance.reachable_from(d) for d in instance.depots]
+    parent = list(instance.depots)
+
+    def root(d: int) -> int:
+        while parent[d] != d:
+            parent[d] = parent[parent[d]]
+            d = parent[d]
+        return d
+
+    first_depot: dict[int, int] = {}
+    for d, customers in enumerate(reach):
+        for j in customers.tolist():
+            other = first_depot.setdefault(j, d)
+            if other != d:
+                parent[root(d)] = root(other)
+    groups: dict[int, list[int]] = {}
+    for d in instance.depots:
+        if len(reach[d]):
+            groups.setdefault(root(d), []).append(d)
+    out = []
+    for depots in groups.values():
+        customers = np.unique(np.concatenate([reach[d] for d in depots]))
+        out.append(DepotComponent(tuple(depots), tuple(int(j) for j in customers)))
+    return tuple(sorted(out, key=lambda c: c.depots))
+
+
+def route_from_depots(
+    instance: MultiDepotInstance,
+    router: str = "exact",
+    *,
+    time_limit_s: float | None = None,
+    workers: int = 1,
+    **options: Any,
+) -> MultiDepotSolution:
+    """Route the vehicles of every depot (module docstring); ``options`` go to the router.
+
+    ``time_limit_s`` is shared among the components in proportion to their customers
+    (time a component leaves unused passes to the next ones when they run in turn);
+    None: each router's own default per component.
+    """
+    from milp_uav.routing import ROUTERS
+
+    if router not in ROUTERS:
+        raise InputError(f"router {router!r} not understood; use one of {', '.join(ROUTERS)}")
+    if instance.objective != "lexicographic":
+        raise InputError("several depots: only the lexicographic objective is handled")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    started = time.perf_counter()
+    components = depot_components(instance)
+    outcomes = _solve_components(instance, components, router, time_limit_s, workers, options)
+    routes = [r for rs, _ in outcomes for r in rs]
+    if instance.max_vehicles is not None and len(routes) > instance.max_vehicles:
+        # the components solved a relaxation of the fleet limit: solve them as one [MD.sum]
+        whole = DepotComponent(
+            tuple(d for c in components for d in c.depots),
+            tuple(sorted(j for c in components for j in c.customers)),
+        )
+        left = None if time_limit_s is None else max(time_limit_s - _since(started), 1.0)
+        components = (whole,)
+        outcomes = [_solve_component(instance, whole, router, left, options)]
+        routes = [r for rs, _ in outcomes for r in rs]
+    infos = tuple(info for _, info in outcomes)
+    value = evaluate_depot_routes(instance, routes)
+    info = _joined_info(instance, router, components, infos, value, started, time_limit_s)
+    return MultiDepotSolution(tuple(routes), value, info, components, infos)
+
+
+def _since(started: float) -> float:
+    return time.perf_counter() - started
+
+
+def _solve_components(
+    instance: MultiDepotInstance,
+    components: Sequence[DepotComponent],
+    router: str,
+    time_limit_s: float | None,
+    workers: int,
+    options: dict[str, Any],
+) -> list[tuple[list[DepotRoute], SolveInfo]]:
+    total = sum(len(c.customers) for c in components) or 1
+    if workers > 1 and len(components) > 1:
+        shares = [
+            None if time_limit_s is None else time_limit_s * len(c.customers) / total
+            for c in components
+        ]
+        with ProcessPoolExecutor(max_workers=min(workers, len(components))) as pool:
+            jobs = [
+                pool.submit(
+                    _solve_component,
+                    instance.restricted(c.depots, c.customers),
+                    _renumbered(c),
+                    router,
+                    share,
+                    options,
+                )
+                for c, share in zip(components, shares, strict=True)
+            ]
+            results = [job.result() for job in jobs]
+        return [
+            (_back_to(instance, c, routes), info)
+            for c, (routes, info) in zip(components, results, strict=True)
+        ]
+    outcomes = []
+    started = time.perf_counter()
+    left_customers = total
+    for c in components:
+        share = None
+        if time_limit_s is not None:
+            remaining = max(time_limit_s - _since(started), 0.0)
+            share = max(remaining * len(c.customers) / left_customers, 0.1)
+        outcomes.append(_solve_component(instance, c, router, share, options))
+        left_customers -= len(c.customers)
+    return outcomes
+
+
+def _renumbered(component: DepotComponent) -> DepotComponent:
+    """The component in its restricted instance (depots first, customers after)."""
+    d = len(component.depots)
+    return DepotComponent(tuple(range(d)), tuple(range(d, d + len(component.customers))))
+
+
+def _back_to(
+    instance: MultiDepotInstance, component: DepotComponent, routes: list[DepotRoute]
+) -> list[DepotRoute]:
+    """Routes of the restricted instance in the nodes of the whole one."""
+    d = len(component.depots)
+    return [
+        (component.depots[depot], tuple(component.customers[j - d] for j in route))
+        for depot, route in routes
+    ]
+
+
+def _solve_component(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    router: str,
+    time_limit_s: float | None,
+    options: dict[str, Any],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    """One component's routes (nodes of ``instance``) and its record."""
+    from milp_uav.routing import route
+
+    if not component.coupled:
+        depot = component.depots[0]
+        customers = np.asarray(component.customers, dtype=np.intp)
+        solution = route(
+            instance.view(depot, customers), router, time_limit_s=time_limit_s, **options
+        )
+        routes = [(depot, tuple(int(customers[j - 1]) for j in r)) for r in solution.routes]
+        return routes, solution.info
+    if router in COUPLED_EXACT_ROUTERS:
+        return _coupled_set_partitioning(instance, component, time_limit_s, options)
+    return _assigned_then_routed(instance, component, router, time_limit_s, options)
+
+
+# -- the coupled exact model [MD.sp] ----------------------------------------------------------
+
+
+@dataclass
+class _DepotColumns:
+    """Routes enumerated from each depot of a coupled component, in the whole instance's nodes."""
+
+    routes: list[tuple[int, ...]]
+    depots: list[int]
+    costs: list[float]
+    complete: bool
+    index: dict[tuple[int, frozenset[int]], int] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.index = {
+            (d, frozenset(r)): k
+            for k, (d, r) in enumerate(zip(self.depots, self.routes, strict=True))
+        }
+
+    def vector(self, routes: Sequence[DepotRoute]) -> NDArray[np.float64] | None:
+        x = np.zeros(len(self.routes))
+        for d, r in routes:
+            k = self.index.get((d, frozenset(r)))
+            if k is None:
+                return None
+            x[k] = 1.0
+        return x
+
+
+def _depot_columns(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    options: SetPartitioningOptions,
+    deadline: float,
+) -> _DepotColumns:
+    routes: list[tuple[int, ...]] = []
+    depots: list[int] = []
+    costs: list[float] = []
+    complete = True
+    in_component = set(component.customers)
+    for k, depot in enumerate(component.depots):
+        customers = np.array(
+            [j for j in instance.reachable_from(depot).tolist() if j in in_component],
+            dtype=np.intp,
+        )
+        view = instance.view(depot, customers)
+        seconds = min(
+            options.enumeration_seconds, time_left(deadline) / (2 * (len(component.depots) - k))
+        )
+        found = enumerate_routes(
+            view, EnumerationBudget(max(options.max_routes - len(routes), 1), max(seconds, 0.01))
+        )
+        complete &= found.complete
+        for r, c in zip(found.routes, found.costs, strict=True):
+            routes.append(tuple(int(customers[j - 1]) for j in r))
+            depots.append(depot)
+            costs.append(float(c))
+        if len(routes) >= options.max_routes:
+            complete = complete and k == len(component.depots) - 1 and found.complete
+    return _DepotColumns(routes, depots, costs, complete)
+
+
+def _master(
+    instance: MultiDepotInstance,
+    columns: _DepotColumns,
+    objective: str,
+    *,
+    partition: bool = False,
+    min_served: int | None = None,
+    max_vehicles: int | None = None,
+) -> CompiledModel:
+    """The set-partitioning master over the depots' routes [MD.sp]: each customer at most
+    (or exactly) once, the fleet limits (whole fleet, per depot), the earlier levels."""
+    from milp_uav.models.p4_set_partitioning import sp_matrices
+
+    base = sp_matrices(
+        columns.routes,
+        columns.costs,
+        partition=partition,
+        objective=objective,
+        min_served=min_served,
+        max_vehicles=max_vehicles,
+        fleet_limit=instance.max_vehicles,
+    )
+    limit = instance.max_vehicles_per_depot
+    if limit is None:
+        return base
+    present = sorted(set(columns.depots))
+    depot_row = {d: k for k, d in enumerate(present)}
+    rows = np.array([depot_row[d] for d in columns.depots])
+    per_depot = sparse.csc_array(
+        (np.ones(len(rows)), (rows, np.arange(len(rows)))), shape=(len(present), len(rows))
+    )
+    matrix = sparse.vstack([base.matrix, per_depot], format="csc")
+    matrix.sort_indices()
+    return CompiledModel(
+        columns=base.columns,
+        rows=base.rows + [f"depot_fleet[{d}]" for d in present],
+        cost=base.cost,
+        offset=base.offset,
+        maximise=base.maximise,
+        col_lower=base.col_lower,
+        col_upper=base.col_upper,
+        integer=base.integer,
+        row_lower=np.concatenate([base.row_lower, np.full(len(present), -math.inf)]),
+        row_upper=np.concatenate([base.row_upper, np.full(len(present), float(limit))]),
+        matrix=sparse.csc_array(matrix),
+    )
+
+
+def _coupled_set_partitioning(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    time_limit_s: float | None,
+    options: dict[str, Any],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    """Set partitioning over every route of every depot of the component, level by level."""
+    started = time.perf_counter()
+    known = {"max_routes", "enumeration_seconds", "time_limit_s", "mip_rel_gap", "threads"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise InputError(
+            f"several depots: option {unknown[0]!r} is not taken by the coupled set partitioning"
+        )
+    limit = time_limit_s if time_limit_s is not None else DEFAULT_COUPLED_TIME_S
+    sp_options = SetPartitioningOptions(**{**options, "time_limit_s": limit})
+    deadline = started + limit
+    columns = _depot_columns(instance, component, sp_options, deadline)
+    reachable = sorted({j for r in columns.routes for j in r})
+    levels: list[LevelRecord] = []
+    incumbent: list[DepotRoute] = []
+    message = "" if columns.complete else "route enumeration incomplete: no bound"
+
+    def record(kind: LevelKind, info: SolveInfo, value: float | None) -> None:
+        bound = info.best_bound if columns.complete else None
+        proven = columns.complete and info.proven_optimal and all(lv.proven for lv in levels)
+        levels.append(
+            LevelRecord(
+                kind,
+                value,
+                kind.integral_bound(bound),
+                info.termination,
+                info.runtime_s,
+                bool(proven),
+            )
+        )
+
+    def solve(compiled: CompiledModel, method: str) -> tuple[SolveInfo, list[DepotRoute] | None]:
+        x = columns.vector(incumbent) if incumbent else None
+        start = None if x is None else (np.arange(len(x)), x)
+        info, values = solve_compiled(
+            compiled,
+            sp_options,
+            warm_start=start,
+            method=method,
+            time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
+        )
+        if values is None:
+            return info, None
+        chosen = np.flatnonzero(values > 0.5)
+        return info, [(columns.depots[k], columns.routes[k]) for k in chosen]
+
+    served_target: int | None = None
+    if columns.routes and time_left(deadline) > MIN_LEVEL_S:
+        singles = all(
+            (d, frozenset((j,))) in columns.index for d, j in _single_depots(columns, reachable)
+        )
+        unlimited = instance.max_vehicles is None and instance.max_vehicles_per_depot is None
+        if singles and unlimited:
+            served_target = len(reachable)
+            incumbent = [_single_depots_route(columns, j) for j in reachable]
+            levels.append(
+                LevelRecord(
+                    LevelKind.SERVED,
+                    float(served_target),
+                    float(served_target),
+                    None,
+                    0.0,
+                    columns.complete,
+                )
+            )
+        else:
+            info, chosen = solve(_master(instance, columns, "served"), "highs-md-served")
+            if chosen is not None:
+                incumbent = chosen
+                served_target = sum(len(r) for _, r in chosen)
+            record(LevelKind.SERVED, info, None if served_target is None else float(served_target))
+    fleet: int | None = None
+    if served_target is not None and time_left(deadline) > MIN_LEVEL_S:
+        everyone = served_target == len(reachable)
+        rows: dict[str, Any] = {
+            "partition": everyone,
+            "min_served": None if everyone else served_target,
+        }
+        info, chosen = solve(_master(instance, columns, "fleet", **rows), "highs-md-fleet")
+        if chosen is not None:
+            incumbent, fleet = chosen, len(chosen)
+        record(LevelKind.VEHICLES, info, None if fleet is None else float(fleet))
+        if fleet is not None and time_left(deadline) > MIN_LEVEL_S:
+            compiled = _master(instance, columns, "total_cost", max_vehicles=fleet, **rows)
+            info, chosen = solve(compiled, "highs-md-cost")
+            if chosen is not None:
+                incumbent = chosen
+            cost = evaluate_depot_routes(instance, incumbent).cost
+            record(LevelKind.COST, info, cost)
+    if not columns.routes and columns.complete:
+        levels = [LevelRecord(k, 0.0, 0.0, None, 0.0, True) for k in LevelKind]
+    details = {
+        "routes": len(columns.routes),
+        "enumeration_complete": columns.complete,
+        "depots": list(component.depots),
+    }
+    value = evaluate_depot_routes(instance, incumbent)
+    return incumbent, _levels_info("sp-depots", value, levels, started, limit, details, message)
+
+
+def _single_depots(columns: _DepotColumns, reachable: list[int]) -> list[tuple[int, int]]:
+    """For each customer, a depot with its single-customer route listed (any one)."""
+    first: dict[int, int] = {}
+    for d, r in zip(columns.depots, columns.routes, strict=True):
+        if len(r) == 1:
+            first.setdefault(r[0], d)
+    return [(first.get(j, -1), j) for j in reachable]
+
+
+def _single_depots_route(columns: _DepotColumns, j: int) -> DepotRoute:
+    for d, r in zip(columns.depots, columns.routes, strict=True):
+        if r == (j,):
+            return (d, r)
+    raise AssertionError("no single route")  # callers checked
+
+
+def _levels_info(
+    method: str,
+    value: RouteSetValue,
+    levels: list[LevelRecord],
+    started: float,
+    time_limit_s: float | None,
+    details: dict[str, Any],
+    message: str,
+) -> SolveInfo:
+    by_kind = {lv.kind: lv for lv in levels}
+    open_kind = next((k for k in LevelKind if k not in by_kind or not by_kind[k].proven), None)
+    stops = [lv.termination for lv in levels if lv.termination is not None]
+    if open_kind is None:
+        termination = Termination.OPTIMAL
+    elif Termination.INTERRUPTED in stops:
+        termination = Termination.INTERRUPTED
+    elif Termination.TIME_LIMIT in stops or (
+        time_limit_s is not None and _since(started) >= time_limit_s
+    ):
+        termination = Termination.TIME_LIMIT
+    else:
+        termination = Termination.COMPLETED
+    cost_level = by_kind.get(LevelKind.COST)
+    bound = (
+        cost_level.bound if cost_level is not None and open_kind in (None, LevelKind.COST) else None
+    )
+    objective = float(value.cost) if value.feasible else None
+    gap = (
+        relative_gap(objective, bound)
+        if open_kind is None
+        else (by_kind[open_kind].gap if open_kind in by_kind else None)
+    )
+    notes = [message] if message else []
+    if open_kind is not None:
+        notes.append(f"not proven: the '{open_kind}' level is open")
+    return SolveInfo(
+        method=method,
+        termination=termination,
+        status=SolutionStatus.OPTIMAL
+        if termination is Termination.OPTIMAL
+        else (SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE),
+        objective=objective,
+        best_bound=bound,
+        gap=gap,
+        runtime_s=_since(started),
+        time_limit_s=time_limit_s,
+        message="; ".join(notes),
+        details={
+            **details,
+            "levels": {lv.name: lv.to_dict() for lv in levels},
+            "gap_level": open_kind.value if open_kind else None,
+            "served": value.served,
+            "vehicles": value.vehicles,
+        },
+    )
+
+
+# -- the coupled heuristic [MD.assign] --------------------------------------------------------
+
+
+def _assigned_then_routed(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    router: str,
+    time_limit_s: float | None,
+    options: dict[str, Any],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    """Each customer to the reaching depot of the shortest round trip; each depot routed
+    alone; the customers left unserved offered to their other depots in turn."""
+    from milp_uav.routing import route
+
+    started = time.perf_counter()
+    reach = {d: set(instance.reachable_from(d).tolist()) for d in component.depots}
+    assigned: dict[int, list[int]] = {d: [] for d in component.depots}
+    for j in component.customers:
+        options_j = [d for d in component.depots if j in reach[d]]
+        best = min(options_j, key=lambda d: instance.travel_time[d, j] + instance.travel_time[j, d])
+        assigned[best].append(j)
+    n = max(len(component.customers), 1)
+    budget: Callable[[int], float | None] = (
+        (lambda k: None)
+        if time_limit_s is None
+        else (lambda k: max(time_limit_s * k / (2 * n), 0.1))
+    )
+    routes: dict[int, list[tuple[int, ...]]] = {}
+    infos: list[SolveInfo] = []
+
+    def solve_depot(d: int, customers: list[int]) -> list[tuple[int, ...]]:
+        if not customers:
+            return []
+        nodes = np.asarray(customers, dtype=np.intp)
+        solution = route(
+            instance.view(d, nodes), router, time_limit_s=budget(len(nodes)), **options
+        )
+        infos.append(solution.info)
+        return [tuple(int(nodes[j - 1]) for j in r) for r in solution.routes]
+
+    for d in component.depots:
+        routes[d] = solve_depot(d, assigned[d])
+    served = {j for rs in routes.values() for r in rs for j in r}
+    for j in component.customers:
+        if j in served:
+            continue
+        for d in sorted(component.depots, key=lambda d: instance.travel_time[d, j]):
+            if j not in reach[d] or j in assigned[d]:
+                continue
+            trial = solve_depot(d, [*assigned[d], j])
+            if sum(len(r) for r in trial) > sum(len(r) for r in routes[d]):
+                assigned[d].append(j)
+                routes[d] = trial
+                served = {i for rs in routes.values() for r in rs for i in r}
+                break
+    flat = [(d, r) for d in component.depots for r in routes[d]]
+    value = evaluate_depot_routes(instance, flat)
+    info = SolveInfo(
+        f"{router}-assigned",
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
+        objective=float(value.cost),
+        runtime_s=_since(started),
+        time_limit_s=time_limit_s,
+        message="customers assigned to their nearest reaching dock, then routed per dock "
+        "(a heuristic: no bound)",
+        details={
+            "depots": list(component.depots),
+            "served": value.served,
+            "vehicles": value.vehicles,
+            "solves": len(infos),
+        },
+    )
+    return flat, info
+
+
+# -- the joined record ------------------------------------------------------------------------
+
+
+def _joined_info(
+    instance: MultiDepotInstance,
+    router: str,
+    components: Sequence[DepotComponent],
+    infos: Sequence[SolveInfo],
+    value: RouteSetValue,
+    started: float,
+    time_limit_s: float | None,
+) -> SolveInfo:
+    """The record of the whole: each level's value and bound are the components' sums, and
+    a level is proven when it is in every component [MD.sum]."""
+    levels = []
+    per = [{lv.kind: lv for lv in levels_of(info)} for info in infos]
+    for kind in LevelKind:
+        records = [p.get(kind) for p in per]
+        if not infos:
+            levels.append(LevelRecord(kind, 0.0, 0.0, None, 0.0, True))
+            continue
+        if any(r is None for r in records):
+            break
+        got = [r for r in records if r is not None]
+        total = (
+            None if any(r.value is None for r in got) else float(sum(r.value or 0.0 for r in got))
+        )
+        bound = (
+            None if any(r.bound is None for r in got) else float(sum(r.bound or 0.0 for r in got))
+        )
+        proven = all(r.proven for r in got)
+        stops = [r.termination for r in got if r.termination is not None]
+        worst = next(
+            (t for t in (Termination.INTERRUPTED, Termination.TIME_LIMIT) if t in stops),
+            stops[0] if stops else None,
+        )
+        levels.append(
+            LevelRecord(
+                kind, total, bound, worst, max((r.runtime_s for r in got), default=0.0), proven
+            )
+        )
+    summaries = [
+        {
+            "depots": list(c.depots),
+            "customers": len(c.customers),
+            "method": info.method,
+            "termination": info.termination.value,
+            "objective": info.objective,
+            "best_bound": info.best_bound,
+            "runtime_s": round(info.runtime_s, 3),
+        }
+        for c, info in zip(components, infos, strict=True)
+    ]
+    unreachable = len(instance.customers) - sum(len(c.customers) for c in components)
+    details = {"components": summaries, "unreachable": unreachable}
+    message = f"{len(components)} depot component(s), {sum(c.coupled for c in components)} coupled"
+    if not levels:  # heuristics record no levels: the record of a heuristic
+        interrupted = any(i.termination is Termination.INTERRUPTED for i in infos)
+        return SolveInfo(
+            f"{router} by depot",
+            Termination.INTERRUPTED if interrupted else Termination.COMPLETED,
+            SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
+            objective=float(value.cost),
+            runtime_s=_since(started),
+            time_limit_s=time_limit_s,
+            message=message,
+            details={**details, "served": value.served, "vehicles": value.vehicles},
+        )
+    return _levels_info(
+        f"{router} by depot", value, levels, started, time_limit_s, details, message
+    )
