@@ -92,4 +92,6 @@ def generate_field(scenario: Scenario) -> SensorField:
     rng = np.random.default_rng(scenario.seed)
     sensors = rng.uniform(0.0, 1.0, size=(f.n_sensors, 2)) * np.array([f.width_m, f.height_m])
     sensors.setflags(write=False)
-    return SensorField(sensors=sensors, width_m=f.width_m, height_m=f.height_m, dock=f.dock)
+    return SensorField(
+        sensors=sensors, width_m=f.width_m, height_m=f.height_m, dock=f.dock_positions[0]
+    )

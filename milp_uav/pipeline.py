@@ -15,13 +15,15 @@ from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.improve import improve_plan
 from milp_uav.problems.clustering import Clustering
+from milp_uav.problems.depots import DepotRoute, MultiDepotInstance
 from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
-from milp_uav.problems.uav import field_routing_instance
+from milp_uav.problems.uav import field_routing_instance, uav_multi_depot_instance
 from milp_uav.progress import spinner
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import DEFAULT_ROUTER, route
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.hover import RangeResult, route_with_hover_range
+from milp_uav.routing.multi_depot import MultiDepotSolution, route_from_depots
 from milp_uav.scenario import Scenario
 from milp_uav.solution import ClusterHead, RouteRecord, SolutionDocument, Unvisited
 
@@ -36,6 +38,9 @@ class PipelineResult:
     instance: RoutingInstance | None = None
     routing: RoutingSolution | None = None
     stages: tuple[Any, ...] = ()  # the best plan's stages (milp_uav.planner.Stage)
+    # several docks: the multi-depot instance and routes (instance and routing are None)
+    depot_instance: MultiDepotInstance | None = None
+    depot_routing: MultiDepotSolution | None = None
 
 
 def cluster_heads_of(clustering: Clustering) -> tuple[ClusterHead, ...]:
@@ -68,6 +73,46 @@ def route_records(
             )
         )
     return records
+
+
+def depot_route_records(
+    instance: MultiDepotInstance, routes: list[DepotRoute] | tuple[DepotRoute, ...]
+) -> list[RouteRecord]:
+    """Route records of routes from several docks: each one's dock, CHs, times and energy."""
+    records = []
+    for uav, (depot, nodes) in enumerate((d, r) for d, r in routes if r):
+        view = instance.view(depot, nodes)
+        (record,) = route_records(view, [tuple(range(1, len(nodes) + 1))])
+        records.append(dataclasses.replace(record, uav=uav, dock=int(depot)))
+    return records
+
+
+def depot_unvisited_records(
+    instance: MultiDepotInstance, solution: MultiDepotSolution, router: str
+) -> list[Unvisited]:
+    """Every CH the routes from the docks leave out, and why."""
+    served = {j for _, r in solution.routes for j in r}
+    reached = {j for c in solution.components for j in c.customers}
+    limits = [
+        f"{what} of {v} UAVs"
+        for what, v in (
+            ("the fleet limit", instance.max_vehicles),
+            ("the limit per dock", instance.max_vehicles_per_depot),
+        )
+        if v is not None
+    ]
+    out = []
+    for j in instance.customers:
+        if j in served:
+            continue
+        if j not in reached:
+            reason = "no dock reaches it and returns within the deadline, mission time and battery"
+        else:
+            reason = f"not served by {router}" + (
+                f" within {' and '.join(limits)}" if limits else ""
+            )
+        out.append(Unvisited(int(instance.labels[j]), reason))
+    return out
 
 
 def range_route_records(clustering: Clustering, ranged: RangeResult) -> list[RouteRecord]:
@@ -129,6 +174,20 @@ def run_pipeline(
     document's notes first.
     """
     check_move_chs(move_chs, scenario, improve_options)
+    if scenario.field.n_docks > 1:
+        one_dock = [
+            what
+            for what, used in (
+                (f"--move-chs {move_chs}", move_chs != "none"),
+                ("uav.hover_radius_m > 0", scenario.uav.hover_radius_m > 0),
+            )
+            if used
+        ]
+        if one_dock:
+            raise InputError(
+                f"{one_dock[0]}: plans from one dock only; the scenario has "
+                f"{scenario.field.n_docks} docks"
+            )
     timings: dict[str, float] = {}
     start = time.perf_counter()
     sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
@@ -142,6 +201,20 @@ def run_pipeline(
         clustering = move_chs_towards_dock(scenario, sensor_field, clustering)
     timings["clustering"] = time.perf_counter() - start
     start = time.perf_counter()
+    if scenario.field.n_docks > 1:
+        result = _routed_from_docks(
+            scenario,
+            sensor_field,
+            clustering,
+            router,
+            routing_time_limit_s,
+            routing_options,
+            list(field_notes),
+            timings["field"],
+        )
+        timings["routing"] = time.perf_counter() - start
+        result.timings_s.update(timings)
+        return result
     instance = field_routing_instance(scenario, sensor_field, clustering)
     notes = list(field_notes)
     range_mode = scenario.uav.hover_radius_m > 0
@@ -194,6 +267,44 @@ def run_pipeline(
     return result
 
 
+def _routed_from_docks(
+    scenario: Scenario,
+    sensor_field: SensorField,
+    clustering: Clustering,
+    router: str,
+    time_limit_s: float | None,
+    routing_options: dict[str, Any] | None,
+    notes: list[str],
+    field_s: float,
+) -> PipelineResult:
+    """The routing stage with several docks (:mod:`milp_uav.routing.multi_depot`)."""
+    members = [clustering.members(c) for c in range(clustering.n_chs)]
+    instance = uav_multi_depot_instance(
+        scenario,
+        clustering.ch_positions,
+        ch_packets=sensor_field.ch_packets(members),
+        ch_deadlines_s=sensor_field.ch_deadlines_s(members),
+    )
+    label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs ({router})"
+    with spinner(label):
+        solution = route_from_depots(
+            instance, router, time_limit_s=time_limit_s, **(routing_options or {})
+        )
+    records = depot_route_records(instance, solution.routes)
+    result = documented_plan(
+        scenario,
+        sensor_field,
+        clustering,
+        solution.info,
+        records,
+        depot_unvisited_records(instance, solution, router),
+        solution.value.violations,
+        notes=notes,
+        field_s=field_s,
+    )
+    return dataclasses.replace(result, depot_instance=instance, depot_routing=solution)
+
+
 def plan_result(
     scenario: Scenario,
     sensor_field: SensorField,
@@ -208,11 +319,38 @@ def plan_result(
 ) -> PipelineResult:
     """The document of a clustering and its routes: departures staggered (P1.d), a solve
     record per stage, unvisited CHs listed."""
+    result = documented_plan(
+        scenario,
+        sensor_field,
+        clustering,
+        solution.info,
+        records,
+        unvisited_records(instance, solution, router),
+        solution.value.violations,
+        notes=notes,
+        field_s=field_s,
+    )
+    return dataclasses.replace(result, instance=instance, routing=solution)
+
+
+def documented_plan(
+    scenario: Scenario,
+    sensor_field: SensorField,
+    clustering: Clustering,
+    info: SolveInfo,
+    records: list[RouteRecord],
+    unvisited: list[Unvisited],
+    violations: tuple[str, ...],
+    *,
+    notes: list[str] | None = None,
+    field_s: float = 0.0,
+) -> PipelineResult:
+    """The document of a plan from the router's record, routes and unvisited CHs."""
     notes = list(notes or [])
     assert clustering.info is not None
     departures = stagger_departures(scenario, clustering.ch_positions, records)
     records = [r for r in departures.routes if r.chs]
-    routing_info = _with_departures(solution.info, departures, records)
+    routing_info = _with_departures(info, departures, records)
     if departures.message:
         notes.append(departures.message)
     solver = {
@@ -220,18 +358,16 @@ def plan_result(
         "clustering": clustering.info,
         "routing": routing_info,
     }
-    if not solution.value.feasible:
+    if violations:
         notes.append(
-            "the router's solution is infeasible on the exact model: "
-            + "; ".join(solution.value.violations[:3])
+            "the router's solution is infeasible on the exact model: " + "; ".join(violations[:3])
         )
     doc = SolutionDocument.build(
         scenario,
         sensor_field.sensors,
         cluster_heads=cluster_heads_of(clustering),
         routes=records,
-        unvisited=unvisited_records(instance, solution, router)
-        + [Unvisited(ch, departures.reason) for ch in departures.dropped],
+        unvisited=unvisited + [Unvisited(ch, departures.reason) for ch in departures.dropped],
         solver=solver,
         notes=notes,
         field_source="generated" if not sensor_field.source else "given",
@@ -239,7 +375,7 @@ def plan_result(
         sensor_deadlines_s=sensor_field.deadlines_s,
         frame=sensor_field.frame,
     )
-    return PipelineResult(scenario, sensor_field, clustering, doc, {}, instance, solution)
+    return PipelineResult(scenario, sensor_field, clustering, doc, {})
 
 
 def _field_info(scenario: Scenario, sensor_field: SensorField, runtime_s: float) -> SolveInfo:

@@ -27,6 +27,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 from milp_uav.clustering import cluster
 from milp_uav.errors import InputError
@@ -132,6 +133,17 @@ def best_plan(
             bound_share=P2_BOUND_SHARE,
         )
     stages.append(_clustering_stage(clustering, quick, time.perf_counter() - begun))
+    if scenario.field.n_docks > 1:
+        return _from_docks(
+            scenario,
+            sensor_field,
+            (clustering, quick),
+            clock,
+            stages,
+            options,
+            field_notes,
+            speed_note,
+        )
     plan, line, seconds = _first_routing(scenario, sensor_field, (clustering, quick), clock)
     stages.append(Stage("routing", seconds, line + f"; {speed_note}"))
     clustering, solution = plan
@@ -156,6 +168,79 @@ def best_plan(
     timings = {s.name: s.seconds for s in stages}
     timings["total"] = time.perf_counter() - clock.started
     return dataclasses.replace(result, timings_s=timings, stages=tuple(stages))
+
+
+def _from_docks(
+    scenario: Scenario,
+    field: SensorField,
+    clusterings: tuple[Clustering, ...],
+    clock: _Clock,
+    stages: list[Stage],
+    options: BestPlanOptions,
+    field_notes: tuple[str, ...] | list[str],
+    speed_note: str,
+) -> PipelineResult:
+    """The routing stage with several docks: each clustering's sites as placed, routed from
+    every dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept.
+    Moving sites towards a dock and the route-aware loop plan from one dock only."""
+    from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
+    from milp_uav.problems.uav import uav_multi_depot_instance
+    from milp_uav.routing.multi_depot import route_from_depots
+
+    begun = time.perf_counter()
+    plans: list[tuple[tuple[int, int, float], Clustering, Any, Any]] = []
+    for clustering in clusterings:
+        if plans and clock.left() < MIN_STAGE_S:
+            break
+        members = [clustering.members(c) for c in range(clustering.n_chs)]
+        instance = uav_multi_depot_instance(
+            scenario,
+            clustering.ch_positions,
+            ch_packets=field.ch_packets(members),
+            ch_deadlines_s=field.ch_deadlines_s(members),
+        )
+        label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs"
+        with spinner(label + " (exact)"):
+            solution = route_from_depots(instance, "exact", time_limit_s=clock.share(ROUTING_SHARE))
+        served = {int(instance.labels[j]) for _, r in solution.routes for j in r}
+        left = sum(len(clustering.members(c)) for c in range(clustering.n_chs) if c not in served)
+        key = (left, solution.value.vehicles, float(solution.value.cost))
+        plans.append((key, clustering, instance, solution))
+    key, clustering, instance, solution = min(plans, key=lambda p: p[0])
+    tried = ", ".join(
+        f"{c.method} CHs {s.value.served} CHs, {s.value.vehicles} UAVs, "
+        f"{s.value.cost / 1e3:.2f} kJ {'proven' if s.info.proven_optimal else 'not proven'}"
+        for _, c, _, s in plans
+    )
+    line = (
+        f"exact routing from {instance.n_depots} docks of {len(plans)} site sets ({tried}); "
+        f"best: {clustering.method} CHs; {speed_note}"
+    )
+    stages.append(Stage("routing", time.perf_counter() - begun, line))
+    if options.improve:
+        stages.append(Stage("improvement", 0.0, "route-aware moves: skipped (one dock only)"))
+    result = documented_plan(
+        scenario,
+        field,
+        clustering,
+        solution.info,
+        depot_route_records(instance, solution.routes),
+        depot_unvisited_records(instance, solution, "exact"),
+        solution.value.violations,
+        notes=[
+            *field_notes,
+            f"best plan within {options.budget_s:g} s: " + "; ".join(s.line for s in stages),
+        ],
+    )
+    timings = {s.name: s.seconds for s in stages}
+    timings["total"] = time.perf_counter() - clock.started
+    return dataclasses.replace(
+        result,
+        timings_s=timings,
+        stages=tuple(stages),
+        depot_instance=instance,
+        depot_routing=solution,
+    )
 
 
 def _clustering_stage(clustering: Clustering, quick: Clustering, seconds: float) -> Stage:

@@ -106,6 +106,7 @@ class RouteRecord:
     energy_j: float
     departure_s: float = 0.0
     leg_speeds_mps: tuple[float, ...] = ()
+    dock: int = 0  # index into the scenario's field.dock_positions
 
 
 @dataclass(frozen=True)
