@@ -101,8 +101,8 @@ class MultiDepotInstance:
         return min(limits) if limits else None
 
     def reachable_from(self, depot: int) -> NDArray[np.intp]:
-        """The customers whose own route from ``depot`` is feasible (in the UAV instances,
-        the only customers any route from there serves; module docstring)."""
+        """The customers whose own route from ``depot`` is feasible [MD.reach] (in the UAV
+        instances, the only customers any route from there serves; module docstring)."""
         c = np.arange(self.n_depots, self.n_nodes)
         start = np.maximum(self.ready[depot] + self.travel_time[depot, c], self.ready[c])
         back = start + self.service[c] + self.travel_time[c, depot]

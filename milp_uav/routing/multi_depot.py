@@ -310,7 +310,8 @@ def _master(
     max_vehicles: int | None = None,
 ) -> CompiledModel:
     """The set-partitioning master over the depots' routes [MD.sp]: each customer at most
-    (or exactly) once, the fleet limits (whole fleet, per depot), the earlier levels."""
+    (or exactly) once, the fleet limits (whole fleet, per depot) [MD.fleet], the earlier
+    levels."""
     from milp_uav.models.p4_set_partitioning import sp_matrices
 
     base = sp_matrices(
@@ -537,8 +538,8 @@ def _assigned_then_routed(
     time_limit_s: float | None,
     options: dict[str, Any],
 ) -> tuple[list[DepotRoute], SolveInfo]:
-    """Each customer to the reaching depot of the shortest round trip; each depot routed
-    alone; the customers left unserved offered to their other depots in turn."""
+    """Each customer to the reaching depot of the shortest round trip [MD.assign]; each
+    depot routed alone; the customers left unserved offered to their other depots in turn."""
     from milp_uav.routing import route
 
     started = time.perf_counter()

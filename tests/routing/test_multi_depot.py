@@ -180,3 +180,25 @@ def test_bad_calls_are_refused_in_one_line() -> None:
         route_from_depots(md, "nope")
     with pytest.raises(InputError, match="workers: expected an integer >= 1"):
         route_from_depots(md, "tabu", workers=0)
+
+
+def test_the_formulation_example() -> None:
+    """formulations/multi-dock.md: two docks, four CHs on a line, T_d = 60 s."""
+    sc = Scenario().replace(**{"field.docks": [[1000, 2500], [4000, 2500]], "deadline_s": 60.0})
+    chs = np.array([[500, 2500], [1500, 2500], [3500, 2500], [4500, 2500]], dtype=float)
+    md = uav_multi_depot_instance(sc, chs)
+    assert md.reachable_from(0).tolist() == [2, 3]  # CH 0 and CH 1 (nodes 2, 3)
+    assert md.reachable_from(1).tolist() == [4, 5]
+    assert [c.depots for c in depot_components(md)] == [(0,), (1,)]
+
+
+def test_multi_dock_tags_match_the_code_both_ways() -> None:
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "formulations/multi-dock.md").read_text()
+    in_doc = set(re.findall(r"\\tag\{(MD\.[\w.]+)\}", text))
+    code = "".join(p.read_text() for p in (root / "milp_uav").rglob("*.py"))
+    in_code = set(re.findall(r"\[(MD\.[\w.]+)\]", code))
+    assert in_doc and in_doc == in_code
