@@ -2,27 +2,27 @@
 
 Each task has a key; its result (a JSON-able dict) is written to ``<cache>/<key>.json``
 atomically as soon as the task finishes, so an interrupted run loses nothing and a
-rerun skips what is done. Tasks run in a local process pool (``jobs``) with a progress
-bar, or on a Dask cluster (``scheduler``: its address) for users who outgrow one
-machine. A task that raises is recorded as a failure (with its message) and the run
-goes on.
+rerun skips what is done. Tasks run through :mod:`milp_uav.parallel`: a local process
+pool (``jobs``) with a progress bar, or a Dask cluster (``scheduler``: its address) for
+users who outgrow one machine. A task that raises is recorded as a failure (with its
+message) and the run goes on.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from milp_uav.errors import InputError
 from milp_uav.io import write_text_atomic
+from milp_uav.parallel import check_jobs, completed
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.=@+-]+")
 
@@ -90,8 +90,7 @@ def run_sweep(
     retry_failed: bool = False,
 ) -> SweepReport:
     """Run every task not yet in the cache; return every result (cached and new)."""
-    if jobs < 1:
-        raise InputError(f"--jobs: must be >= 1, got {jobs}")
+    check_jobs(jobs)
     keys = [t.key for t in tasks]
     if len(set(keys)) != len(keys):
         raise ValueError("task keys must be unique")
@@ -119,13 +118,10 @@ def run_sweep(
             bar.update(1)
 
     try:
-        if scheduler:
-            _run_dask(todo, worker, scheduler, store)
-        elif jobs == 1:
-            for task in todo:
-                store(_run_one(worker, task))
-        else:
-            _run_pool(todo, worker, jobs, store)
+        names = [f"milp-uav-{t.filename}" for t in todo]
+        run = functools.partial(_run_one, worker)
+        for _, result in completed(run, todo, jobs=jobs, scheduler=scheduler, keys=names):
+            store(result)
     except KeyboardInterrupt:
         interrupted = True
     finally:
@@ -136,57 +132,6 @@ def run_sweep(
     return SweepReport(
         ordered, len(ordered) - skipped, skipped, failed, interrupted, time.perf_counter() - start
     )
-
-
-def _run_pool(
-    todo: list[Task],
-    worker: Callable[[dict[str, Any]], dict[str, Any]],
-    jobs: int,
-    store: Callable[[dict[str, Any]], None],
-) -> None:
-    pool = ProcessPoolExecutor(max_workers=jobs)
-    pending: set[Future[dict[str, Any]]] = set()
-    queue = list(todo)
-    try:
-        while queue or pending:
-            while queue and len(pending) < jobs:
-                pending.add(pool.submit(_run_one, worker, queue.pop(0)))
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                store(future.result())
-    except BaseException:
-        for future in pending:
-            future.cancel()
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
-
-
-def _run_dask(
-    todo: list[Task],
-    worker: Callable[[dict[str, Any]], dict[str, Any]],
-    scheduler: str,
-    store: Callable[[dict[str, Any]], None],
-) -> None:
-    try:
-        from dask.distributed import Client, as_completed
-    except ImportError:
-        raise InputError("--scheduler needs Dask: pip install 'milp-uav[dask]'") from None
-    try:
-        client = Client(scheduler, timeout="10s")
-    except OSError as err:
-        raise InputError(
-            f"--scheduler {scheduler}: cannot connect to the Dask scheduler: {err}"
-        ) from None
-    try:
-        futures = [
-            client.submit(_run_one, worker, task, key=f"milp-uav-{task.filename}", pure=False)
-            for task in todo
-        ]
-        for future in as_completed(futures):
-            store(future.result())
-    finally:
-        client.close()
 
 
 def _progress_bar(total: int, done: int, description: str, enabled: bool) -> Any:

@@ -17,7 +17,8 @@ solved as one coupled problem.
   customer to its nearest reaching depot, routes each depot alone, and offers the customers
   left unserved to their other depots [MD.assign] (every other router; no bound).
 
-Independent components can run in parallel processes (``workers``).
+Independent components can run in parallel processes (``workers``) or on a Dask cluster
+(``scheduler``), through the package's one executor (:mod:`milp_uav.parallel`).
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +35,7 @@ from scipy import sparse
 
 from milp_uav.errors import InputError
 from milp_uav.objective import LexValue, relative_gap
+from milp_uav.parallel import check_jobs, completed
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
 from milp_uav.problems.routing import RouteSetValue
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
@@ -114,13 +115,16 @@ def route_from_depots(
     *,
     time_limit_s: float | None = None,
     workers: int = 1,
+    scheduler: str | None = None,
     **options: Any,
 ) -> MultiDepotSolution:
     """Route the vehicles of every depot (module docstring); ``options`` go to the router.
 
     ``time_limit_s`` is shared among the components in proportion to their customers
     (time a component leaves unused passes to the next ones when they run in turn);
-    None: each router's own default per component.
+    None: each router's own default per component. ``workers`` processes, or the Dask
+    cluster at ``scheduler``, run the independent components at once
+    (:mod:`milp_uav.parallel`).
     """
     from milp_uav.routing import ROUTERS
 
@@ -128,11 +132,12 @@ def route_from_depots(
         raise InputError(f"router {router!r} not understood; use one of {', '.join(ROUTERS)}")
     if instance.objective != "lexicographic":
         raise InputError("several depots: only the lexicographic objective is handled")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    check_jobs(workers, "workers")
     started = time.perf_counter()
     components = depot_components(instance)
-    outcomes = _solve_components(instance, components, router, time_limit_s, workers, options)
+    outcomes = _solve_components(
+        instance, components, router, time_limit_s, workers, scheduler, options
+    )
     routes = [r for rs, _ in outcomes for r in rs]
     if instance.max_vehicles is not None and len(routes) > instance.max_vehicles:
         # the components solved a relaxation of the fleet limit: solve them as one [MD.sum]
@@ -160,30 +165,27 @@ def _solve_components(
     router: str,
     time_limit_s: float | None,
     workers: int,
+    scheduler: str | None,
     options: dict[str, Any],
 ) -> list[tuple[list[DepotRoute], SolveInfo]]:
     total = sum(len(c.customers) for c in components) or 1
-    if workers > 1 and len(components) > 1:
-        shares = [
-            None if time_limit_s is None else time_limit_s * len(c.customers) / total
+    if (workers > 1 or scheduler) and len(components) > 1:
+        # fixed shares: the components run at once, none can pass time on
+        tasks = [
+            (
+                instance.restricted(c.depots, c.customers),
+                _renumbered(c),
+                router,
+                None if time_limit_s is None else time_limit_s * len(c.customers) / total,
+                options,
+            )
             for c in components
         ]
-        with ProcessPoolExecutor(max_workers=min(workers, len(components))) as pool:
-            jobs = [
-                pool.submit(
-                    _solve_component,
-                    instance.restricted(c.depots, c.customers),
-                    _renumbered(c),
-                    router,
-                    share,
-                    options,
-                )
-                for c, share in zip(components, shares, strict=True)
-            ]
-            results = [job.result() for job in jobs]
+        results: dict[int, tuple[list[DepotRoute], SolveInfo]] = dict(
+            completed(_solve_task, tasks, jobs=workers, scheduler=scheduler)
+        )
         return [
-            (_back_to(instance, c, routes), info)
-            for c, (routes, info) in zip(components, results, strict=True)
+            (_back_to(instance, c, results[k][0]), results[k][1]) for k, c in enumerate(components)
         ]
     outcomes = []
     started = time.perf_counter()
@@ -196,6 +198,12 @@ def _solve_components(
         outcomes.append(_solve_component(instance, c, router, share, options))
         left_customers -= len(c.customers)
     return outcomes
+
+
+def _solve_task(
+    task: tuple[MultiDepotInstance, DepotComponent, str, float | None, dict[str, Any]],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    return _solve_component(*task)
 
 
 def _renumbered(component: DepotComponent) -> DepotComponent:

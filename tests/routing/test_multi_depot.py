@@ -178,7 +178,7 @@ def test_bad_calls_are_refused_in_one_line() -> None:
     md = _instance(1, 3, [[1000, 1000], [4000, 4000]])
     with pytest.raises(InputError, match="router 'nope' not understood"):
         route_from_depots(md, "nope")
-    with pytest.raises(InputError, match="workers: expected an integer >= 1"):
+    with pytest.raises(InputError, match="workers: must be an integer >= 1"):
         route_from_depots(md, "tabu", workers=0)
 
 
