@@ -23,6 +23,7 @@ Independent components can run in parallel processes (``workers``) or on a Dask 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -41,10 +42,16 @@ from milp_uav.problems.routing import RouteSetValue
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
 from milp_uav.routing.lexicographic import LevelKind, LevelRecord, levels_of, time_left
-from milp_uav.routing.set_partitioning import SetPartitioningOptions
+from milp_uav.routing.set_partitioning import (
+    SetPartitioningOptions,
+    solve_with_column_elimination,
+)
 from milp_uav.solve import CompiledModel, solve_compiled
 
 COUPLED_EXACT_ROUTERS = ("exact", "sp")
+# the coupled set partitioning starts from assign-then-route with this router and share
+WARM_START_ROUTER = "gls"
+WARM_START_SHARE = 0.1
 # a level of the coupled master is not started with less time than this
 MIN_LEVEL_S = 0.05
 DEFAULT_COUPLED_TIME_S = 60.0
@@ -265,6 +272,23 @@ class _DepotColumns:
             for k, (d, r) in enumerate(zip(self.depots, self.routes, strict=True))
         }
 
+    def add(self, instance: MultiDepotInstance, routes: Sequence[DepotRoute]) -> None:
+        """List feasible routes of (depot, customer set)s not listed, or cheaper orders."""
+        for d, r in routes:
+            if not r:
+                continue
+            value = evaluate_depot_routes(instance, [(d, r)])
+            if not value.feasible:
+                continue
+            k = self.index.get((d, frozenset(r)))
+            if k is None:
+                self.index[(d, frozenset(r))] = len(self.routes)
+                self.routes.append(tuple(r))
+                self.depots.append(d)
+                self.costs.append(float(value.cost))
+            elif value.cost < self.costs[k] - 1e-9 * max(1.0, abs(self.costs[k])):
+                self.routes[k], self.costs[k] = tuple(r), float(value.cost)
+
     def vector(self, routes: Sequence[DepotRoute]) -> NDArray[np.float64] | None:
         x = np.zeros(len(self.routes))
         for d, r in routes:
@@ -363,7 +387,10 @@ def _coupled_set_partitioning(
     time_limit_s: float | None,
     options: dict[str, Any],
 ) -> tuple[list[DepotRoute], SolveInfo]:
-    """Set partitioning over every route of every depot of the component, level by level."""
+    """Set partitioning over every route of every depot of the component, level by level,
+    from the assign-then-route heuristic's plan (its routes are columns, so the result is
+    never worse than it); routes that cannot beat the incumbent are eliminated by reduced
+    cost before each minimisation (:func:`solve_with_column_elimination`)."""
     started = time.perf_counter()
     known = {"max_routes", "enumeration_seconds", "time_limit_s", "mip_rel_gap", "threads"}
     unknown = sorted(set(options) - known)
@@ -374,10 +401,20 @@ def _coupled_set_partitioning(
     limit = time_limit_s if time_limit_s is not None else DEFAULT_COUPLED_TIME_S
     sp_options = SetPartitioningOptions(**{**options, "time_limit_s": limit})
     deadline = started + limit
+    start_routes, _ = _assigned_then_routed(
+        instance, component, WARM_START_ROUTER, WARM_START_SHARE * limit, {}
+    )
     columns = _depot_columns(instance, component, sp_options, deadline)
+    columns.add(instance, start_routes)
     reachable = sorted({j for r in columns.routes for j in r})
     levels: list[LevelRecord] = []
-    incumbent: list[DepotRoute] = []
+    incumbent: list[DepotRoute] = [r for r in start_routes if r[1]]
+    details: dict[str, Any] = {
+        "routes": len(columns.routes),
+        "enumeration_complete": columns.complete,
+        "depots": list(component.depots),
+        "start": _lex_text(evaluate_depot_routes(instance, incumbent)),
+    }
     message = "" if columns.complete else "route enumeration incomplete: no bound"
 
     def record(kind: LevelKind, info: SolveInfo, value: float | None) -> None:
@@ -396,14 +433,16 @@ def _coupled_set_partitioning(
 
     def solve(compiled: CompiledModel, method: str) -> tuple[SolveInfo, list[DepotRoute] | None]:
         x = columns.vector(incumbent) if incumbent else None
-        start = None if x is None else (np.arange(len(x)), x)
-        info, values = solve_compiled(
-            compiled,
-            sp_options,
-            warm_start=start,
-            method=method,
-            time_limit_s=max(time_left(deadline), MIN_LEVEL_S),
+        level_options = dataclasses.replace(
+            sp_options, time_limit_s=max(time_left(deadline), MIN_LEVEL_S)
         )
+        if x is not None and not compiled.maximise and compiled.is_feasible_point(x):
+            info, values = solve_with_column_elimination(
+                compiled, x, level_options, method, details
+            )
+        else:
+            start = None if x is None else (np.arange(len(x)), x)
+            info, values = solve_compiled(compiled, level_options, warm_start=start, method=method)
         if values is None:
             return info, None
         chosen = np.flatnonzero(values > 0.5)
@@ -411,13 +450,12 @@ def _coupled_set_partitioning(
 
     served_target: int | None = None
     if columns.routes and time_left(deadline) > MIN_LEVEL_S:
-        singles = all(
-            (d, frozenset((j,))) in columns.index for d, j in _single_depots(columns, reachable)
-        )
+        singles = all(d >= 0 for d, _ in _single_depots(columns, reachable))
         unlimited = instance.max_vehicles is None and instance.max_vehicles_per_depot is None
         if singles and unlimited:
             served_target = len(reachable)
-            incumbent = [_single_depots_route(columns, j) for j in reachable]
+            if sum(len(r) for _, r in incumbent) < served_target:
+                incumbent = [_single_depots_route(columns, j) for j in reachable]
             levels.append(
                 LevelRecord(
                     LevelKind.SERVED,
@@ -443,28 +481,23 @@ def _coupled_set_partitioning(
         }
         info, chosen = solve(_master(instance, columns, "fleet", **rows), "highs-md-fleet")
         if chosen is not None:
-            incumbent, fleet = chosen, len(chosen)
+            fleet = len(chosen)
+            incumbent = _cheapest_of(instance, [chosen, incumbent], served_target, fleet)
         record(LevelKind.VEHICLES, info, None if fleet is None else float(fleet))
         if fleet is not None and time_left(deadline) > MIN_LEVEL_S:
             compiled = _master(instance, columns, "total_cost", max_vehicles=fleet, **rows)
             info, chosen = solve(compiled, "highs-md-cost")
             if chosen is not None:
-                incumbent = chosen
-            cost = evaluate_depot_routes(instance, incumbent).cost
-            record(LevelKind.COST, info, cost)
+                incumbent = _cheapest_of(instance, [chosen, incumbent], served_target, fleet)
+            record(LevelKind.COST, info, evaluate_depot_routes(instance, incumbent).cost)
     if not columns.routes and columns.complete:
         levels = [LevelRecord(k, 0.0, 0.0, None, 0.0, True) for k in LevelKind]
-    details = {
-        "routes": len(columns.routes),
-        "enumeration_complete": columns.complete,
-        "depots": list(component.depots),
-    }
     value = evaluate_depot_routes(instance, incumbent)
     return incumbent, _levels_info("sp-depots", value, levels, started, limit, details, message)
 
 
 def _single_depots(columns: _DepotColumns, reachable: list[int]) -> list[tuple[int, int]]:
-    """For each customer, a depot with its single-customer route listed (any one)."""
+    """For each customer, a depot with its single-customer route listed (-1: none)."""
     first: dict[int, int] = {}
     for d, r in zip(columns.depots, columns.routes, strict=True):
         if len(r) == 1:
@@ -473,10 +506,28 @@ def _single_depots(columns: _DepotColumns, reachable: list[int]) -> list[tuple[i
 
 
 def _single_depots_route(columns: _DepotColumns, j: int) -> DepotRoute:
+    """Customer ``j``'s own route from the first depot that lists it (callers checked)."""
     for d, r in zip(columns.depots, columns.routes, strict=True):
         if r == (j,):
             return (d, r)
-    raise AssertionError("no single route")  # callers checked
+    raise AssertionError(f"customer {j} has no route of its own")
+
+
+def _lex_text(value: RouteSetValue) -> str:
+    return f"{value.served} served, {value.vehicles} vehicles, cost {value.cost:.6g}"
+
+
+def _cheapest_of(
+    instance: MultiDepotInstance, candidates: list[list[DepotRoute]], served: int, fleet: int
+) -> list[DepotRoute]:
+    """The cheapest feasible candidate serving ``served`` with at most ``fleet`` vehicles."""
+    best: tuple[float, list[DepotRoute]] | None = None
+    for routes in candidates:
+        value = evaluate_depot_routes(instance, routes)
+        fits = value.feasible and value.served >= served and value.vehicles <= fleet
+        if fits and (best is None or value.cost < best[0]):
+            best = (value.cost, routes)
+    return best[1] if best is not None else candidates[0]
 
 
 def _levels_info(
