@@ -243,6 +243,12 @@ def _solve_component(
         return routes, solution.info
     if router in COUPLED_EXACT_ROUTERS:
         return _coupled_set_partitioning(instance, component, time_limit_s, options)
+    if router == "milp":  # the depot-indexed arc MILP [MD.arc.once]
+        from milp_uav.routing.multi_depot_arc import solve_coupled_arc_milp
+
+        return solve_coupled_arc_milp(
+            instance, component.depots, component.customers, time_limit_s, options
+        )
     return _assigned_then_routed(instance, component, router, time_limit_s, options)
 
 
