@@ -7,32 +7,32 @@ dock's own; the blocks are coupled only by serving each CH at most once over all
 the fleet limits and the lexicographic level rows.
 
 Sets
-    DOCKS                     the component's docks (that reach a CH)
-    CUSTOMERS                 the CHs some dock reaches
-    dock[d].ARCS              arcs of dock d's view: d <-> R_d and within R_d, reduced  [MD.arc.arcs]
+    DOCKS                the component's docks (that reach a CH)
+    CUSTOMERS            the CHs some dock reaches
+    dock[d].ARCS         dock d's view: d <-> R_d and within R_d, reduced     [MD.arc.arcs]
 Variables (of the block of dock d, in the view's nodes)
-    dock[d].x[i, j]           1 if a vehicle of dock d flies i -> j
-    dock[d].visit[c]          1 if dock d serves CH c
-    dock[d].vehicles          vehicles leaving dock d
-    dock[d].start[c]          service start at c on a route from d, in [e^d_c, L^d_c]
-    dock[d].used[c]           energy used by the end of c's service, in [lb^d_c, ub^d_c]
+    dock[d].x[i, j]      1 if a vehicle of dock d flies i -> j
+    dock[d].visit[c]     1 if dock d serves CH c
+    dock[d].vehicles     vehicles leaving dock d
+    dock[d].start[c]     service start at c on a route from d, in [e^d_c, L^d_c]
+    dock[d].used[c]      energy used by the end of c's service, in [lb^d_c, ub^d_c]
 Constraints
-    dock[d].visit_in[c]       sum_i x_dic = v_dc                                    [MD.arc.in]
-    dock[d].visit_out[c]      sum_k x_dck = v_dc                                    [MD.arc.flow]
-    dock[d].depot_out/in      sum_c x_ddc = sum_c x_dcd = u_d                       [MD.arc.depot]
-    once[c]                   sum_d v_dc <= 1  (= 1 with ``partition``)             [MD.arc.once]
-    dock[d].time_prop         tau_dj >= tau_di + s_i + t_ij - M^d_ij (1 - x_dij)   [MD.arc.time]
-    dock[d].depart/return_time  the legs from and to the dock, the horizon          [MD.arc.time0]
-    dock[d].energy_prop/first_leg  q_dj >= q_di + r_ij - R^d_ij (1 - x_dij)        [MD.arc.energy]
-    dock[d].return_energy     the battery on the way back                           [MD.arc.energy0]
-    dock[d].fleet_energy/time sum r x <= Q u_d, sum (s + t) x <= H u_d               [MD.arc.aggregate]
-    dock[d].two_cycle         x_dij + x_dji <= v_di                                 [MD.arc.cycle]
-    dock_limit[d], fleet_limit  u_d <= U_d, sum_d u_d <= U                          [MD.arc.limit]
-    level_served, level_vehicles  the earlier lexicographic levels                  [MD.arc.lex]
+    dock[d].visit_in     sum_i x_dic = v_dc                                   [MD.arc.in]
+    dock[d].visit_out    sum_k x_dck = v_dc                                   [MD.arc.flow]
+    dock[d].depot_out/in sum_c x_ddc = sum_c x_dcd = u_d                      [MD.arc.depot]
+    once[c]              sum_d v_dc <= 1  (= 1 with ``partition``)            [MD.arc.once]
+    dock[d].time_prop    tau_dj >= tau_di + s_i + t_ij - M^d_ij (1 - x_dij)   [MD.arc.time]
+    dock[d].depart_time, return_time: the legs from and to the dock           [MD.arc.time0]
+    dock[d].energy_prop, first_leg: q_dj >= q_di + r_ij - R^d_ij (1 - x_dij)  [MD.arc.energy]
+    dock[d].return_energy  the battery on the way back                        [MD.arc.energy0]
+    dock[d].fleet_energy, fleet_time: sum r x <= Q u_d, sum (s+t) x <= H u_d  [MD.arc.aggregate]
+    dock[d].two_cycle    x_dij + x_dji <= v_di                                [MD.arc.cycle]
+    dock_limit[d], fleet_limit: u_d <= U_d, sum_d u_d <= U                    [MD.arc.limit]
+    level_served, level_vehicles: the earlier lexicographic levels            [MD.arc.lex]
 Objectives (one active at a time)
-    served                    max sum_dc v_dc                                       [MD.arc.obj.served]
-    fleet                     min sum_d u_d                                         [MD.arc.obj.fleet]
-    total_cost                min sum_d (sum c_ij x_dij + F u_d)                    [MD.arc.obj.cost]
+    served               max sum_dc v_dc                                      [MD.arc.obj.served]
+    fleet                min sum_d u_d                                        [MD.arc.obj.fleet]
+    total_cost           min sum_d (sum c_ij x_dij + F u_d)                   [MD.arc.obj.cost]
 
 Why service starts per (dock, CH) rather than per CH with big-M links across docks:
 each copy keeps the bounds and big-Ms of its own dock's view (shortest paths from and

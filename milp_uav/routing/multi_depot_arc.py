@@ -7,8 +7,9 @@ then fewest vehicles with that many served, then least energy with both fixed; o
 reachable CH is served the later levels partition them ([MD.arc.once] with = 1). The first
 level is warm-started from the assign-then-route heuristic [MD.assign] with OR-Tools'
 greedy descent (it stops at its first local optimum, well inside the short budget), each
-later level from the previous one's routes. The levels share one time limit; each records HiGHS's own
-termination, bound and proof, joined as the coupled set partitioning joins its levels.
+later level from the previous one's routes. The levels share one time limit; each records
+HiGHS's own termination, bound and proof, joined as the coupled set partitioning joins its
+levels.
 
 Least-energy speeds (``instance.speeds``) are refused in one line: the arc model prices
 each arc at one speed, and its proof would be about the fixed-speed restriction only;

@@ -16,7 +16,7 @@ from milp_uav.models.p4_arc import build_p4_arc_model
 from milp_uav.models.p4_set_partitioning import build_p4_sp_model
 
 FORMULATIONS = Path(__file__).resolve().parents[2] / "formulations"
-TAG = re.compile(r"^P\d[\w.]*$")
+TAG = re.compile(r"^(P\d|MD\.arc)[\w.]*$")
 
 
 def code_tags(model: pyo.ConcreteModel) -> set[str]:
@@ -115,5 +115,37 @@ def test_tags_match_both_ways(name: str) -> None:
     in_doc = document_tags(doc)
     assert in_code - in_doc == set(), f"tags in the code but not in formulations/{doc}"
     assert in_doc - in_code == set(), f"tags in formulations/{doc} but not in the code"
+    for m in models:
+        assert untagged_constraints(m) == []
+
+
+def md_arc_models() -> list[pyo.ConcreteModel]:
+    import numpy as np
+
+    from milp_uav.models.p4_arc_depots import build_md_arc_model, dock_arc_data
+    from milp_uav.problems.uav import uav_multi_depot_instance
+    from milp_uav.scenario import Scenario
+
+    sc = Scenario().replace(
+        **{"field.docks": [[1500, 2500], [3500, 2500]], "max_uavs": 2, "max_uavs_per_dock": 1}
+    )
+    md = uav_multi_depot_instance(
+        sc, np.array([[2000.0, 2500.0], [2500.0, 3000.0], [3000.0, 2000.0]])
+    )
+    docks = dock_arc_data(md, (0, 1), (2, 3, 4))
+    return [
+        build_md_arc_model(md, docks, objective="served"),
+        build_md_arc_model(md, docks, objective="fleet", min_served=2),
+        build_md_arc_model(md, docks, objective="total_cost", max_vehicles=2, partition=True),
+    ]
+
+
+def test_multi_dock_arc_tags_match_both_ways() -> None:
+    """The depot-indexed arc model and the MD.arc.* equations of formulations/multi-dock.md."""
+    models = md_arc_models()
+    in_code = set().union(*(code_tags(m) for m in models))
+    in_doc = {t for t in document_tags("multi-dock.md") if t.startswith("MD.arc.")}
+    assert in_code - in_doc == set(), "tags in the code but not in formulations/multi-dock.md"
+    assert in_doc - in_code == set(), "tags in formulations/multi-dock.md but not in the code"
     for m in models:
         assert untagged_constraints(m) == []
