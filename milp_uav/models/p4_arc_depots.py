@@ -26,6 +26,7 @@ Constraints
     dock[d].energy_prop, first_leg: q_dj >= q_di + r_ij - R^d_ij (1 - x_dij)  [MD.arc.energy]
     dock[d].return_energy  the battery on the way back                        [MD.arc.energy0]
     dock[d].fleet_energy, fleet_time: sum r x <= Q u_d, sum (s+t) x <= H u_d  [MD.arc.aggregate]
+    dock[d].fleet_deadline: sum_(j != d) (s+t) x <= sum_c (L^d_c - ready_d) x_dcd  [MD.arc.deadline]
     dock[d].two_cycle    x_dij + x_dji <= v_di                                [MD.arc.cycle]
     dock_limit[d], fleet_limit: u_d <= U_d, sum_d u_d <= U                    [MD.arc.limit]
     level_served, level_vehicles: the earlier lexicographic levels            [MD.arc.lex]
@@ -51,6 +52,7 @@ import pyomo.environ as pyo
 from numpy.typing import NDArray
 
 from milp_uav.models.p4_arc import (
+    NEGLIGIBLE,
     ArcModelData,
     _add_energy,
     _add_fleet_rows,
@@ -146,6 +148,7 @@ def build_md_arc_model(
         _add_energy(b, dock.view, dock.data)
         if fleet_rows:
             _add_fleet_rows(b, dock.view)
+            _add_deadline_row(b, dock.view, dock.data)
         if two_cycle_rows:
             _add_two_cycle_rows(b)
         for kind in (pyo.Constraint, pyo.Set):
@@ -171,6 +174,26 @@ def build_md_arc_model(
         getattr(m, name).deactivate()
     getattr(m, objective).activate()
     return m
+
+
+def _add_deadline_row(b: Any, view: RoutingInstance, data: ArcModelData) -> None:
+    """The time of each route up to its last service start is within that CH's latest start.
+
+    On a route d -> c_1 -> ... -> c_k -> d, start(c_k) >= ready_d + the steps s_i + t_ij of
+    its arcs into CHs (waiting only adds) and start(c_k) <= L^d_ck; summed over routes, the
+    last CH being the tail of the arc back. Where deadlines bind before the horizon, this
+    bounds the fleet far better than the horizon row of P4.fleet.
+    """
+    ready = view.ready[0]
+    steps = sum(
+        (view.service[i] + view.travel_time[i, j]) * b.x[i, j]
+        for i, j in b.ARCS
+        if j != 0 and view.service[i] + view.travel_time[i, j] > NEGLIGIBLE
+    )
+    last = sum(
+        max(float(data.latest[j]) - ready, 0.0) * b.x[j, 0] for j in b.CUSTOMERS if (j, 0) in b.ARCS
+    )
+    b.fleet_deadline = pyo.Constraint(expr=steps <= last, doc="MD.arc.deadline")
 
 
 def _add_limits_and_levels(
