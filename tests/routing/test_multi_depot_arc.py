@@ -52,6 +52,21 @@ def test_milp_finds_the_brute_force_optimum_and_agrees_with_exact(seed: int) -> 
 
 
 @pytest.mark.solver
+def test_a_fleet_limit_over_separate_components_is_solved_as_one_model() -> None:
+    rng = np.random.default_rng(12)
+    sc = Scenario().replace(
+        **{"field.docks": [[300, 300], [4700, 4700]], "deadline_s": 80.0, "max_uavs": 1}
+    )
+    md = uav_multi_depot_instance(sc, rng.uniform(0, 5000, size=(6, 2)))
+    assert len(depot_components(md)) == 2
+    served, vehicles, cost = brute_force(md)
+    sol = route_from_depots(md, "milp", time_limit_s=20)
+    assert sol.value.feasible and sol.info.proven_optimal, sol.info.message
+    assert (sol.value.served, sol.value.vehicles) == (served, vehicles)
+    assert sol.value.cost == pytest.approx(cost, rel=1e-7)
+
+
+@pytest.mark.solver
 def test_a_time_limit_too_short_proves_nothing_but_keeps_a_feasible_plan() -> None:
     md = _coupled(11, 12, max_uavs_per_dock=2)
     sol = route_from_depots(md, "milp", time_limit_s=0.05)
