@@ -13,7 +13,8 @@ solved as one coupled problem.
   :func:`milp_uav.routing.route` with its own proof, bound and gap.
 - A component with several depots (a *coupled* one) is solved exactly by set partitioning
   over the routes enumerated from each of its depots (``exact``, ``sp``: the depot serving
-  each customer is the optimiser's choice) [MD.sp], or by a heuristic that assigns each
+  each customer is the optimiser's choice) [MD.sp], by the depot-indexed arc MILP
+  (``milp``, :mod:`milp_uav.routing.multi_depot_arc`), or by a heuristic that assigns each
   customer to its nearest reaching depot, routes each depot alone, and offers the customers
   left unserved to their other depots [MD.assign] (every other router; no bound).
 
