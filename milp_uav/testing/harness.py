@@ -25,6 +25,9 @@ judges each result against the oracles of :mod:`milp_uav.testing.oracle`:
 - ``overtime`` (not a wrong answer, but recorded): a run that took more than twice its
   time limit plus 5 s.
 
+The multi-dock cases (``--kind docks``) are judged by :mod:`milp_uav.testing.docks`
+against the dock oracle, by the same categories.
+
 Every failure carries a reproducer: ``python -m milp_uav.testing --kind K --seed S
 --method M`` reruns that case and method and prints the verdict.
 """
@@ -35,6 +38,7 @@ import time
 from typing import Any
 
 from milp_uav.result import SolveInfo
+from milp_uav.testing.docks import run_docks_case
 from milp_uav.testing.instances import Case, make_case
 from milp_uav.testing.judging import (
     OVERTIME,
@@ -152,6 +156,8 @@ def run_case(
         report = CaseReport(kind, seed, case.description, skipped=case.skip_reason)
     elif case.routing is not None:
         report = run_routing_case(case, limits, methods)
+    elif case.depots is not None:
+        report = run_docks_case(case, limits, methods)
     elif kind == "uav":
         report = run_uav_case(case, limits, methods)
     else:

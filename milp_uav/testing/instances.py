@@ -25,7 +25,14 @@ same case. Kinds (:data:`KINDS`):
   legs' speeds are decisions (:class:`~milp_uav.problems.routing.LegSpeeds` from the
   default rotor, a random speed box), 1-7 customers up to 1.5 km apart with hover times,
   deadlines from none to tight, either objective, a fleet limit and a fixed vehicle cost
-  or none: what a UAV case never draws (the 'cost' objective, a vehicle cost).
+  or none: what a UAV case never draws (the 'cost' objective, a vehicle cost);
+- ``docks`` (outside the schedule: ``--kind docks``): a
+  :class:`~milp_uav.problems.depots.MultiDepotInstance` of 2-4 docks (at random, near the
+  corners, or a ``field.dock_grid_m`` grid of 2-4 cells) and 3-7 CHs on a random rectangle, built by
+  :func:`~milp_uav.problems.uav.uav_multi_depot_instance`; the deadline, the mission time
+  T_F and the battery are drawn around a reach of 10-60 % of the rectangle's diagonal, so
+  that docks far apart share no CH (separate components) and docks close by share some
+  (coupled ones); a fleet limit and a limit per dock or none.
 """
 
 from __future__ import annotations
@@ -38,10 +45,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from milp_uav.problems.depots import MultiDepotInstance
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.scenario import Scenario
 
-KINDS = ("routing", "nonmetric", "solomon", "uav", "clustering", "speeds")
+KINDS = ("routing", "nonmetric", "solomon", "uav", "clustering", "speeds", "docks")
 
 
 @dataclass(frozen=True)
@@ -53,6 +61,7 @@ class Case:
     description: str
     routing: RoutingInstance | None = None
     scenario: Scenario | None = None
+    depots: MultiDepotInstance | None = None
     skip_reason: str | None = None
 
 
@@ -65,6 +74,7 @@ def make_case(kind: str, seed: int) -> Case:
         "uav": uav_case,
         "clustering": clustering_case,
         "speeds": speeds_case,
+        "docks": docks_case,
     }
     if kind not in makers:
         raise ValueError(f"kind {kind!r} not understood; use one of {', '.join(KINDS)}")
@@ -357,6 +367,65 @@ def speeds_case(seed: int) -> Case:
     )
     extra = f"speeds {model.min_speed_mps:.3g}-{v_max:.3g} m/s"
     return Case("speeds", seed, _describe_routing(inst, extra), routing=inst)
+
+
+def docks_case(seed: int) -> Case:
+    """Several docks and a few CHs on a random rectangle (see the module docstring)."""
+    from milp_uav.physics.collection import collection_time_s
+    from milp_uav.physics.energy import propulsion_power_w
+    from milp_uav.problems.uav import uav_multi_depot_instance
+
+    rng = _rng("docks", seed)
+    width, height = (float(v) for v in rng.uniform(300.0, 3000.0, size=2))
+    n_chs = int(rng.integers(3, 8))
+    n_docks = int(rng.integers(2, 5))
+    speed = float(rng.uniform(8.0, 30.0))
+    changes: dict[str, object] = {
+        "field.width_m": width,
+        "field.height_m": height,
+        "uav.speed_mps": speed,
+        "uav.max_speed_mps": max(speed, 30.0),
+        "uav.altitude_m": float(rng.uniform(40.0, 200.0)),
+        "data.packets_per_ch": int(rng.integers(5_000, 120_000)),
+    }
+    style = rng.choice(["random", "corners", "grid"], p=[0.5, 0.3, 0.2])
+    if style == "grid":  # 2 x 1, 2 x 2 (or 1 x 2) cells
+        changes["field.dock_grid_m"] = float(max(width, height) * rng.uniform(0.5, 0.95))
+    else:
+        docks = np.column_stack(
+            [rng.uniform(0.0, width, n_docks), rng.uniform(0.0, height, n_docks)]
+        )
+        if style == "corners":  # far apart: separate components more often
+            corners = np.array([[0.0, 0.0], [width, height], [width, 0.0], [0.0, height]])
+            jitter = rng.uniform(0.0, 0.1, size=(n_docks, 2)) * [width, height]
+            docks = np.abs(corners[rng.permutation(4)[:n_docks]] - jitter)
+        changes["field.docks"] = tuple((float(x), float(y)) for x, y in docks)
+    # the limits drawn around one reach (m), each binding or loose on its own
+    reach = float(np.hypot(width, height) * rng.uniform(0.1, 0.6))
+    probe = Scenario(name=f"docks-{seed}", seed=seed).replace(**changes)
+    service = float(collection_time_s(np.zeros(1), probe)[0])
+    per_m = float(propulsion_power_w(speed, probe.rotor)) / speed
+    battery_j = 2.0 * reach * per_m * float(rng.uniform(0.6, 3.0))
+    mah_j = 3.6 * probe.uav.battery_voltage_v
+    changes.update(
+        {
+            "mission.deadline_s": reach / speed * float(rng.uniform(0.5, 2.5)) + service,
+            "mission.mission_time_s": 2.0 * reach / speed * float(rng.uniform(0.6, 2.5))
+            + 2.0 * service,
+            "uav.battery_mah": battery_j / mah_j,
+            "uav.reserve_mah": 0.0 if rng.random() < 0.6 else battery_j / mah_j * 0.2,
+            "mission.max_uavs": None if rng.random() < 0.5 else int(rng.integers(1, 5)),
+            "mission.max_uavs_per_dock": None if rng.random() < 0.5 else int(rng.integers(1, 4)),
+        }
+    )
+    scenario = Scenario(name=f"docks-{seed}", seed=seed).replace(**changes)
+    chs = np.column_stack([rng.uniform(0.0, width, n_chs), rng.uniform(0.0, height, n_chs)])
+    instance = uav_multi_depot_instance(scenario, chs, name=f"docks-{seed}")
+    shown = ", ".join(
+        f"{k.split('.')[-1]}={_short(v)}" for k, v in changes.items() if k != "field.docks"
+    )
+    text = f"{instance.n_depots} docks, {n_chs} CHs, {shown}"
+    return Case("docks", seed, text, scenario=scenario, depots=instance)
 
 
 def _short(value: object) -> str:
