@@ -2,8 +2,8 @@
 
 Prints the case, the oracle's optimum, every run and every failure; exit status 1 when
 anything failed. ``--method`` (repeatable) runs only those methods. ``--shrink`` (routing
-kinds, one method) then drops customers and limits while the same failures persist and
-prints the smallest instance as Python code.
+kinds and ``docks``, one method) then drops customers (CHs and docks) and limits while the
+same failures persist and prints the smallest instance as Python code.
 """
 
 from __future__ import annotations
@@ -12,15 +12,37 @@ import argparse
 import json
 import sys
 
+from milp_uav.testing.docks import run_docks_case
 from milp_uav.testing.harness import CaseReport, Limits, run_case, run_routing_case
 from milp_uav.testing.instances import KINDS, Case, make_case
-from milp_uav.testing.shrink import instance_code, shrink
+from milp_uav.testing.judging import router_time_limit
+from milp_uav.testing.shrink import depot_instance_code, instance_code, shrink, shrink_docks
+
+
+def shrink_docks_case(case: Case, checks: set[tuple[str, str]], method: str, limits: Limits) -> int:
+    """Shrink a failing multi-dock case while ``method`` fails the same checks; print it."""
+
+    def fails(instance: object) -> bool:
+        trial = Case(case.kind, case.seed, "shrunk", depots=instance)  # type: ignore[arg-type]
+        found = run_docks_case(trial, limits, (method,)).failures
+        return checks <= {(f.category, f.check) for f in found if f.method == method}
+
+    assert case.depots is not None
+    smallest = shrink_docks(case.depots, fails)
+    print(f"# {method} fails {sorted(checks)} on this instance:")
+    print(depot_instance_code(smallest))
+    print("# from milp_uav.routing.multi_depot import route_from_depots")
+    limit = router_time_limit(method, limits)
+    print(f"# route_from_depots(instance, {method!r}, time_limit_s={limit!r})")
+    return 1
 
 
 def shrink_case(report: CaseReport, method: str, limits: Limits) -> int:
     """Shrink a failing routing case while ``method`` fails the same checks; print it."""
     case = make_case(report.kind, report.seed)
     checks = {(f.category, f.check) for f in report.failures if f.method == method}
+    if case.depots is not None and checks:
+        return shrink_docks_case(case, checks, method, limits)
     if case.routing is None or not checks:
         print(f"nothing to shrink: {method} has no failure on a routing instance here")
         return 2
