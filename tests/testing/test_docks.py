@@ -257,6 +257,7 @@ def test_docks_subset() -> None:
 @pytest.mark.solver
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,
     reason="route_from_depots: with a fleet limit over all docks that the components' sum "
     "breaks, assign-then-route flies one UAV per dock anyway (docks seed 0)",
 )
