@@ -267,3 +267,26 @@ def test_docks_fleet_limit_over_all_docks_with_a_heuristic() -> None:
     limits = Limits(time_limit_s=5.0, heuristic_time_limit_s=0.5)
     report = run_case("docks", 0, limits, ("gls",))
     assert report.failures == []
+
+
+def test_docks_shrink_keeps_what_the_failure_needs_and_prints_runnable_code() -> None:
+    """A "failure" that needs two docks and two CHs (by their round-trip times) shrinks to
+    them, without the fleet limits, and its printed code rebuilds the instance."""
+    from milp_uav.testing.shrink import depot_instance_code, shrink_docks
+
+    inst = make_case("docks", 8).depots  # 3 docks, 7 CHs, a fleet limit
+    assert inst is not None and inst.n_depots == 3 and inst.max_vehicles is not None
+    marks = {float(inst.travel_time[0, 4]), float(inst.travel_time[2, 6])}
+
+    def fails(candidate: MultiDepotInstance) -> bool:
+        return marks <= {float(t) for t in candidate.travel_time.ravel()}
+
+    small = shrink_docks(inst, fails)
+    assert (small.n_depots, small.n_nodes) == (2, 4) and fails(small)
+    assert small.max_vehicles is None and small.max_vehicles_per_depot is None
+    namespace: dict[str, object] = {}
+    exec(depot_instance_code(small), namespace)
+    rebuilt = namespace["instance"]
+    assert isinstance(rebuilt, MultiDepotInstance)
+    assert np.array_equal(rebuilt.travel_time, small.travel_time)
+    assert rebuilt.n_depots == small.n_depots and rebuilt.capacity == small.capacity
