@@ -636,14 +636,22 @@ def _assigned_then_routed(
 
     for d in component.depots:
         routes[d] = solve_depot(d, assigned[d])
+    cap = instance.max_vehicles
+    routes = _within_fleet(instance, routes, cap)
     served = {j for rs in routes.values() for r in rs for j in r}
+    deadline = None if time_limit_s is None else started + time_limit_s
     for j in component.customers:
         if j in served:
             continue
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
         for d in sorted(component.depots, key=lambda d: instance.travel_time[d, j]):
             if j not in reach[d] or j in assigned[d]:
                 continue
             trial = solve_depot(d, [*assigned[d], j])
+            if cap is not None:  # the other depots' routes stay: trim the trial to the rest
+                others = sum(len(rs) for e, rs in routes.items() if e != d)
+                trial = _within_fleet(instance, {d: trial}, cap - others)[d]
             if sum(len(r) for r in trial) > sum(len(r) for r in routes[d]):
                 assigned[d].append(j)
                 routes[d] = trial
@@ -668,6 +676,20 @@ def _assigned_then_routed(
         },
     )
     return flat, info
+
+
+def _within_fleet(
+    instance: MultiDepotInstance, routes: dict[int, list[tuple[int, ...]]], cap: int | None
+) -> dict[int, list[tuple[int, ...]]]:
+    """The routes with the least useful dropped until at most ``cap`` fly: fewest
+    customers first, then the costliest (routed per depot, the fleet over all depots is
+    no depot's constraint)."""
+    flat = [(d, r) for d, rs in routes.items() for r in rs if r]
+    if cap is None or len(flat) <= cap:
+        return routes
+    cost = {(d, r): evaluate_depot_routes(instance, [(d, r)]).cost for d, r in flat}
+    kept = sorted(flat, key=lambda dr: (-len(dr[1]), cost[dr]))[: max(cap, 0)]
+    return {d: [r for e, r in kept if e == d] for d in routes}
 
 
 # -- the joined record ------------------------------------------------------------------------

@@ -255,17 +255,12 @@ def test_docks_subset() -> None:
 
 
 @pytest.mark.solver
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="route_from_depots: with a fleet limit over all docks that the components' sum "
-    "breaks, assign-then-route flies one UAV per dock anyway (docks seed 0)",
-)
-def test_docks_fleet_limit_over_all_docks_with_a_heuristic() -> None:
+@pytest.mark.parametrize("seed", [0, 2, 8])
+def test_docks_fleet_limit_over_all_docks_with_a_heuristic(seed: int) -> None:
     """Two docks, each reaching its own CH, one UAV in all: GLS through route_from_depots
     returns routes that keep the fleet limit (serving one CH is feasible)."""
     limits = Limits(time_limit_s=5.0, heuristic_time_limit_s=0.5)
-    report = run_case("docks", 0, limits, ("gls",))
+    report = run_case("docks", seed, limits, ("gls", "tabu", "greedy"))
     assert report.failures == []
 
 
