@@ -82,6 +82,16 @@ class MultiDepotInstance:
                 f"max_vehicles_per_depot: expected a non-negative integer or None, got {v!r}"
             )
 
+    def at_fixed_speed(self) -> MultiDepotInstance:
+        """The instance with every leg at the maximum speed (itself without ``speeds``), as
+        :meth:`~milp_uav.problems.routing.RoutingInstance.at_fixed_speed` for one depot."""
+        if self.speeds is None:
+            return self
+        extra = self.speeds.at_max_speed
+        return dataclasses.replace(
+            self, cost=self.cost + extra, resource=self.resource + extra, speeds=None
+        )
+
     @property
     def n_nodes(self) -> int:
         return int(self.travel_time.shape[0])

@@ -85,7 +85,6 @@ from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.scaling import (
     MAX_UNITS,
     HeuristicRun,
-    ScaledInstance,
     ScaleOverflow,
     budget_units,
     check_scale_options,
@@ -386,18 +385,37 @@ def _search(
     run: HeuristicRun[IntegerData], metaheuristic: str, opts: OrToolsOptions
 ) -> RoutingSolution:
     """Search the OR-Tools model of the scaled instance and hand the routes to ``run``."""
-    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
-
     scaled, details = run.scaled, run.details
     n_vehicles, nodes = scaled.n_vehicles, scaled.model.nodes
     vehicle_cost, penalty, _ = scaled.weights()
     details.update(
         vehicle_cost_scaled=vehicle_cost, penalty_scaled=penalty, model_vehicles=n_vehicles
     )
-    manager, routing = _routing_model(scaled, vehicle_cost, penalty)
+    manager, routing = routing_model(
+        scaled.model, [0] * n_vehicles, vehicle_cost, penalty if scaled.lexicographic else None
+    )
+    search = run_search(routing, search_parameters(metaheuristic, opts), opts)
+    details.update(
+        ortools_status=search.status_name, solutions=search.solutions, search_s=search.search_s
+    )
+    if search.assignment is None:
+        return run.finish(
+            [],
+            search.termination,
+            found=False,
+            message=f"OR-Tools found no solution ({search.status_name})",
+        )
+    details["scaled_objective"] = int(search.assignment.ObjectiveValue())
+    routes = [
+        tuple(nodes[k] for k in route)
+        for _, route in vehicle_routes(manager, routing, search.assignment)
+    ]
+    return run.finish(routes, search.termination)
 
-    solutions = [0]
-    routing.AddAtSolutionCallback(lambda: solutions.__setitem__(0, solutions[0] + 1))
+
+def search_parameters(metaheuristic: str, opts: OrToolsOptions) -> Any:
+    """OR-Tools' search parameters for this metaheuristic and these options."""
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = getattr(
@@ -410,52 +428,82 @@ def _search(
     if opts.solution_limit is not None:
         params.solution_limit = opts.solution_limit
     params.log_search = opts.log_search
+    return params
 
+
+@dataclass(frozen=True)
+class SearchOutcome:
+    """What one OR-Tools search returned: the assignment (None if none) and why it stopped."""
+
+    assignment: Any
+    status_name: str
+    solutions: int
+    search_s: float
+    termination: Termination
+
+
+def run_search(
+    routing: Any, params: Any, opts: OrToolsOptions, initial: Any = None
+) -> SearchOutcome:
+    """Run the search (from the assignment ``initial`` if given), interruptible by Ctrl-C."""
+    from ortools.constraint_solver import routing_enums_pb2
+
+    solutions = [0]
+    routing.AddAtSolutionCallback(lambda: solutions.__setitem__(0, solutions[0] + 1))
     search_began = time.perf_counter()
     with interruptible(routing):
-        assignment = routing.SolveWithParameters(params)
+        if initial is None:
+            assignment = routing.SolveWithParameters(params)
+        else:
+            assignment = routing.SolveFromAssignmentWithParameters(initial, params)
     search_s = time.perf_counter() - search_began
     status_name = routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status())
-    details.update(ortools_status=status_name, solutions=solutions[0], search_s=search_s)
-
     if assignment is None:
-        return run.finish(
-            [],
-            _termination_from(status_name),
-            found=False,
-            message=f"OR-Tools found no solution ({status_name})",
-        )
-    details["scaled_objective"] = int(assignment.ObjectiveValue())
-
-    routes = []
-    for v in range(n_vehicles):
-        index = assignment.Value(routing.NextVar(routing.Start(v)))
-        route = []
-        while not routing.IsEnd(index):
-            route.append(nodes[manager.IndexToNode(index)])
-            index = assignment.Value(routing.NextVar(index))
-        if route:
-            routes.append(tuple(route))
-
+        termination = _termination_from(status_name)
     # The routing status does not say which limit stopped a metaheuristic: the solution
     # count and the clock do.
-    if opts.solution_limit is not None and solutions[0] >= opts.solution_limit:
+    elif opts.solution_limit is not None and solutions[0] >= opts.solution_limit:
         termination = Termination.SOLUTION_LIMIT
     elif search_s >= 0.98 * opts.time_limit_s:
         termination = Termination.TIME_LIMIT
     else:
         termination = Termination.COMPLETED
-    return run.finish(routes, termination)
+    return SearchOutcome(assignment, status_name, solutions[0], search_s, termination)
 
 
-def _routing_model(
-    scaled: ScaledInstance[IntegerData], vehicle_cost: int, penalty: int
+def vehicle_routes(manager: Any, routing: Any, assignment: Any) -> list[tuple[int, list[int]]]:
+    """Each vehicle that leaves its start, with the model nodes it visits, in order."""
+    out = []
+    for v in range(routing.vehicles()):
+        index = assignment.Value(routing.NextVar(routing.Start(v)))
+        route = []
+        while not routing.IsEnd(index):
+            route.append(manager.IndexToNode(index))
+            index = assignment.Value(routing.NextVar(index))
+        if route:
+            out.append((v, route))
+    return out
+
+
+def routing_model(
+    data: IntegerData,
+    starts: list[int],
+    vehicle_cost: int,
+    penalty: int | None,
+    allowed: dict[int, list[int]] | None = None,
+    max_active: int | None = None,
 ) -> tuple[Any, Any]:
-    """OR-Tools' index manager and routing model of ``scaled`` (model node 0 the depot)."""
+    """OR-Tools' index manager and routing model of ``data``.
+
+    Vehicle v starts and ends at model node ``starts[v]`` (a depot); ``penalty`` prices an
+    unserved customer (None: every customer is mandatory); ``allowed[k]`` lists the only
+    vehicles that may serve model customer k; ``max_active`` caps the vehicles used.
+    """
     from ortools.constraint_solver import pywrapcp
 
-    data, n_vehicles, m = scaled.model, scaled.n_vehicles, len(scaled.model.nodes)
-    manager = pywrapcp.RoutingIndexManager(m, n_vehicles, 0)
+    n_vehicles, m = len(starts), len(data.nodes)
+    depots = set(starts)
+    manager = pywrapcp.RoutingIndexManager(m, n_vehicles, starts, starts)
     routing = pywrapcp.RoutingModel(manager)
     cost_cb = routing.RegisterTransitMatrix(data.cost.tolist())
     routing.SetArcCostEvaluatorOfAllVehicles(cost_cb)
@@ -466,17 +514,25 @@ def _routing_model(
     # Slack is waiting; it can never usefully exceed the horizon.
     routing.AddDimension(time_cb, data.horizon, data.horizon, False, "time")
     time_dim = routing.GetDimensionOrDie("time")
-    for k in range(1, m):
+    customers = [k for k in range(m) if k not in depots]
+    for k in customers:
         time_dim.CumulVar(manager.NodeToIndex(k)).SetRange(int(data.ready[k]), int(data.due[k]))
     for v in range(n_vehicles):
-        time_dim.CumulVar(routing.Start(v)).SetValue(int(data.ready[0]))
+        time_dim.CumulVar(routing.Start(v)).SetValue(int(data.ready[starts[v]]))
         time_dim.CumulVar(routing.End(v)).SetMax(data.horizon)
 
     if data.resource is not None and data.capacity is not None:
         resource_cb = routing.RegisterTransitMatrix(data.resource.tolist())
         routing.AddDimension(resource_cb, 0, data.capacity, True, "resource")
 
-    if scaled.lexicographic:
-        for k in range(1, m):
+    if penalty is not None:
+        for k in customers:
             routing.AddDisjunction([manager.NodeToIndex(k)], penalty)
+    # SetAllowedVehiclesForIndex takes an absl::Span that ortools 9.15's Python wrapper
+    # cannot build; the vehicle variable's domain says the same (-1: not served).
+    unserved = [-1] if penalty is not None else []
+    for k, vehicles in (allowed or {}).items():
+        routing.VehicleVar(manager.NodeToIndex(k)).SetValues([*unserved, *vehicles])
+    if max_active is not None:
+        routing.SetMaximumNumberOfActiveVehicles(max_active)
     return manager, routing
