@@ -63,6 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from milp_uav.errors import InputError
+from milp_uav.problems.depots import MultiDepotInstance
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.result import Termination
 from milp_uav.routing.base import RoutingSolution
@@ -404,17 +405,51 @@ def _search(pyvrp_module: Any, run: HeuristicRun[PyvrpData], opts: PyvrpOptions)
         model_vehicles=n_vehicles,
         capacity_scaled=data.capacity,
     )
-    model = _build_model(
-        pyvrp_module, scaled.instance, data, n_vehicles, vehicle_cost, prize, lexicographic
+    model = build_model(
+        pyvrp_module, scaled.instance, data, [n_vehicles], vehicle_cost, prize, lexicographic
     )
+    search = run_pyvrp(pyvrp_module, model.data(), opts, lexicographic, details)
+    if search.routes is None:
+        return run.finish(
+            [],
+            search.termination,
+            found=False,
+            message="PyVRP found no feasible solution",
+            notes=search.notes,
+        )
+    routes = [tuple(data.nodes[k] for k in route) for _, route in search.routes]
+    return run.finish(routes, search.termination, notes=search.notes)
+
+
+@dataclass(frozen=True)
+class PyvrpOutcome:
+    """What one PyVRP run returned: each route as (depot, model customers), None
+    without a feasible solution, why it stopped and the notes for the message."""
+
+    routes: list[tuple[int, list[int]]] | None
+    termination: Termination
+    notes: list[str]
+
+
+def run_pyvrp(
+    pyvrp_module: Any,
+    problem: Any,
+    opts: PyvrpOptions,
+    lexicographic: bool,
+    details: dict[str, Any],
+    initial: Any = None,
+) -> PyvrpOutcome:
+    """Run PyVRP on ``problem`` (from ``initial`` if given) and record the run in ``details``.
+
+    Lexicographic: by default the search starts from the empty route set, feasible
+    (every client optional), so that the best solution PyVRP keeps is always feasible.
+    """
     stop = pyvrp_module.stop
     criteria: list[Any] = [stop.MaxRuntime(opts.time_limit_s)]
     if opts.max_iterations is not None:
         criteria.insert(0, stop.MaxIterations(opts.max_iterations))
-    problem = model.data()
-    # Lexicographic: start from the empty route set, feasible (every client optional),
-    # so that the best solution PyVRP keeps is always feasible.
-    initial = pyvrp_module.Solution(problem, []) if lexicographic else None
+    if initial is None and lexicographic:
+        initial = pyvrp_module.Solution(problem, [])
     search_began = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -442,54 +477,71 @@ def _search(pyvrp_module: Any, run: HeuristicRun[PyvrpData], opts: PyvrpOptions)
 
     best = result.best
     if not best.is_feasible():
-        return run.finish(
-            [], termination, found=False, message="PyVRP found no feasible solution", notes=notes
-        )
+        return PyvrpOutcome(None, termination, notes)
     details["scaled_objective"] = int(result.cost())
+    # model node k >= the depots is client k - depots
+    n_depots = problem.num_depots
     routes = []
     for r in best.routes():
-        route = tuple(data.nodes[a.idx + 1] for a in r if a.is_client())
+        route = [n_depots + a.idx for a in r if a.is_client()]
         if route:
-            routes.append(route)
-    return run.finish(routes, termination, notes=notes)
+            routes.append((int(r.start_depot()), route))
+    return PyvrpOutcome(routes, termination, notes)
 
 
-def _build_model(
+def build_model(
     pyvrp_module: Any,
-    instance: RoutingInstance,
+    instance: RoutingInstance | MultiDepotInstance,
     data: PyvrpData,
-    n_vehicles: int,
+    fleet: list[int],
     vehicle_cost: int,
     prize: int,
     lexicographic: bool,
+    barred: list[list[int]] | None = None,
 ) -> pyvrp.Model:
-    """The PyVRP model of ``data`` (model node 0 the depot)."""
+    """The PyVRP model of ``data``: model nodes ``0..len(fleet)-1`` are the depots, the
+    others the clients; vehicle type d has ``fleet[d]`` vehicles, starting and ending at
+    depot d; ``barred[d]`` (if given) lists the model clients depot d's vehicles may not
+    serve (their own routing profile makes every edge into those clients arrive after
+    the horizon). ``instance`` names the locations and places them."""
     model = pyvrp_module.Model()
     coords = instance.coordinates
     locations = []
     for j in data.nodes:
         x, y = (float(coords[j][0]), float(coords[j][1])) if coords is not None else (0.0, 0.0)
         locations.append(model.add_location(x, y, name=str(instance.labels[j])))
-    model.add_depot(locations[0], name="depot")
+    n_depots = len(fleet)
+    depots = [
+        model.add_depot(locations[d], name="depot" if n_depots == 1 else f"depot {d}")
+        for d in range(n_depots)
+    ]
+    profiles = [model.add_profile() for _ in range(n_depots)] if barred else None
     capacity = data.capacity
     load = data.mapping == "load" and capacity is not None
-    depart = int(data.ready[0])
-    model.add_vehicle_type(
-        num_available=n_vehicles,
-        capacity=[capacity] if load else [],
-        fixed_cost=vehicle_cost,
-        tw_early=depart,
-        tw_late=max(data.horizon, depart),
-        start_late=depart,
-        max_distance=(
-            capacity
-            if data.mapping == "distance" and capacity is not None
-            else np.iinfo(np.int64).max
-        ),
-        unit_distance_cost=1,
-        unit_duration_cost=0,
-    )
-    for k, j in enumerate(data.nodes[1:], start=1):
+    for d, count in enumerate(fleet):
+        if count < 1:
+            continue
+        depart = int(data.ready[d])
+        model.add_vehicle_type(
+            num_available=count,
+            capacity=[capacity] if load else [],
+            start_depot=depots[d],
+            end_depot=depots[d],
+            fixed_cost=vehicle_cost,
+            tw_early=depart,
+            tw_late=max(data.horizon, depart),
+            start_late=depart,
+            max_distance=(
+                capacity
+                if data.mapping == "distance" and capacity is not None
+                else np.iinfo(np.int64).max
+            ),
+            unit_distance_cost=1,
+            unit_duration_cost=0,
+            profile=None if profiles is None else profiles[d],
+            name="" if n_depots == 1 else f"depot {d}",
+        )
+    for k, j in enumerate(data.nodes[n_depots:], start=n_depots):
         model.add_client(
             locations[k],
             delivery=[int(data.demand[k])] if load else [],
@@ -510,4 +562,17 @@ def _build_model(
                     distance=int(data.distance[a, b]),
                     duration=int(data.duration[a, b]),
                 )
+    late = data.horizon + 1
+    for d, ks in enumerate(barred or []):
+        assert profiles is not None
+        for k in ks:
+            for a in range(m):
+                if a != k:
+                    model.add_edge(
+                        locations[a],
+                        locations[k],
+                        distance=int(data.distance[a, k]),
+                        duration=late,
+                        profile=profiles[d],
+                    )
     return model

@@ -1,25 +1,20 @@
-"""OR-Tools over several docks on random seeded UAV missions, against a brute-force oracle.
-
-The oracle shares no code with the router: it follows each route through the raw
-matrices itself, lists every route from every dock, and tries every way of splitting a
-subset of the CHs into routes, each from one dock. Every search is bounded by a solution
-limit (deterministic) with a time limit as a cap.
+"""OR-Tools over several docks on random seeded UAV missions, against a brute-force oracle
+(multi_dock_oracle.py). Every search is bounded by a solution limit (deterministic) with a
+time limit as a cap.
 """
 
 from __future__ import annotations
 
-import itertools
-import math
+import dataclasses
 
-import numpy as np
 import pytest
+from multi_dock_oracle import REGIMES, check_routes, multi_dock, oracle, partitions
 
-from milp_uav.problems.depots import MultiDepotInstance, evaluate_depot_routes
-from milp_uav.problems.uav import uav_multi_depot_instance
+from milp_uav.problems.depots import evaluate_depot_routes
 from milp_uav.result import SolutionStatus, Termination
+from milp_uav.routing import route
 from milp_uav.routing.ortools_multi_depot import solve_ortools_multi_depot
 from milp_uav.routing.ortools_router import METAHEURISTICS, OrToolsOptions, solve_ortools
-from milp_uav.scenario import Scenario
 
 pytestmark = pytest.mark.solver
 
@@ -27,101 +22,6 @@ FAST = OrToolsOptions(time_limit_s=5.0, solution_limit=200)
 # tabu search is slow per solution (about 3 s for 200 on 8 CHs): a smaller budget, a
 # generous cap so that the solution limit, not the clock, ends the run
 FEW = OrToolsOptions(time_limit_s=20.0, solution_limit=40)
-# tight deadlines, a small battery, a fleet limit, one UAV per dock
-REGIMES = [
-    [],
-    ["mission.deadline_s=90"],
-    ["uav.battery_mah=1200"],
-    ["mission.deadline_s=100", "uav.battery_mah=1500", "mission.max_uavs=2"],
-    ["mission.max_uavs_per_dock=1"],
-]
-TOL = 1e-6
-Route = tuple[int, tuple[int, ...]]  # (dock, CH nodes)
-Best = tuple[float, tuple[int, ...]]  # (cost, order)
-
-
-def multi_dock(seed: int, n_chs: int, n_docks: int, regime: list[str]) -> MultiDepotInstance:
-    """``n_chs`` CHs uniform in the 5 x 5 km field, ``n_docks`` docks uniform in its middle."""
-    rng = np.random.default_rng([seed, n_chs, n_docks])
-    docks = rng.uniform(1000, 4000, size=(n_docks, 2)).round(1)
-    scenario = Scenario().with_overrides([f"field.docks={docks.tolist()}", *regime])
-    chs = rng.uniform(0, 5000, size=(n_chs, 2))
-    return uav_multi_depot_instance(scenario, chs, name=f"multi-{seed}-{n_chs}-{n_docks}")
-
-
-# -- the oracle --------------------------------------------------------------------------
-
-
-def route_cost(md: MultiDepotInstance, dock: int, route: tuple[int, ...]) -> float | None:
-    """The route's cost from ``dock`` if it keeps every window, the horizon and the
-    battery, else None (followed through the raw matrices)."""
-    t, used, cost, prev = float(md.ready[dock]), 0.0, float(md.fixed_vehicle_cost), dock
-    for j in route:
-        t = max(t + md.service[prev] + md.travel_time[prev, j], md.ready[j])
-        if t > md.due[j] + TOL:
-            return None
-        used += md.resource[prev, j]
-        cost += md.cost[prev, j]
-        prev = j
-    back = t + md.service[prev] + md.travel_time[prev, dock]
-    used += md.resource[prev, dock]
-    cost += md.cost[prev, dock]
-    if back > md.horizon + TOL or used > md.capacity + TOL:
-        return None
-    return cost
-
-
-def best_routes(md: MultiDepotInstance) -> dict[tuple[int, frozenset[int]], Best]:
-    """The cheapest order of each set of CHs on one route from each dock, and its cost."""
-    best: dict[tuple[int, frozenset[int]], Best] = {}
-    chs = list(range(md.n_depots, md.n_nodes))
-    for dock in range(md.n_depots):
-        for k in range(1, len(chs) + 1):
-            for order in itertools.permutations(chs, k):
-                c = route_cost(md, dock, order)
-                key = (dock, frozenset(order))
-                if c is not None and c < best.get(key, (math.inf, ()))[0]:
-                    best[key] = (c, order)
-    return best
-
-
-def partitions(items: list[int]) -> list[list[list[int]]]:
-    """Every split of a subset of ``items`` into blocks (the rest unserved)."""
-    if not items:
-        return [[]]
-    first, rest = items[0], items[1:]
-    out = []
-    for p in partitions(rest):
-        out.append(p)  # first unserved
-        out.append([[first], *p])
-        for i in range(len(p)):
-            out.append([*p[:i], [first, *p[i]], *p[i + 1 :]])
-    return out
-
-
-def oracle(md: MultiDepotInstance) -> tuple[tuple[int, int, float], list[Route]]:
-    """The lexicographic optimum (served, vehicles, cost) over every split and dock choice,
-    and its routes."""
-    best = best_routes(md)
-    per_dock = md.max_vehicles_per_depot
-    fleet = md.max_vehicles
-    top: tuple[tuple[int, int, float], list[Route]] = ((0, 0, 0.0), [])
-    for blocks in partitions(list(range(md.n_depots, md.n_nodes))):
-        sets = [frozenset(b) for b in blocks]
-        if fleet is not None and len(sets) > fleet:
-            continue
-        for docks in itertools.product(range(md.n_depots), repeat=len(sets)):
-            if per_dock is not None and any(docks.count(d) > per_dock for d in set(docks)):
-                continue
-            found = [best.get((d, s)) for d, s in zip(docks, sets, strict=True)]
-            chosen = [b for b in found if b is not None]
-            if len(chosen) < len(found):
-                continue
-            value = (sum(map(len, sets)), len(sets), float(sum(c for c, _ in chosen)))
-            (s0, v0, c0), _ = top
-            if (-value[0], value[1], value[2]) < (-s0, v0, c0):
-                top = value, [(d, r) for d, (_, r) in zip(docks, chosen, strict=True)]
-    return top
 
 
 def test_oracle_partitions_count_every_split() -> None:
@@ -129,20 +29,19 @@ def test_oracle_partitions_count_every_split() -> None:
     assert [len(partitions(list(range(n)))) for n in range(6)] == [1, 2, 5, 15, 52, 203]
 
 
+@pytest.mark.parametrize("regime", range(len(REGIMES)))
+def test_oracle_agrees_with_the_exact_router_on_one_dock(regime: int) -> None:
+    """With one dock the oracle's optimum is set partitioning's (an exact router)."""
+    md = multi_dock(20 + regime, 5, 1, REGIMES[regime])
+    exact = route(md.view(0, md.customers), "sp")
+    assert exact.info.proven_optimal
+    (served, vehicles, cost), routes = oracle(md)
+    assert (served, vehicles) == (exact.value.served, exact.value.vehicles)
+    assert cost == pytest.approx(exact.value.cost, rel=1e-9)
+    assert evaluate_depot_routes(md, routes).cost == pytest.approx(cost)
+
+
 # -- the router --------------------------------------------------------------------------
-
-
-def check_routes(md: MultiDepotInstance, routes: tuple[tuple[int, tuple[int, ...]], ...]) -> None:
-    """Feasible on the float instance, each dock reaching each of its CHs alone, limits kept."""
-    assert evaluate_depot_routes(md, routes).feasible
-    for dock, route in routes:
-        assert set(route) <= set(md.reachable_from(dock).tolist())
-        assert route_cost(md, dock, route) is not None  # the oracle's own check agrees
-    counts = [sum(1 for d, _ in routes if d == dock) for dock in md.depots]
-    if md.max_vehicles_per_depot is not None:
-        assert max(counts) <= md.max_vehicles_per_depot
-    if md.max_vehicles is not None:
-        assert len(routes) <= md.max_vehicles
 
 
 @pytest.mark.parametrize("regime", range(len(REGIMES)))
@@ -253,3 +152,22 @@ def test_no_uav_at_all_gives_the_empty_plan() -> None:
     assert sol.routes == ()
     assert sol.info.status is SolutionStatus.FEASIBLE
     assert set(sol.info.details["unreachable"]) == set(md.customers)
+
+
+def test_cost_objective_serves_every_ch() -> None:
+    """Under the 'cost' objective every CH is mandatory: all served, least cost sought."""
+    md = dataclasses.replace(multi_dock(2, 8, 3, REGIMES[0]), objective="cost")
+    sol = solve_ortools_multi_depot(md, FAST, metaheuristic="gls")
+    check_routes(md, sol.routes)
+    assert sol.info.status is SolutionStatus.FEASIBLE
+    assert sol.value.served == len(md.customers)
+
+
+def test_cost_objective_with_an_unreachable_ch_has_no_solution() -> None:
+    """A mandatory CH no dock reaches: no route set, and the message names it."""
+    md = dataclasses.replace(multi_dock(0, 4, 2, REGIMES[1]), objective="cost")
+    missing = sorted(set(md.customers) - {int(j) for d in md.depots for j in md.reachable_from(d)})
+    assert missing
+    sol = solve_ortools_multi_depot(md, FAST)
+    assert sol.info.status is SolutionStatus.NONE and sol.routes == ()
+    assert str(missing[0]) in sol.info.message
