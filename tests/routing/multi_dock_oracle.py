@@ -124,3 +124,27 @@ def check_routes(md: MultiDepotInstance, routes: tuple[tuple[int, tuple[int, ...
         assert max(counts) <= md.max_vehicles_per_depot
     if md.max_vehicles is not None:
         assert len(routes) <= md.max_vehicles
+
+
+def detour_only() -> MultiDepotInstance:
+    """Two depots 0 and 1, CHs 2 and 3 (every arc 1 time unit, unless said). The arc 0 -> 3
+    takes 100 > due 10: CH 3 is not reachable from depot 0, yet 0 -> 2 -> 3 -> 0 keeps
+    every window (the matrix breaks the triangle inequality) at cost 3. Depot 1 is 5 from
+    everything: its route 1 -> 2 -> 3 -> 1 costs 11, the least of those depot 0 may not
+    serve 3 on."""
+    t = np.ones((4, 4)) - np.eye(4)
+    t[0, 3] = 100.0
+    t[1, :] = t[:, 1] = 5.0
+    t[1, 1] = t[0, 1] = t[1, 0] = 0.0
+    return MultiDepotInstance(
+        name="detour-only",
+        n_depots=2,
+        travel_time=t,
+        cost=t,
+        resource=t,
+        capacity=1000.0,
+        ready=np.zeros(4),
+        due=np.array([50.0, 50.0, 10.0, 10.0]),
+        service=np.zeros(4),
+        horizon=50.0,
+    )

@@ -8,7 +8,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
-from multi_dock_oracle import REGIMES, check_routes, multi_dock, oracle, partitions
+from multi_dock_oracle import REGIMES, check_routes, detour_only, multi_dock, oracle, partitions
 
 from milp_uav.problems.depots import evaluate_depot_routes
 from milp_uav.result import SolutionStatus, Termination
@@ -171,3 +171,14 @@ def test_cost_objective_with_an_unreachable_ch_has_no_solution() -> None:
     sol = solve_ortools_multi_depot(md, FAST)
     assert sol.info.status is SolutionStatus.NONE and sol.routes == ()
     assert str(missing[0]) in sol.info.message
+
+
+def test_a_depot_never_serves_a_ch_it_does_not_reach() -> None:
+    """Depot 0 could serve CH 3 after CH 2 (a detour), but does not reach it alone: the
+    CHs go to depot 1, on one route."""
+    md = detour_only()
+    assert md.reachable_from(0).tolist() == [2]
+    assert evaluate_depot_routes(md, [(0, (2, 3))]).feasible  # what is barred
+    sol = solve_ortools_multi_depot(md, FAST)
+    check_routes(md, sol.routes)
+    assert [(d, set(r)) for d, r in sol.routes] == [(1, {2, 3})]

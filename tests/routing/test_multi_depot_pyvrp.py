@@ -6,7 +6,7 @@ seed) with a time limit as a cap.
 from __future__ import annotations
 
 import pytest
-from multi_dock_oracle import REGIMES, check_routes, multi_dock, oracle
+from multi_dock_oracle import REGIMES, check_routes, detour_only, multi_dock, oracle
 
 from milp_uav.problems.depots import evaluate_depot_routes
 from milp_uav.result import SolutionStatus, Termination
@@ -89,3 +89,14 @@ def test_per_leg_speeds_solve_the_fixed_speed_restriction() -> None:
     check_routes(fixed, sol.routes)
     assert sol.value.cost == pytest.approx(evaluate_depot_routes(fixed, sol.routes).cost)
     assert evaluate_depot_routes(md, sol.routes).feasible
+
+
+def test_a_depot_never_serves_a_ch_it_does_not_reach() -> None:
+    """Depot 0 could serve CH 3 after CH 2 (a detour), but does not reach it alone: the
+    CHs go to depot 1, on one route."""
+    md = detour_only()
+    assert md.reachable_from(0).tolist() == [2]
+    assert evaluate_depot_routes(md, [(0, (2, 3))]).feasible  # what is barred
+    sol = solve_pyvrp_multi_depot(md, FAST)
+    check_routes(md, sol.routes)
+    assert [(d, set(r)) for d, r in sol.routes] == [(1, {2, 3})]
