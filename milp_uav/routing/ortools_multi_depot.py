@@ -147,6 +147,7 @@ def _search(
         penalty if scaled.lexicographic else None,
         scaled.allowed_vehicles(),
         scaled.max_active,
+        scaled.instance.n_depots,
     )
     params = search_parameters(metaheuristic, opts)
     initial = None

@@ -492,17 +492,18 @@ def routing_model(
     penalty: int | None,
     allowed: dict[int, list[int]] | None = None,
     max_active: int | None = None,
+    n_depots: int = 1,
 ) -> tuple[Any, Any]:
     """OR-Tools' index manager and routing model of ``data``.
 
-    Vehicle v starts and ends at model node ``starts[v]`` (a depot); ``penalty`` prices an
-    unserved customer (None: every customer is mandatory); ``allowed[k]`` lists the only
-    vehicles that may serve model customer k; ``max_active`` caps the vehicles used.
+    Model nodes ``0..n_depots-1`` are depots, the others customers. Vehicle v starts and
+    ends at depot ``starts[v]``; ``penalty`` prices an unserved customer (None: every
+    customer is mandatory); ``allowed[k]`` lists the only vehicles that may serve model
+    customer k; ``max_active`` caps the vehicles used.
     """
     from ortools.constraint_solver import pywrapcp
 
     n_vehicles, m = len(starts), len(data.nodes)
-    depots = set(starts)
     manager = pywrapcp.RoutingIndexManager(m, n_vehicles, starts, starts)
     routing = pywrapcp.RoutingModel(manager)
     cost_cb = routing.RegisterTransitMatrix(data.cost.tolist())
@@ -514,7 +515,7 @@ def routing_model(
     # Slack is waiting; it can never usefully exceed the horizon.
     routing.AddDimension(time_cb, data.horizon, data.horizon, False, "time")
     time_dim = routing.GetDimensionOrDie("time")
-    customers = [k for k in range(m) if k not in depots]
+    customers = range(n_depots, m)
     for k in customers:
         time_dim.CumulVar(manager.NodeToIndex(k)).SetRange(int(data.ready[k]), int(data.due[k]))
     for v in range(n_vehicles):
@@ -535,4 +536,9 @@ def routing_model(
         routing.VehicleVar(manager.NodeToIndex(k)).SetValues([*unserved, *vehicles])
     if max_active is not None:
         routing.SetMaximumNumberOfActiveVehicles(max_active)
+    # a depot without vehicles is no start: OR-Tools would take it for a node to visit
+    for d in set(range(n_depots)) - set(starts):
+        index = manager.NodeToIndex(d)
+        routing.AddDisjunction([index], 0)
+        routing.ActiveVar(index).SetValue(0)
     return manager, routing

@@ -148,3 +148,13 @@ def detour_only() -> MultiDepotInstance:
         service=np.zeros(4),
         horizon=50.0,
     )
+
+
+def idle_dock() -> MultiDepotInstance:
+    """Docks at the centre and in a corner of the 5 x 5 km field, four CHs 300 m around
+    the centre and a deadline of 100 s: the corner dock (3.5 km, 118 s away) reaches none."""
+    scenario = Scenario().with_overrides(
+        ["field.docks=[[2500.0, 2500.0], [0.0, 0.0]]", "mission.deadline_s=100"]
+    )
+    chs = np.array([[2800, 2500], [2500, 2800], [2200, 2500], [2500, 2200]], dtype=float)
+    return uav_multi_depot_instance(scenario, chs, name="idle-dock")

@@ -7,8 +7,17 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
-from multi_dock_oracle import REGIMES, check_routes, detour_only, multi_dock, oracle, partitions
+from multi_dock_oracle import (
+    REGIMES,
+    check_routes,
+    detour_only,
+    idle_dock,
+    multi_dock,
+    oracle,
+    partitions,
+)
 
 from milp_uav.problems.depots import evaluate_depot_routes
 from milp_uav.result import SolutionStatus, Termination
@@ -182,3 +191,28 @@ def test_a_depot_never_serves_a_ch_it_does_not_reach() -> None:
     sol = solve_ortools_multi_depot(md, FAST)
     check_routes(md, sol.routes)
     assert [(d, set(r)) for d, r in sol.routes] == [(1, {2, 3})]
+
+
+def test_fixed_speed_restriction_matches_each_docks_view() -> None:
+    """MultiDepotInstance.at_fixed_speed, seen from a dock, is that dock's view at fixed
+    speed; without per-leg speeds it is the instance itself."""
+    md = multi_dock(5, 5, 2, ["uav.speed_profile=optimal"])
+    fixed = md.at_fixed_speed()
+    assert fixed.speeds is None
+    for d in md.depots:
+        cs = md.reachable_from(d)
+        a, b = fixed.view(d, cs), md.view(d, cs).at_fixed_speed()
+        assert np.array_equal(a.cost, b.cost) and np.array_equal(a.resource, b.resource)
+        assert np.array_equal(a.travel_time, b.travel_time)
+    plain = multi_dock(5, 5, 2, [])
+    assert plain.at_fixed_speed() is plain
+
+
+def test_a_dock_that_reaches_no_ch_sends_no_uav() -> None:
+    """The corner dock reaches no CH: it has no UAV, and every CH goes to the centre."""
+    md = idle_dock()
+    assert md.reachable_from(1).size == 0
+    sol = solve_ortools_multi_depot(md, FAST)
+    check_routes(md, sol.routes)
+    assert sol.info.details["vehicles_per_depot"] == [4, 0]
+    assert sol.value.served == 4 and {d for d, _ in sol.routes} == {0}

@@ -6,7 +6,14 @@ seed) with a time limit as a cap.
 from __future__ import annotations
 
 import pytest
-from multi_dock_oracle import REGIMES, check_routes, detour_only, multi_dock, oracle
+from multi_dock_oracle import (
+    REGIMES,
+    check_routes,
+    detour_only,
+    idle_dock,
+    multi_dock,
+    oracle,
+)
 
 from milp_uav.problems.depots import evaluate_depot_routes
 from milp_uav.result import SolutionStatus, Termination
@@ -100,3 +107,13 @@ def test_a_depot_never_serves_a_ch_it_does_not_reach() -> None:
     sol = solve_pyvrp_multi_depot(md, FAST)
     check_routes(md, sol.routes)
     assert [(d, set(r)) for d, r in sol.routes] == [(1, {2, 3})]
+
+
+def test_a_dock_that_reaches_no_ch_sends_no_uav() -> None:
+    """The corner dock reaches no CH: it has no UAV, and every CH goes to the centre."""
+    md = idle_dock()
+    assert md.reachable_from(1).size == 0
+    sol = solve_pyvrp_multi_depot(md, FAST)
+    check_routes(md, sol.routes)
+    assert sol.info.details["vehicles_per_depot"] == [4, 0]
+    assert sol.value.served == 4 and {d for d, _ in sol.routes} == {0}
