@@ -20,11 +20,13 @@ which every edge into the customer arrives after the horizon. A depot's service 
 folded into its outgoing travel (the vehicle serves the depot before it leaves).
 
 PyVRP has no limit on the vehicles of all types together: when the whole fleet's limit
-``max_vehicles`` is below the vehicles modelled, the routes PyVRP returns beyond it are
-dropped, keeping those that serve the most customers (then the cheapest; the number
-dropped is ``details["routes_dropped_for_fleet_limit"]``): a repair, not an optimum under
-the limit. The ``'load'`` mapping (a node demand) needs every depot's arcs in to use the
-same resource.
+``max_vehicles`` is below the vehicles modelled and PyVRP's routes exceed it, the routes
+serving the most customers (then the cheapest) are kept, and with time left PyVRP runs
+again from them, each depot's vehicles cut to those kept (``details["fleet_limit_phase"]``:
+the routes dropped, the second run's record): a repair, not an optimum under the limit.
+
+The ``'load'`` mapping (a node demand) needs every depot's arcs in to use the same
+resource.
 
 Speeds
 ------
@@ -64,6 +66,7 @@ from milp_uav.routing.pyvrp_router import (
     MAX_OBJECTIVE,
     PyvrpData,
     PyvrpOptions,
+    PyvrpOutcome,
     _column_demand,
     _import_pyvrp,
     build_model,
@@ -153,16 +156,45 @@ def _search(
     opts: PyvrpOptions,
     warm_start: list[DepotRoute] | None,
 ) -> MultiDepotSolution:
-    """Build the PyVRP model of the scaled instance, run it, hand the routes to ``run``."""
+    """Build the PyVRP model of the scaled instance, run it, hand the routes to ``run``
+    (within the fleet limit: module docstring)."""
     scaled, details = run.scaled, run.details
-    data, n_depots = scaled.model, scaled.instance.n_depots
     vehicle_cost, prize, _ = scaled.weights()
     details.update(
         vehicle_cost_scaled=vehicle_cost,
         prize_scaled=prize,
         model_vehicles=scaled.n_vehicles,
-        capacity_scaled=data.capacity,
+        capacity_scaled=scaled.model.capacity,
     )
+    search, routes, record = _run(pyvrp_module, scaled, opts, details, warm_start)
+    if record is not None:
+        details["warm_start"] = record
+    if routes is None:
+        return run.finish(
+            [],
+            search.termination,
+            found=False,
+            message="PyVRP found no feasible solution",
+            notes=search.notes,
+        )
+    notes = list(search.notes)
+    if scaled.max_active is not None and len(routes) > scaled.max_active:
+        routes, note = _within_fleet(pyvrp_module, run, opts, routes)
+        notes.append(note)
+    return run.finish(routes, search.termination, notes=notes)
+
+
+def _run(
+    pyvrp_module: Any,
+    scaled: DepotScaledInstance[PyvrpData],
+    opts: PyvrpOptions,
+    details: dict[str, Any],
+    start: list[DepotRoute] | None,
+) -> tuple[PyvrpOutcome, list[DepotRoute] | None, dict[str, Any] | None]:
+    """One PyVRP run over the scaled instance (from the routes ``start`` when PyVRP finds
+    them feasible): the outcome, its routes (instance nodes) and what the start used."""
+    data, n_depots = scaled.model, scaled.instance.n_depots
+    vehicle_cost, prize, _ = scaled.weights()
     customers = range(n_depots, len(data.nodes))
     barred = [[k for k in customers if k not in set(a)] for a in scaled.allowed]
     model = build_model(
@@ -176,39 +208,53 @@ def _search(
         barred if any(barred) else None,
     )
     problem = model.data()
-    initial = None
-    if warm_start:
-        initial, record = _initial_solution(pyvrp_module, problem, scaled, warm_start)
-        details["warm_start"] = record
+    initial = record = None
+    if start:
+        initial, record = _initial_solution(pyvrp_module, problem, scaled, start)
     search = run_pyvrp(pyvrp_module, problem, opts, scaled.lexicographic, details, initial)
     if search.routes is None:
-        return run.finish(
-            [],
-            search.termination,
-            found=False,
-            message="PyVRP found no feasible solution",
-            notes=search.notes,
-        )
+        return search, None, record
     routes = [(d, tuple(data.nodes[k] for k in route)) for d, route in search.routes]
-    notes = list(search.notes)
-    if scaled.max_active is not None and len(routes) > scaled.max_active:
-        routes, dropped = _within_fleet(scaled, routes)
-        details["routes_dropped_for_fleet_limit"] = dropped
-        notes.append(f"{dropped} routes dropped to keep the fleet limit {scaled.max_active}")
-    return run.finish(routes, search.termination, notes=notes)
+    return search, routes, record
 
 
 def _within_fleet(
-    scaled: DepotScaledInstance[PyvrpData], routes: list[DepotRoute]
-) -> tuple[list[DepotRoute], int]:
-    """The ``max_active`` routes serving the most customers (then the cheapest), and how
-    many were dropped."""
-    instance = scaled.instance
-    assert scaled.max_active is not None
+    pyvrp_module: Any, run: DepotRun[PyvrpData], opts: PyvrpOptions, routes: list[DepotRoute]
+) -> tuple[list[DepotRoute], str]:
+    """Routes within the fleet limit, and a note saying how they were made.
 
-    ranked = sorted(routes, key=lambda r: (-len(r[1]), evaluate_depot_routes(instance, [r]).cost))
-    kept = ranked[: scaled.max_active]
-    return [r for r in routes if r in kept], len(routes) - len(kept)
+    The ``max_active`` routes serving the most customers (then the cheapest) are kept;
+    with time left, PyVRP then runs again from them with each depot's vehicles cut to
+    those kept (a fleet within the limit), to serve customers the dropped routes had.
+    """
+    scaled = run.scaled
+    instance, limit = scaled.instance, scaled.max_active
+    assert limit is not None
+
+    def rank(r: DepotRoute) -> tuple[int, float]:
+        return -len(r[1]), evaluate_depot_routes(instance, [r]).cost
+
+    kept = sorted(routes, key=rank)[:limit]
+    phase: dict[str, Any] = {"routes_dropped": len(routes) - len(kept)}
+    run.details["fleet_limit_phase"] = phase
+    note = f"{phase['routes_dropped']} routes dropped to keep the fleet limit {limit}"
+    left_s = opts.time_limit_s - (time.perf_counter() - run.started)
+    if left_s <= 0.0:
+        return kept, note
+    fleet = tuple(sum(1 for d, _ in kept if d == depot) for depot in instance.depots)
+    narrowed = dataclasses.replace(scaled, vehicles=fleet, max_active=None)
+    again = dataclasses.replace(opts, time_limit_s=left_s)
+    _, routes_again, _ = _run(pyvrp_module, narrowed, again, phase, kept)
+    if routes_again is None:
+        return kept, note
+
+    def lex(rs: list[DepotRoute]) -> tuple[int, int, float]:
+        v = evaluate_depot_routes(instance, rs)
+        return -v.served, v.vehicles, v.cost
+
+    if lex(routes_again) < lex(kept):
+        return routes_again, note + ", then PyVRP ran again within it"
+    return kept, note
 
 
 def _initial_solution(

@@ -55,8 +55,7 @@ def test_larger_missions_are_feasible(seed: int, n_chs: int, n_docks: int, regim
     md = multi_dock(seed, n_chs, n_docks, REGIMES[regime])
     sol = solve_pyvrp_multi_depot(md, FAST)
     check_routes(md, sol.routes)
-    dropped = sol.info.details.get("routes_dropped_for_fleet_limit", 0)
-    assert dropped == 0 or md.max_vehicles is not None
+    assert "fleet_limit_phase" not in sol.info.details or md.max_vehicles is not None
 
 
 @pytest.mark.parametrize("regime", range(len(REGIMES)))
