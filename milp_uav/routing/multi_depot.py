@@ -14,9 +14,10 @@ solved as one coupled problem.
 - A component with several depots (a *coupled* one) is solved exactly by set partitioning
   over the routes enumerated from each of its depots (``exact``, ``sp``: the depot serving
   each customer is the optimiser's choice) [MD.sp], by the depot-indexed arc MILP
-  (``milp``, :mod:`milp_uav.routing.multi_depot_arc`), or by a heuristic that assigns each
-  customer to its nearest reaching depot, routes each depot alone, and offers the customers
-  left unserved to their other depots [MD.assign] (every other router; no bound).
+  (``milp``, :mod:`milp_uav.routing.multi_depot_arc`); OR-Tools and PyVRP plan every dock of
+  it at once [MD.native]; the other routers (``bpc``, ``cg``, ``vrpsolver``) use a heuristic
+  that assigns each customer to its nearest reaching depot, routes each depot alone, and
+  offers the customers left unserved to their other depots [MD.assign] (no bound).
 
 Independent components can run in parallel processes (``workers``) or on a Dask cluster
 (``scheduler``), through the package's one executor (:mod:`milp_uav.parallel`).
@@ -257,7 +258,56 @@ def _solve_component(
         return solve_coupled_arc_milp(
             instance, component.depots, component.customers, time_limit_s, options
         )
+    from milp_uav.routing import ORTOOLS_ROUTERS
+
+    if router in ORTOOLS_ROUTERS or router == "pyvrp":
+        return _native(instance, component, router, time_limit_s, options)
     return _assigned_then_routed(instance, component, router, time_limit_s, options)
+
+
+def _native(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    router: str,
+    time_limit_s: float | None,
+    options: dict[str, Any],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    """A coupled component by OR-Tools or PyVRP over every dock at once [MD.native]: each
+    vehicle at its dock, the CHs a dock does not reach barred from its vehicles. They plan
+    at v_max; with per-leg speeds the routes are evaluated (re-timed) on the speed model."""
+    from milp_uav.options import options_object
+    from milp_uav.routing import ORTOOLS_ROUTERS
+
+    sub = instance.restricted(component.depots, component.customers)
+    given = dict(options)
+    if time_limit_s is not None:
+        given["time_limit_s"] = time_limit_s
+    what = f"router {router!r}"
+    if router in ORTOOLS_ROUTERS:
+        from milp_uav.routing.ortools_multi_depot import solve_ortools_multi_depot
+        from milp_uav.routing.ortools_router import OrToolsOptions
+
+        found = solve_ortools_multi_depot(
+            sub, options_object(OrToolsOptions, what, given), metaheuristic=router
+        )
+    else:
+        from milp_uav.routing.pyvrp_multi_depot import solve_pyvrp_multi_depot
+        from milp_uav.routing.pyvrp_router import PyvrpOptions
+
+        given.pop("solution_limit", None)  # PyVRP's deterministic budget is max_iterations
+        found = solve_pyvrp_multi_depot(sub, options_object(PyvrpOptions, what, given))
+    routes = _back_to(instance, component, list(found.routes))
+    info = found.info
+    if instance.speeds is not None:  # the value on the speed model: least-energy speeds
+        value = evaluate_depot_routes(instance, routes)
+        info = dataclasses.replace(
+            info,
+            objective=float(value.cost) if value.feasible else None,
+            best_bound=None,
+            gap=None,
+            details={**info.details, "fixed_speed_objective": found.info.objective},
+        )
+    return routes, info
 
 
 # -- the coupled exact model [MD.sp] ----------------------------------------------------------
