@@ -273,40 +273,67 @@ def _native(
     options: dict[str, Any],
 ) -> tuple[list[DepotRoute], SolveInfo]:
     """A coupled component by OR-Tools or PyVRP over every dock at once [MD.native]: each
-    vehicle at its dock, the CHs a dock does not reach barred from its vehicles. They plan
-    at v_max; with per-leg speeds the routes are evaluated (re-timed) on the speed model."""
+    vehicle at its dock, the CHs a dock does not reach barred from its vehicles, started
+    from the assign-then-route plan (half the time; on large components the per-dock
+    searches find far better plans in the same time: 197 CHs and 4 docks, tabu 51 UAVs
+    against 54 planned at once), so the search may move CHs between docks and never ends
+    worse than that plan. They plan at v_max; with per-leg speeds the routes are evaluated
+    (re-timed) on the speed model."""
     from milp_uav.options import options_object
     from milp_uav.routing import ORTOOLS_ROUTERS
 
+    started = time.perf_counter()
+    half = None if time_limit_s is None else time_limit_s / 2
+    start_routes, start_info = _assigned_then_routed(instance, component, router, half, options)
     sub = instance.restricted(component.depots, component.customers)
+    local = {j: k for k, j in enumerate(component.customers, start=len(component.depots))}
+    depot_index = {d: k for k, d in enumerate(component.depots)}
+    warm = [(depot_index[d], tuple(local[j] for j in r)) for d, r in start_routes if r]
     given = dict(options)
     if time_limit_s is not None:
-        given["time_limit_s"] = time_limit_s
+        given["time_limit_s"] = max(time_limit_s - _since(started), 0.1)
     what = f"router {router!r}"
     if router in ORTOOLS_ROUTERS:
         from milp_uav.routing.ortools_multi_depot import solve_ortools_multi_depot
         from milp_uav.routing.ortools_router import OrToolsOptions
 
         found = solve_ortools_multi_depot(
-            sub, options_object(OrToolsOptions, what, given), metaheuristic=router
+            sub, options_object(OrToolsOptions, what, given), warm, metaheuristic=router
         )
     else:
         from milp_uav.routing.pyvrp_multi_depot import solve_pyvrp_multi_depot
         from milp_uav.routing.pyvrp_router import PyvrpOptions
 
         given.pop("solution_limit", None)  # PyVRP's deterministic budget is max_iterations
-        found = solve_pyvrp_multi_depot(sub, options_object(PyvrpOptions, what, given))
+        found = solve_pyvrp_multi_depot(sub, options_object(PyvrpOptions, what, given), warm)
     routes = _back_to(instance, component, list(found.routes))
-    info = found.info
-    if instance.speeds is not None:  # the value on the speed model: least-energy speeds
-        value = evaluate_depot_routes(instance, routes)
-        info = dataclasses.replace(
-            info,
-            objective=float(value.cost) if value.feasible else None,
-            best_bound=None,
-            gap=None,
-            details={**info.details, "fixed_speed_objective": found.info.objective},
-        )
+    value = evaluate_depot_routes(instance, routes)  # re-timed under least-energy speeds
+    start_value = evaluate_depot_routes(instance, start_routes)
+    if not value.feasible or (
+        start_value.feasible
+        and LexValue.of(start_value.served, start_value.vehicles, start_value.cost)
+        < LexValue.of(value.served, value.vehicles, value.cost)
+    ):
+        routes, value = start_routes, start_value
+        kept = "the assign-then-route plan (the search over every dock found no better)"
+    else:
+        kept = "the search over every dock"
+    info = dataclasses.replace(
+        found.info,
+        method=f"{found.info.method}-docks",
+        objective=float(value.cost) if value.feasible else None,
+        status=SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
+        runtime_s=_since(started),
+        time_limit_s=time_limit_s,
+        message="; ".join(m for m in (found.info.message, f"kept {kept}") if m),
+        details={
+            **found.info.details,
+            "start": _lex_text(start_value),
+            "start_method": start_info.method,
+            "served": value.served,
+            "vehicles": value.vehicles,
+        },
+    )
     return routes, info
 
 
