@@ -14,9 +14,10 @@ solved as one coupled problem.
 - A component with several depots (a *coupled* one) is solved exactly by set partitioning
   over the routes enumerated from each of its depots (``exact``, ``sp``: the depot serving
   each customer is the optimiser's choice) [MD.sp], by the depot-indexed arc MILP
-  (``milp``, :mod:`milp_uav.routing.multi_depot_arc`), or by a heuristic that assigns each
-  customer to its nearest reaching depot, routes each depot alone, and offers the customers
-  left unserved to their other depots [MD.assign] (every other router; no bound).
+  (``milp``, :mod:`milp_uav.routing.multi_depot_arc`); OR-Tools and PyVRP plan every dock of
+  it at once [MD.native]; the other routers (``bpc``, ``cg``, ``vrpsolver``) use a heuristic
+  that assigns each customer to its nearest reaching depot, routes each depot alone, and
+  offers the customers left unserved to their other depots [MD.assign] (no bound).
 
 Independent components can run in parallel processes (``workers``) or on a Dask cluster
 (``scheduler``), through the package's one executor (:mod:`milp_uav.parallel`).
@@ -257,7 +258,83 @@ def _solve_component(
         return solve_coupled_arc_milp(
             instance, component.depots, component.customers, time_limit_s, options
         )
+    from milp_uav.routing import ORTOOLS_ROUTERS
+
+    if router in ORTOOLS_ROUTERS or router == "pyvrp":
+        return _native(instance, component, router, time_limit_s, options)
     return _assigned_then_routed(instance, component, router, time_limit_s, options)
+
+
+def _native(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    router: str,
+    time_limit_s: float | None,
+    options: dict[str, Any],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    """A coupled component by OR-Tools or PyVRP over every dock at once [MD.native]: each
+    vehicle at its dock, the CHs a dock does not reach barred from its vehicles, started
+    from the assign-then-route plan (half the time; on large components the per-dock
+    searches find far better plans in the same time: 197 CHs and 4 docks, tabu 51 UAVs
+    against 54 planned at once), so the search may move CHs between docks and never ends
+    worse than that plan. They plan at v_max; with per-leg speeds the routes are evaluated
+    (re-timed) on the speed model."""
+    from milp_uav.options import options_object
+    from milp_uav.routing import ORTOOLS_ROUTERS
+
+    started = time.perf_counter()
+    half = None if time_limit_s is None else time_limit_s / 2
+    start_routes, start_info = _assigned_then_routed(instance, component, router, half, options)
+    sub = instance.restricted(component.depots, component.customers)
+    local = {j: k for k, j in enumerate(component.customers, start=len(component.depots))}
+    depot_index = {d: k for k, d in enumerate(component.depots)}
+    warm = [(depot_index[d], tuple(local[j] for j in r)) for d, r in start_routes if r]
+    given = dict(options)
+    if time_limit_s is not None:
+        given["time_limit_s"] = max(time_limit_s - _since(started), 0.1)
+    what = f"router {router!r}"
+    if router in ORTOOLS_ROUTERS:
+        from milp_uav.routing.ortools_multi_depot import solve_ortools_multi_depot
+        from milp_uav.routing.ortools_router import OrToolsOptions
+
+        found = solve_ortools_multi_depot(
+            sub, options_object(OrToolsOptions, what, given), warm, metaheuristic=router
+        )
+    else:
+        from milp_uav.routing.pyvrp_multi_depot import solve_pyvrp_multi_depot
+        from milp_uav.routing.pyvrp_router import PyvrpOptions
+
+        given.pop("solution_limit", None)  # PyVRP's deterministic budget is max_iterations
+        found = solve_pyvrp_multi_depot(sub, options_object(PyvrpOptions, what, given), warm)
+    routes = _back_to(instance, component, list(found.routes))
+    value = evaluate_depot_routes(instance, routes)  # re-timed under least-energy speeds
+    start_value = evaluate_depot_routes(instance, start_routes)
+    if not value.feasible or (
+        start_value.feasible
+        and LexValue.of(start_value.served, start_value.vehicles, start_value.cost)
+        < LexValue.of(value.served, value.vehicles, value.cost)
+    ):
+        routes, value = start_routes, start_value
+        kept = "the assign-then-route plan (the search over every dock found no better)"
+    else:
+        kept = "the search over every dock"
+    info = dataclasses.replace(
+        found.info,
+        method=f"{found.info.method}-docks",
+        objective=float(value.cost) if value.feasible else None,
+        status=SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
+        runtime_s=_since(started),
+        time_limit_s=time_limit_s,
+        message="; ".join(m for m in (found.info.message, f"kept {kept}") if m),
+        details={
+            **found.info.details,
+            "start": _lex_text(start_value),
+            "start_method": start_info.method,
+            "served": value.served,
+            "vehicles": value.vehicles,
+        },
+    )
+    return routes, info
 
 
 # -- the coupled exact model [MD.sp] ----------------------------------------------------------
@@ -636,14 +713,22 @@ def _assigned_then_routed(
 
     for d in component.depots:
         routes[d] = solve_depot(d, assigned[d])
+    cap = instance.max_vehicles
+    routes = _within_fleet(instance, routes, cap)
     served = {j for rs in routes.values() for r in rs for j in r}
+    deadline = None if time_limit_s is None else started + time_limit_s
     for j in component.customers:
         if j in served:
             continue
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
         for d in sorted(component.depots, key=lambda d: instance.travel_time[d, j]):
             if j not in reach[d] or j in assigned[d]:
                 continue
             trial = solve_depot(d, [*assigned[d], j])
+            if cap is not None:  # the other depots' routes stay: trim the trial to the rest
+                others = sum(len(rs) for e, rs in routes.items() if e != d)
+                trial = _within_fleet(instance, {d: trial}, cap - others)[d]
             if sum(len(r) for r in trial) > sum(len(r) for r in routes[d]):
                 assigned[d].append(j)
                 routes[d] = trial
@@ -668,6 +753,20 @@ def _assigned_then_routed(
         },
     )
     return flat, info
+
+
+def _within_fleet(
+    instance: MultiDepotInstance, routes: dict[int, list[tuple[int, ...]]], cap: int | None
+) -> dict[int, list[tuple[int, ...]]]:
+    """The routes with the least useful dropped until at most ``cap`` fly: fewest
+    customers first, then the costliest (routed per depot, the fleet over all depots is
+    no depot's constraint)."""
+    flat = [(d, r) for d, rs in routes.items() for r in rs if r]
+    if cap is None or len(flat) <= cap:
+        return routes
+    cost = {(d, r): evaluate_depot_routes(instance, [(d, r)]).cost for d, r in flat}
+    kept = sorted(flat, key=lambda dr: (-len(dr[1]), cost[dr]))[: max(cap, 0)]
+    return {d: [r for e, r in kept if e == d] for d in routes}
 
 
 # -- the joined record ------------------------------------------------------------------------
