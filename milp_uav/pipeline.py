@@ -174,20 +174,11 @@ def run_pipeline(
     document's notes first.
     """
     check_move_chs(move_chs, scenario, improve_options)
-    if scenario.field.n_docks > 1:
-        one_dock = [
-            what
-            for what, used in (
-                (f"--move-chs {move_chs}", move_chs != "none"),
-                ("uav.hover_radius_m > 0", scenario.uav.hover_radius_m > 0),
-            )
-            if used
-        ]
-        if one_dock:
-            raise InputError(
-                f"{one_dock[0]}: plans from one dock only; the scenario has "
-                f"{scenario.field.n_docks} docks"
-            )
+    if scenario.field.n_docks > 1 and scenario.uav.hover_radius_m > 0:
+        raise InputError(
+            "uav.hover_radius_m > 0: hover points are optimised from one dock only; the "
+            f"scenario has {scenario.field.n_docks} docks"
+        )
     timings: dict[str, float] = {}
     start = time.perf_counter()
     sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
@@ -393,11 +384,11 @@ def checked_field(scenario: Scenario, field: SensorField) -> SensorField:
     """The user's field, if the scenario describes it (size, area, dock) and the pipeline
     handles its per-sensor data with the scenario's options."""
     f = scenario.field
-    if (field.n_sensors, field.width_m, field.height_m, field.dock) != (
+    if (field.n_sensors, field.width_m, field.height_m, field.docks) != (
         f.n_sensors,
         f.width_m,
         f.height_m,
-        f.dock,
+        f.dock_positions,
     ):
         raise ValueError("the field's size, area or dock differ from the scenario's field group")
     own = field.packets is not None or field.deadlines_s is not None

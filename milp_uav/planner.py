@@ -180,18 +180,28 @@ def _from_docks(
     field_notes: tuple[str, ...] | list[str],
     speed_note: str,
 ) -> PipelineResult:
-    """The routing stage with several docks: each clustering's sites as placed, routed from
-    every dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept.
-    Moving sites towards a dock and the route-aware loop plan from one dock only."""
+    """The routing stage with several docks: each clustering's sites as placed and moved
+    towards their nearest dock, routed from every dock by the exact router
+    (:mod:`milp_uav.routing.multi_depot`), the best kept. The route-aware loop plans from
+    one dock only."""
     from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
     from milp_uav.problems.uav import uav_multi_depot_instance
     from milp_uav.routing.multi_depot import route_from_depots
 
     begun = time.perf_counter()
-    plans: list[tuple[tuple[int, int, float], Clustering, Any, Any]] = []
-    for clustering in clusterings:
+    plans: list[tuple[tuple[int, int, float], str, Clustering, Any, Any]] = []
+    from milp_uav.clustering.relocation import move_chs_towards_dock
+
+    candidates = [
+        (placed, clustering)
+        for clustering in clusterings
+        for placed in ("as placed", "moved towards the nearest dock")
+    ]
+    for placed, clustering in candidates:
         if plans and clock.left() < MIN_STAGE_S:
             break
+        if placed != "as placed":
+            clustering = move_chs_towards_dock(scenario, field, clustering)
         members = [clustering.members(c) for c in range(clustering.n_chs)]
         instance = uav_multi_depot_instance(
             scenario,
@@ -205,16 +215,16 @@ def _from_docks(
         served = {int(instance.labels[j]) for _, r in solution.routes for j in r}
         left = sum(len(clustering.members(c)) for c in range(clustering.n_chs) if c not in served)
         key = (left, solution.value.vehicles, float(solution.value.cost))
-        plans.append((key, clustering, instance, solution))
-    key, clustering, instance, solution = min(plans, key=lambda p: p[0])
+        plans.append((key, f"{clustering.method} CHs {placed}", clustering, instance, solution))
+    key, which, clustering, instance, solution = min(plans, key=lambda p: p[0])
     tried = ", ".join(
-        f"{c.method} CHs {s.value.served} CHs, {s.value.vehicles} UAVs, "
+        f"{name} {s.value.served} CHs, {s.value.vehicles} UAVs, "
         f"{s.value.cost / 1e3:.2f} kJ {'proven' if s.info.proven_optimal else 'not proven'}"
-        for _, c, _, s in plans
+        for _, name, _, _, s in plans
     )
     line = (
         f"exact routing from {instance.n_depots} docks of {len(plans)} site sets ({tried}); "
-        f"best: {clustering.method} CHs; {speed_note}"
+        f"best: {which}; {speed_note}"
     )
     stages.append(Stage("routing", time.perf_counter() - begun, line))
     if options.improve:
