@@ -1,0 +1,56 @@
+"""Plans from several docks, end to end: valid by the independent checker, and a dock more
+never makes the exact plan worse."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from milp_uav.check import check_solution
+from milp_uav.objective import LexValue
+from milp_uav.pipeline import run_pipeline
+from milp_uav.planner import BestPlanOptions, best_plan
+from milp_uav.problems.uav import uav_multi_depot_instance, uav_routing_instance
+from milp_uav.routing import route
+from milp_uav.routing.multi_depot import route_from_depots
+from milp_uav.scenario import Scenario
+
+SMALL = {"n_sensors": 160, "width_m": 3000.0, "height_m": 1500.0, "capacity": 20, "range_m": 300.0}
+TWO_DOCKS = {"field.docks": [[500.0, 750.0], [2500.0, 750.0]]}
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("router", ["sp", "gls", "greedy"])
+def test_a_two_dock_plan_is_valid_and_flies_from_both(router: str) -> None:
+    scenario = Scenario().replace(deadline_s=60.0, mission_time_s=120.0, **SMALL, **TWO_DOCKS)
+    result = run_pipeline(scenario, "algo1", router, routing_time_limit_s=4)
+    doc = result.document
+    assert check_solution(doc) == []
+    assert {r.dock for r in doc.routes} == {0, 1}
+    assert result.depot_routing is not None
+    assert doc.totals.chs_visited == result.depot_routing.value.served
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", [2])
+def test_the_best_plan_from_two_docks_is_valid(seed: int) -> None:
+    scenario = Scenario().replace(seed=seed, deadline_s=60.0, mission_time_s=120.0, **SMALL)
+    best = best_plan(scenario.replace(**TWO_DOCKS), BestPlanOptions(budget_s=15.0))
+    assert check_solution(best.document) == []
+    assert "docks" in best.stages[1].line
+    assert best.timings_s["total"] < 15.0 + 10.0
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(4))
+def test_a_second_dock_never_makes_the_exact_plan_worse(seed: int) -> None:
+    rng = np.random.default_rng(900 + seed)
+    chs = rng.uniform(0, 5000, size=(14, 2))
+    one = Scenario().replace(deadline_s=80.0, dock_x_m=1500.0, dock_y_m=2500.0)
+    two = Scenario().replace(deadline_s=80.0, **{"field.docks": [[1500, 2500], [3500, 2500]]})
+    alone = route(uav_routing_instance(one, chs), "exact", time_limit_s=30)
+    both = route_from_depots(uav_multi_depot_instance(two, chs), "exact", time_limit_s=30)
+    assert alone.info.proven_optimal and both.info.proven_optimal
+    value = LexValue.of(both.value.served, both.value.vehicles, both.value.cost)
+    assert not alone.lex.better_than(value)
+    assert both.value.served >= alone.value.served
