@@ -33,6 +33,7 @@ from milp_uav.clustering import cluster
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.objective import LexValue
+from milp_uav.parallel import check_jobs
 from milp_uav.pipeline import PipelineResult, checked_field, plan_result, route_records
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.uav import field_routing_instance
@@ -60,13 +61,18 @@ MIN_STAGE_S = 1.0
 class BestPlanOptions:
     """``budget_s``: the whole run's wall time; ``speeds``: 'optimal' (each leg's speed
     a decision, where the scenario allows it) or 'fixed' (the scenario's own profile);
-    ``improve``: the route-aware loop after the first routing."""
+    ``improve``: the route-aware loop after the first routing; ``workers`` and
+    ``scheduler``: with several docks, the executor of the independent dock components
+    (:mod:`milp_uav.parallel`)."""
 
     budget_s: float = DEFAULT_BUDGET_S
     speeds: str = "optimal"
     improve: bool = True
+    workers: int = 1
+    scheduler: str | None = None
 
     def __post_init__(self) -> None:
+        check_jobs(self.workers, "workers")
         if not (self.budget_s > 0 and math.isfinite(self.budget_s)):
             raise InputError(f"budget: must be a positive number of seconds, got {self.budget_s!r}")
         if self.speeds not in SPEED_CHOICES:

@@ -54,3 +54,26 @@ def test_a_second_dock_never_makes_the_exact_plan_worse(seed: int) -> None:
     value = LexValue.of(both.value.served, both.value.vehicles, both.value.cost)
     assert not alone.lex.better_than(value)
     assert both.value.served >= alone.value.served
+
+
+def test_jobs_with_one_dock_is_refused_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    from milp_uav.cli import EXIT_INPUT, main
+
+    assert main(["run", "--paper", "--jobs", "2", "--set", "n_sensors=50"]) == EXIT_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--jobs: runs independent dock components" in err
+
+
+@pytest.mark.solver
+def test_separate_dock_components_in_two_processes_give_a_valid_plan(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from milp_uav.cli import EXIT_OK, main
+
+    sets = ["n_sensors=200", "width_m=6000", "height_m=1500", "range_m=300", "capacity=20"]
+    sets += ["field.docks=[[500, 750], [5500, 750]]", "deadline_s=40", "mission_time_s=90"]
+    argv = ["run", "--clustering", "algo1", "--router", "sp", "--jobs", "2"]
+    assert main(argv + [a for s in sets for a in ("--set", s)]) == EXIT_OK
+    out = capsys.readouterr().out
+    assert "2 depot component(s), 0 coupled" in out
+    assert "independent check: valid" in out

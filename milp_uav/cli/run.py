@@ -82,6 +82,19 @@ def add_parser(sub: Any) -> None:
         action="store_false",
         help="skip the independent check of the result",
     )
+    p.add_argument(
+        "--jobs",
+        type=opt.jobs,
+        default=1,
+        help="with several docks: solve this many independent dock components at once, in "
+        "local processes (default 1)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="with several docks: solve the independent dock components on this Dask cluster",
+    )
     opt.add_verbose(p, "HiGHS, OR-Tools or PyVRP")
     # None: not given, so that the best plan runs unless a pipeline is chosen
     p.set_defaults(
@@ -120,6 +133,19 @@ def routing_options(args: argparse.Namespace) -> dict[str, object]:
     if exact or args.clustering != "milp":
         options.update(opt.solver_choice(args, exact, f"{args.clustering} with {args.router}"))
     return options
+
+
+def parallel_docks(args: argparse.Namespace, n_docks: int) -> dict[str, Any]:
+    """``--jobs`` and ``--scheduler`` as the dock components' executor (several docks only)."""
+    if n_docks == 1:
+        for flag, given in (("--jobs", args.jobs > 1), ("--scheduler", args.scheduler)):
+            if given:
+                raise InputError(
+                    f"{flag}: runs independent dock components at once; the scenario has one "
+                    "dock (field.docks / field.dock_grid_m)"
+                )
+        return {}
+    return {"workers": args.jobs, "scheduler": args.scheduler}
 
 
 def best_plan_chosen(args: argparse.Namespace) -> bool:
@@ -171,11 +197,12 @@ def run(args: argparse.Namespace) -> int:
         scenario = sensor_file.scenario
     field = None if sensor_file is None else sensor_file.field
     field_notes = () if sensor_file is None else sensor_file.notes
+    parallel = parallel_docks(args, scenario.field.n_docks)
     if best_plan_chosen(args):
         from milp_uav.planner import BestPlanOptions, best_plan
 
         budget = BestPlanOptions.budget_s if args.budget is None else args.budget
-        options = BestPlanOptions(budget, args.speeds or "optimal")
+        options = BestPlanOptions(budget, args.speeds or "optimal", **parallel)
         result = best_plan(scenario, options, field=field, field_notes=field_notes)
     else:
         args.clustering = args.clustering or DEFAULT_CLUSTERING
@@ -186,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
             args.router,
             routing_time_limit_s=args.time_limit,
             clustering_options=clustering_options(args),
-            routing_options=routing_options(args),
+            routing_options={**routing_options(args), **parallel},
             move_chs=args.move_chs,
             improve_options=move.improve_options(args),
             field=field,
