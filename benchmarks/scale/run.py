@@ -135,7 +135,7 @@ class _Progress:
         self._write()
 
     def done(self, name: str, seconds: float) -> None:
-        self.row[f"{name}_s"] = round(seconds, 4)
+        self.row[f"{name}_s"] = round(seconds, 6)  # a small field takes microseconds
         self.row[f"{name}_peak_mb"] = _peak_mb()
         self._write()
 
