@@ -15,9 +15,10 @@ solved as one coupled problem.
   over the routes enumerated from each of its depots (``exact``, ``sp``: the depot serving
   each customer is the optimiser's choice) [MD.sp], by the depot-indexed arc MILP
   (``milp``, :mod:`milp_uav.routing.multi_depot_arc`); OR-Tools and PyVRP plan every dock of
-  it at once [MD.native]; the other routers (``bpc``, ``cg``, ``vrpsolver``) use a heuristic
-  that assigns each customer to its nearest reaching depot, routes each depot alone, and
-  offers the customers left unserved to their other depots [MD.assign] (no bound).
+  it at once [MD.native] (up to ``NATIVE_MAX_CUSTOMERS`` customers); beyond, and for the
+  other routers (``bpc``, ``cg``, ``vrpsolver``), a heuristic assigns each customer to its
+  nearest reaching depot, routes each depot alone, and offers the customers left unserved
+  to their other depots [MD.assign] (no bound).
 
 Independent components can run in parallel processes (``workers``) or on a Dask cluster
 (``scheduler``), through the package's one executor (:mod:`milp_uav.parallel`).
@@ -51,6 +52,11 @@ from milp_uav.routing.set_partitioning import (
 from milp_uav.solve import CompiledModel, solve_compiled
 
 COUPLED_EXACT_ROUTERS = ("exact", "sp")
+# Above this many customers a coupled component is not searched at once by OR-Tools or
+# PyVRP: the model holds a vehicle slot per reachable customer of every dock (about 1,600
+# slots for 16 docks over 833 CHs), and the per-dock searches of assign-then-route get the
+# whole time instead.
+NATIVE_MAX_CUSTOMERS = 400
 # the coupled set partitioning starts from assign-then-route with this router and share
 WARM_START_ROUTER = "gls"
 WARM_START_SHARE = 0.1
@@ -260,7 +266,8 @@ def _solve_component(
         )
     from milp_uav.routing import ORTOOLS_ROUTERS
 
-    if router in ORTOOLS_ROUTERS or router == "pyvrp":
+    native = router in ORTOOLS_ROUTERS or router == "pyvrp"
+    if native and len(component.customers) <= NATIVE_MAX_CUSTOMERS:
         return _native(instance, component, router, time_limit_s, options)
     return _assigned_then_routed(instance, component, router, time_limit_s, options)
 
