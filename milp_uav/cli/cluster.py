@@ -14,7 +14,12 @@ from milp_uav.cli.outputs import file_outputs
 def add_parser(sub: Any) -> None:
     from milp_uav.clustering.baselines import DEFAULT_LINKAGE, HCA_LINKAGES
     from milp_uav.clustering.exact import ExactClusteringOptions
-    from milp_uav.clustering.options import ALGORITHMS
+    from milp_uav.clustering.options import (
+        ALGORITHMS,
+        AUTO_REGION_SENSORS,
+        REGION_MODES,
+        REGION_SENSORS,
+    )
     from milp_uav.clustering.relocation import DEFAULT_RELOCATION, RELOCATION_METHODS
 
     p = sub.add_parser(
@@ -43,6 +48,30 @@ def add_parser(sub: Any) -> None:
         default=ExactClusteringOptions.algorithm,
         help="how milp solves the assignment model: the compact MILP on HiGHS (milp) or "
         f"branch-and-price (branch_price); default {ExactClusteringOptions.algorithm}",
+    )
+    p.add_argument(
+        "--regions",
+        choices=REGION_MODES,
+        default=ExactClusteringOptions.regions,
+        help="milp: solve the field region by region, with a bound for the whole field "
+        f"(on; auto: above {AUTO_REGION_SENSORS} sensors); default "
+        f"{ExactClusteringOptions.regions}",
+    )
+    p.add_argument(
+        "--region-size",
+        type=opt.positive_float,
+        default=None,
+        metavar="M",
+        help=f"side of a region in metres (default: a square of {REGION_SENSORS} sensors "
+        "at the field's density)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=ExactClusteringOptions.workers,
+        metavar="N",
+        help="regions solved at once, each in a process of its own (default "
+        f"{ExactClusteringOptions.workers})",
     )
     p.add_argument(
         "--linkage",
@@ -78,6 +107,9 @@ def method_options(args: argparse.Namespace) -> dict[str, object]:
             opts["algorithm"] = args.exact_algorithm
         if args.threads is not None:
             opts["threads"] = args.threads
+        if args.regions != "off":  # the defaults are left to the options
+            opts.update(regions=args.regions, region_size_m=args.region_size)
+            opts["workers"] = args.workers
         opts.update(opt.solver_choice(args, True, "milp"))
         return opts
     opt.solver_choice(args, False, args.method)  # refuses --solver: no MILP here
@@ -168,6 +200,12 @@ def print_milp_levels(info: Any) -> None:
         f"{info.details.get('candidate_sites')} candidate sites, "
         f"{info.details.get('pairs')} sensor-site pairs"
     )
+    for region in info.details.get("regions", []):
+        print(
+            f"  region {region['region']} {region['bounds_m']}: {region['sensors']} sensors, "
+            f"{region['chs']} CHs ({region['termination']}); interior {region['interior_sensors']} "
+            f"sensors, bound {region['interior_bound']}"
+        )
     for name in ("level1", "level2"):
         level = info.details.get(name)
         if isinstance(level, dict):

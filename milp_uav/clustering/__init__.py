@@ -10,7 +10,8 @@
 - ``milp``: the exact capacitated assignment MILP on HiGHS, warm-started from Algorithm 1;
   its time limit bounds the whole call, warm start included. ``algorithm="branch_price"``
   solves the same assignment model by branch-and-price instead
-  (:mod:`milp_uav.clustering.branch_price`).
+  (:mod:`milp_uav.clustering.branch_price`); ``regions="on"`` solves it region by region
+  with a bound for the whole field (:mod:`milp_uav.clustering.regions`).
 
 A range beyond the field's diagonal reaches every sensor from anywhere in the area: it
 is replaced by the diagonal (the same clusterings, finite arithmetic). An area larger
@@ -58,7 +59,7 @@ def cluster(
     """
     from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
     from milp_uav.clustering.baselines import hca, kmeans_alfattani
-    from milp_uav.clustering.exact import ExactClusteringOptions, exact_clustering
+    from milp_uav.clustering.exact import ExactClusteringOptions
     from milp_uav.clustering.relocation import DEFAULT_RELOCATION, move_towards_dock
 
     began = time.perf_counter()
@@ -78,17 +79,31 @@ def cluster(
     if method == "kmeans":
         return kmeans_alfattani(scenario, field, options_object(Algorithm1Options, what, options))
     if method == "milp":
+        from milp_uav.clustering.regions import regional_clustering, uses_regions
+
         exact = options_object(ExactClusteringOptions, what, options)
-        # Half the time at most for the start: without it, a short limit could end with
-        # nothing; beyond it, the MILP would have no time.
-        start = _warm_start(scenario, field, WARM_START_SHARE * exact.time_limit_s)
-        return exact_clustering(scenario, field, exact, start, started=began)
+        if uses_regions(exact, field):
+            return regional_clustering(scenario, field, exact, started=began)
+        return exact_with_warm_start(scenario, field, exact, began)
     relocation = options.pop("relocation", DEFAULT_RELOCATION)
     step_m = options.pop("step_m", 1.0)
     short = algorithm1_short(scenario, field, options_object(Algorithm1Options, what, options))
     if method == "algo1-short":
         return short
     return move_towards_dock(scenario, field, short, relocation, step_m)
+
+
+def exact_with_warm_start(
+    scenario: Scenario, field: SensorField, options: Any, began: float
+) -> Clustering:
+    """The exact P2 (``options``: ExactClusteringOptions) warm-started from Algorithm 1,
+    its time limit counted from ``began``."""
+    from milp_uav.clustering.exact import exact_clustering
+
+    # Half the time at most for the start: without it, a short limit could end with
+    # nothing; beyond it, the MILP would have no time.
+    start = _warm_start(scenario, field, WARM_START_SHARE * options.time_limit_s)
+    return exact_clustering(scenario, field, options, start, started=began)
 
 
 def computable_scenario(scenario: Scenario, field: SensorField) -> Scenario:

@@ -43,6 +43,9 @@ class ClusteringKeywords(SolverKeywords, total=False):
     bound_share: float
     algorithm: str
     node_limit: int
+    regions: str
+    region_size_m: float | None
+    workers: int
 
 
 class ClusteringOptions(ClusteringKeywords, total=False):

@@ -29,6 +29,12 @@ MAX_GRID_SITES = 1_000_000
 MIN_SOLVE_S = 0.2
 # Share of the cover decomposition's time kept for level 2 (the sum of squared distances).
 LEVEL2_SHARE = 0.1
+# The regional decomposition (milp_uav.clustering.regions): 'off', always 'on', or 'auto'
+# (on above AUTO_REGION_SENSORS sensors). Without region_size_m a region is the square
+# that holds REGION_SENSORS sensors at the field's density (the paper's field and count).
+REGION_MODES = ("off", "on", "auto")
+REGION_SENSORS = 2000
+AUTO_REGION_SENSORS = 4000
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,9 @@ class ExactClusteringOptions(SolverOptions):
     bound_share: float = 0.375  # cover: share of the time for the continuous LP bound
     algorithm: str = "milp"
     node_limit: int = 1_000_000  # branch_price: most nodes of each level's search tree
+    regions: str = "off"  # decompose the field into a grid of regions (REGION_MODES)
+    region_size_m: float | None = None  # side of a region; None: REGION_SENSORS per region
+    workers: int = 1  # regions solved at once, in as many processes
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -83,6 +92,22 @@ class ExactClusteringOptions(SolverOptions):
             isinstance(self.node_limit, int) and self.node_limit >= 1
         ):
             raise InputError(f"node_limit: must be a positive integer, got {self.node_limit!r}")
+        if self.regions not in REGION_MODES:
+            raise InputError(
+                f"regions {self.regions!r} not understood; use one of {', '.join(REGION_MODES)}"
+            )
+        if self.region_size_m is not None and not (
+            isinstance(self.region_size_m, (int, float))
+            and self.region_size_m > 0
+            and math.isfinite(self.region_size_m)
+        ):
+            raise InputError(
+                f"region_size_m: must be a positive number of metres, got {self.region_size_m!r}"
+            )
+        if isinstance(self.workers, bool) or not (
+            isinstance(self.workers, int) and self.workers >= 1
+        ):
+            raise InputError(f"workers: must be a positive integer, got {self.workers!r}")
         if not 0 < self.level1_share <= 1:
             raise InputError(f"level1_share: must be in (0, 1], got {self.level1_share!r}")
 
