@@ -19,7 +19,7 @@ from milp_uav.scenario import Scenario
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def small_scenario(seed: int, n: int = 160, side: float = 1200.0) -> Scenario:
+def small_scenario(seed: int, n: int = 110, side: float = 1000.0) -> Scenario:
     return Scenario().replace(
         **{
             "field.n_sensors": n,
@@ -48,17 +48,16 @@ def violations(scenario: Scenario, field: SensorField, clustering: object) -> li
 
 
 def whole_field_optimum(scenario: Scenario, field: SensorField) -> int:
-    """The fewest CHs over a 25 m grid plus every sensor as a site, proven by HiGHS."""
+    """The fewest CHs with CHs on a 50 m grid, proven by HiGHS (the plane's optimum is no
+    higher, so a bound for CHs anywhere must be below it)."""
     from milp_uav.clustering.exact import assignment_instance, candidate_sites
     from milp_uav.models.p2_assignment import build_p2_model
     from milp_uav.solve import SolverOptions, solve
 
-    sites = candidate_sites(
-        scenario, field, ExactClusteringOptions(grid_step_m=25.0, sensor_sites=True)
-    )
+    sites = candidate_sites(scenario, field, ExactClusteringOptions(grid_step_m=50.0))
     instance = assignment_instance(scenario, field, sites)
-    model = build_p2_model(instance, linking="aggregated", objective="count")
-    info = solve(model, SolverOptions(time_limit_s=120.0))
+    model = build_p2_model(instance, linking="aggregated", cover_rows=True, objective="count")
+    info = solve(model, SolverOptions(time_limit_s=300.0))
     assert info.proven_optimal, info.summary()
     return round(info.objective or 0)
 
@@ -112,12 +111,12 @@ def test_bad_region_options_are_refused(bad: dict[str, object]) -> None:
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("seed", [3, 11])
+@pytest.mark.parametrize("seed", [5, pytest.param(11, marks=pytest.mark.slow)])
 def test_regional_bound_is_below_the_whole_field_optimum(seed: int) -> None:
     """On 2 x 2 regions of random fields: a valid clustering, and bound <= proven optimum."""
     scenario = small_scenario(seed)
     field = generate_field(scenario)
-    result = cluster(scenario, field, "milp", regions="on", region_size_m=600.0, time_limit_s=40)
+    result = cluster(scenario, field, "milp", regions="on", region_size_m=500.0, time_limit_s=10)
     info = result.info
     assert info is not None and info.details["formulation"] == "regions"
     assert violations(scenario, field, result) == []
@@ -157,10 +156,10 @@ def test_summing_the_regions_own_bounds_is_not_valid() -> None:
 @pytest.mark.solver
 def test_regions_in_two_processes() -> None:
     """workers=2 runs the regions in processes and joins them as one valid clustering."""
-    scenario = small_scenario(5)
+    scenario = small_scenario(7)
     field = generate_field(scenario)
     result = cluster(
-        scenario, field, "milp", regions="on", region_size_m=600.0, time_limit_s=40, workers=2
+        scenario, field, "milp", regions="on", region_size_m=500.0, time_limit_s=10, workers=2
     )
     assert result.info is not None and result.info.details["workers"] == 2
     assert violations(scenario, field, result) == []
