@@ -42,7 +42,10 @@ class ExactClusteringOptions(SolverOptions):
     """The solver settings of the exact P2 solve (``time_limit_s`` bounds both levels
     together) and its model options. ``algorithm="branch_price"`` solves the assignment
     formulation by branch-and-price (never the cover decomposition), each level's search
-    stopping after ``node_limit`` nodes at most."""
+    stopping after ``node_limit`` nodes at most. ``regions="on"`` solves a field that
+    spans more than one region (of side ``region_size_m``) region by region, ``workers``
+    at once, with a bound for the whole field (:mod:`milp_uav.clustering.regions`); a
+    field of one region is solved whole."""
 
     time_limit_s: float = 120.0
     grid_step_m: float = 100.0
