@@ -3,6 +3,7 @@ the whole field's optimum (formulations/p2-regions.md)."""
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -173,3 +174,27 @@ def test_region_tags_match_the_code_both_ways() -> None:
     code = "".join(p.read_text() for p in (ROOT / "milp_uav").rglob("*.py"))
     in_code = set(re.findall(r"\[(P2REG\.[\w.]+)\]", code))
     assert in_doc and in_doc == in_code
+
+
+@pytest.mark.solver
+def test_the_cluster_command_solves_by_regions(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``milp-uav cluster --method milp --regions on``: one line per region, a JSON document
+    whose record is the regional one, and a clustering the independent checker accepts."""
+    from milp_uav.check import check_solution
+    from milp_uav.cli import EXIT_OK, main
+    from milp_uav.solution import SolutionDocument
+
+    out_json = tmp_path / "regions.json"
+    changes = ["field.n_sensors=60", "field.width_m=800", "field.height_m=800"]
+    changes += ["cluster.range_m=150", "cluster.capacity=20"]
+    args = ["cluster", "--method", "milp", "--regions", "on", "--region-size", "400"]
+    args += ["--time-limit", "8", "--json", str(out_json)]
+    args += [token for change in changes for token in ("--set", change)]
+    assert main(args) == EXIT_OK
+    out = capsys.readouterr().out
+    assert out.count("  region ") == 4 and "bound of the interiors" in out
+    document = json.loads(out_json.read_text())
+    assert "regions" in json.dumps(document)
+    assert check_solution(SolutionDocument.read(out_json)) == []  # the independent checker
