@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -54,6 +55,7 @@ FIELDS = [
     "cpu_s",
     "peak_mb",
     "valid",
+    "load_1min",
 ]
 CSV = HERE / "results.csv"
 REGIONS_CSV = HERE / "regions.csv"
@@ -105,6 +107,7 @@ def one_case(sensors: int, mode: str, time_limit: float, workers: int) -> dict[s
         **{"field.n_sensors": sensors, "field.width_m": side, "field.height_m": side}
     )
     field = generate_field(scenario)
+    load = os.getloadavg()[0]  # of the other jobs on the machine, mostly
     began = time.perf_counter()
     options: dict[str, object] = {"time_limit_s": time_limit}
     if mode == "regions":
@@ -145,6 +148,7 @@ def one_case(sensors: int, mode: str, time_limit: float, workers: int) -> dict[s
         "cpu_s": round(cpu, 1),
         "peak_mb": round(peak / 1024.0, 1),
         "valid": valid,
+        "load_1min": round(load, 2),
         "region_records": details.get("regions", []),
     }
 
