@@ -21,8 +21,8 @@ below ceil(|interior| / F) (P2.min); the whole field's bound is never below
 ceil(M / F). The gap of the joined clustering is taken against it [P2REG.gap]. The
 argument and the figures are in ``formulations/p2-regions.md``.
 
-Regions may run in parallel (``workers``) in local processes: a small executor here,
-since the sweeps' executor (:mod:`milp_uav.experiments.sweep`) lives in a higher layer.
+Regions may run in parallel (``workers``) in local processes, through the package's one
+executor (:mod:`milp_uav.parallel`).
 """
 
 from __future__ import annotations
@@ -145,13 +145,12 @@ def uses_regions(options: ExactClusteringOptions, field: SensorField) -> bool:
 
 
 def map_in_processes(fn: Callable[[_T], _R], items: Sequence[_T], workers: int) -> list[_R]:
-    """``[fn(x) for x in items]``, in ``workers`` local processes when more than one."""
-    if workers <= 1 or len(items) <= 1:
-        return [fn(x) for x in items]
-    from concurrent.futures import ProcessPoolExecutor
+    """``[fn(x) for x in items]``, in ``workers`` local processes when more than one
+    (through the package's one executor, :mod:`milp_uav.parallel`)."""
+    from milp_uav.parallel import completed
 
-    with ProcessPoolExecutor(max_workers=min(workers, len(items))) as pool:
-        return list(pool.map(fn, items))
+    done = dict(completed(fn, items, jobs=max(workers, 1)))
+    return [done[k] for k in range(len(items))]
 
 
 @dataclass(frozen=True, eq=False)
@@ -187,7 +186,7 @@ def local_field(field: SensorField, members: NDArray[np.int64], origin: Any, siz
         sensors=np.asarray(field.sensors, dtype=float)[members] - shift,
         width_m=float(size[0]),
         height_m=float(size[1]),
-        dock=(float(field.dock[0] - shift[0]), float(field.dock[1] - shift[1])),
+        docks=tuple((float(x - shift[0]), float(y - shift[1])) for x, y in field.docks),
         packets=None if field.packets is None else field.packets[members],
         deadlines_s=None if field.deadlines_s is None else field.deadlines_s[members],
     )
