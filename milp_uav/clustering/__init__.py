@@ -34,7 +34,7 @@ from milp_uav.problems.clustering import Clustering
 from milp_uav.scenario import Scenario
 
 CLUSTERING_METHODS = ("algo1", "algo1-short", "kmeans", "hca", "milp")
-HCA_OPTIONS = ("linkage",)  # hca is deterministic and fast: no seed, no time limit
+HCA_OPTIONS = ("linkage", "tile_sensors")  # hca is deterministic and fast: no seed, no time limit
 # Largest side of the area, in metres: squared distances of larger ones overflow a double.
 MAX_EXTENT_M = 1e100
 # Share of the exact method's time limit its warm start (Algorithm 1) may use.
@@ -49,12 +49,13 @@ def cluster(
     """Cluster the field with the named method (see ``CLUSTERING_METHODS``).
 
     Options by method: ``relocation`` ('socp' or 'stepwise') and ``step_m`` for algo1;
-    ``linkage`` for hca; the fields of :class:`~milp_uav.clustering.exact.ExactClusteringOptions`
-    (``time_limit_s``, ``grid_step_m``, ``linking``, ...) for milp; ``max_iterations``,
-    ``tolerance_m``, ``max_chs``, ``init``, ``time_limit_s`` for the K-means family. A
-    keyword the method does not take is refused by name; ``seed`` (every method but hca)
-    replaces the scenario's seed for the random starts. :func:`milp_uav.cluster` is the same
-    call with the keywords typed.
+    ``linkage`` and ``tile_sensors`` for hca; the fields of
+    :class:`~milp_uav.clustering.exact.ExactClusteringOptions` (``time_limit_s``,
+    ``grid_step_m``, ``linking``, ...) for milp; ``max_iterations``, ``tolerance_m``,
+    ``max_chs``, ``init``, ``search``, ``tile_sensors``, ``time_limit_s`` for the K-means
+    family. A keyword the method does not take is refused by name; ``seed`` (every method
+    but hca) replaces the scenario's seed for the random starts. :func:`milp_uav.cluster`
+    is the same call with the keywords typed.
     """
     from milp_uav.clustering.algorithm1 import Algorithm1Options, algorithm1_short
     from milp_uav.clustering.baselines import hca, kmeans_alfattani

@@ -15,6 +15,10 @@ Choices the paper leaves open, made explicit here:
   cluster has at most F members all within d_th of the cluster's mean, which becomes
   its CH. The tree is cut at a number of clusters (``fcluster(..., 'maxclust')``), the
   way the number of CHs is searched in the other methods.
+- **Large fields**: both run on tiles of at most 4,000 sensors
+  (:mod:`milp_uav.clustering.tiles`), the paper's field being one tile. HCA's linkage
+  holds every pairwise distance of the sensors it clusters: M^2 / 2 numbers on the
+  whole field (0.26 GB at 8,000 sensors, 40 GB at 100,000), at most 64 MB per tile.
 """
 
 from __future__ import annotations
@@ -29,12 +33,12 @@ from milp_uav.clustering.algorithm1 import (
     START_WORDS,
     Algorithm1Options,
     capacitated_nearest_assignment,
-    check_time,
     heuristic_clustering,
-    initial_centres,
     nearest_centre,
+    search_field,
     with_start_note,
 )
+from milp_uav.clustering.tiles import DEFAULT_TILE_SENSORS, join_tiles, split_tiles
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.problems.clustering import UNASSIGNED, Clustering
@@ -70,54 +74,87 @@ def lloyd_kmeans(
 def kmeans_alfattani(
     scenario: Scenario, field: SensorField, options: Algorithm1Options | None = None
 ) -> Clustering:
-    """The K-means method of Alfattani et al. 2019 with the capacity rule of Algorithm 1."""
+    """The K-means method of Alfattani et al. 2019 with the capacity rule of Algorithm 1.
+
+    The search over k, its starts and the tiles of a large field are Algorithm 1's
+    (:func:`~milp_uav.clustering.algorithm1.search_field`).
+    """
     options = options or Algorithm1Options()
-    sensors = _sensors(field)
-    m, f, r = len(sensors), scenario.cluster.capacity, scenario.cluster.range_m
-    rng = np.random.default_rng(scenario.seed)
+    f, r = scenario.cluster.capacity, scenario.cluster.range_m
     start = time.perf_counter()
-    ks = options.k_range(m, f)
-    area = (field.width_m, field.height_m)
-    for init in options.starts():
-        for k in ks:
-            check_time(options, start, "K-means")
-            initial = initial_centres(sensors, k, rng, area, init)
-            centres, labels, _ = lloyd_kmeans(
-                sensors, initial, options.max_iterations, options.tolerance_m
-            )
-            dist = np.linalg.norm(sensors - centres[labels], axis=1)
-            if np.any(dist > r):
-                continue
-            assignment = capacitated_nearest_assignment(sensors, centres, r, f)
-            if not np.any(assignment == UNASSIGNED):
-                details: dict[str, object] = {"k_start": ks.start, "k_final": k}
-                clustering = heuristic_clustering(
-                    "kmeans", sensors, centres, assignment, start, details
-                )
-                return with_start_note(clustering, init, options.init, ks.stop - 1)
-    raise InputError(
-        f"K-means left sensors out of range or over capacity with every k up to "
-        f"{ks.stop - 1}, started {' and '.join(START_WORDS[s] for s in options.starts())} "
-        f"(d_th = {r:g} m, F = {f}); 'hca' or 'milp' still cluster this field"
+
+    def run_k(
+        sensors: NDArray[np.float64], initial: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64], int, bool]:
+        centres, labels, used = lloyd_kmeans(
+            sensors, initial, options.max_iterations, options.tolerance_m
+        )
+        if np.any(np.linalg.norm(sensors - centres[labels], axis=1) > r):
+            return centres, labels, used, False
+        assignment = capacitated_nearest_assignment(sensors, centres, r, f)
+        return centres, assignment, used, not np.any(assignment == UNASSIGNED)
+
+    def failure(k_max: int) -> str:
+        return (
+            f"K-means left sensors out of range or over capacity with every k up to "
+            f"{k_max}, started {' and '.join(START_WORDS[s] for s in options.starts())} "
+            f"(d_th = {r:g} m, F = {f}); 'hca' or 'milp' still cluster this field"
+        )
+
+    found = search_field(scenario, field, options, "K-means", run_k, failure)
+    clustering = heuristic_clustering(
+        "kmeans", _sensors(field), found.centres, found.assignment, start, found.details
     )
+    return with_start_note(clustering, found.init, options.init, found.k_max)
 
 
-def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) -> Clustering:
-    """Hierarchical clustering cut at the fewest clusters that meet range and capacity."""
-    from scipy.cluster.hierarchy import fcluster
-    from scipy.cluster.hierarchy import linkage as build_linkage
+def hca(
+    scenario: Scenario,
+    field: SensorField,
+    linkage: str = DEFAULT_LINKAGE,
+    tile_sensors: int | None = DEFAULT_TILE_SENSORS,
+) -> Clustering:
+    """Hierarchical clustering cut at the fewest clusters that meet range and capacity.
 
+    A field of more than ``tile_sensors`` sensors is cut into tiles of at most that many
+    (:mod:`milp_uav.clustering.tiles`; None: never), each clustered and cut on its own:
+    the linkage needs every pairwise distance of the sensors it clusters, M^2 / 2 numbers
+    (80 GB at 100,000 sensors), a tile's at most ``tile_sensors``^2 / 2 (64 MB).
+    """
     if linkage not in HCA_LINKAGES:
         raise InputError(
             f"HCA linkage {linkage!r} not understood; use one of {', '.join(HCA_LINKAGES)}"
         )
+    if tile_sensors is not None and tile_sensors < 1:
+        raise InputError(f"tile_sensors: must be >= 1, got {tile_sensors}")
     sensors = _sensors(field)
     m, f, r = len(sensors), scenario.cluster.capacity, scenario.cluster.range_m
     start = time.perf_counter()
+    tiles = split_tiles(sensors, (field.width_m, field.height_m), tile_sensors or m)
+    parts = []
+    k0 = cuts = 0
+    for tile in tiles:
+        centres, labels, tile_k0, cut = _hca_cut(sensors[tile.index], f, r, linkage)
+        parts.append((tile, centres, labels))
+        k0, cuts = k0 + tile_k0, cuts + cut
+    centres, assignment = join_tiles(parts, m)
+    details: dict[str, object] = {"linkage": linkage, "k_start": k0, "cut_at": cuts}
+    if len(tiles) > 1:
+        details["tiles"] = len(tiles)
+    return heuristic_clustering("hca", sensors, centres, assignment, start, details)
+
+
+def _hca_cut(
+    sensors: NDArray[np.float64], f: int, r: float, linkage: str
+) -> tuple[NDArray[np.float64], NDArray[np.int64], int, int]:
+    """The HCA tree of these sensors cut at the fewest clusters meeting range and capacity:
+    (centres, labels, the first number of clusters tried, the number cut at)."""
+    from scipy.cluster.hierarchy import fcluster
+    from scipy.cluster.hierarchy import linkage as build_linkage
+
+    m = len(sensors)
     if m == 1:
-        return heuristic_clustering(
-            "hca", sensors, sensors.copy(), np.zeros(1, dtype=np.int64), start, {}
-        )
+        return sensors.copy(), np.zeros(1, dtype=np.int64), 1, 1
     tree = build_linkage(sensors, method=linkage)
     k0 = math.ceil(m / f)
     for k in range(k0, m + 1):
@@ -131,14 +168,7 @@ def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) 
         np.add.at(sums, labels, sensors)
         centres = sums / counts[:, None]
         if np.all(np.linalg.norm(sensors - centres[labels], axis=1) <= r):
-            return heuristic_clustering(
-                "hca",
-                sensors,
-                centres,
-                labels.astype(np.int64),
-                start,
-                {"linkage": linkage, "k_start": k0, "cut_at": k},
-            )
+            return centres, labels.astype(np.int64), k0, k
     raise AssertionError("unreachable: singletons always meet range and capacity")
 
 

@@ -15,9 +15,10 @@ class ClusteringKeywords(SolverKeywords, total=False):
 
     ``algo1``, ``algo1-short`` and ``kmeans``: the fields of
     :class:`~milp_uav.clustering.algorithm1.Algorithm1Options` (``max_iterations``,
-    ``tolerance_m``, ``max_chs``, ``init``); ``algo1`` also ``relocation`` ('socp' or
-    'stepwise') and ``step_m`` for the move towards the dock (``algo1-short`` accepts
-    and ignores them). ``hca``: ``linkage``. ``milp``: the fields of
+    ``tolerance_m``, ``max_chs``, ``init``, ``search``, ``tile_sensors``); ``algo1`` also
+    ``relocation`` ('socp' or 'stepwise') and ``step_m`` for the move towards the dock
+    (``algo1-short`` accepts and ignores them). ``hca``: ``linkage``, ``tile_sensors``.
+    ``milp``: the fields of
     :class:`~milp_uav.clustering.exact.ExactClusteringOptions` (``grid_step_m``,
     ``formulation``, ``algorithm``, ``linking``, ``threads``, ``mip_rel_gap``, ``log``, ...).
     """
@@ -27,6 +28,9 @@ class ClusteringKeywords(SolverKeywords, total=False):
     tolerance_m: float
     max_chs: int | None
     init: str
+    search: str
+    # Algorithm 1, K-means and HCA: tiles of a large field
+    tile_sensors: int | None
     # Algorithm 1's move towards the dock
     relocation: str
     step_m: float

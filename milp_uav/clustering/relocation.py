@@ -35,6 +35,14 @@ RELOCATION_METHODS = ("socp", "stepwise")
 DEFAULT_RELOCATION = "socp"
 
 
+def member_lists(clustering: Clustering) -> list[NDArray[np.int64]]:
+    """Every CH's members in increasing order, as ``clustering.members(c)`` for each c,
+    from one sort (O(M log M)) instead of one pass over the sensors per CH (O(M K))."""
+    order = np.argsort(clustering.assignment, kind="stable")
+    bounds = np.searchsorted(clustering.assignment[order], np.arange(clustering.n_chs + 1))
+    return [order[bounds[c] : bounds[c + 1]] for c in range(clustering.n_chs)]
+
+
 def solve_cone(problem: Any, time_limit_s: float) -> None:
     """Solve a cvxpy problem with Clarabel, its "may be inaccurate" warning kept quiet: the
     callers accept 'optimal_inaccurate' and re-check every point they keep (nothing from a
@@ -62,8 +70,8 @@ def relocate_socp(
     q = cp.Variable((k, 2))
     d = np.asarray(dock, dtype=float)
     constraints = [q >= 0, q[:, 0] <= area[0], q[:, 1] <= area[1]]
-    for c in range(k):
-        members = sensors[clustering.members(c)]
+    for c, index in enumerate(member_lists(clustering)):
+        members = sensors[index]
         if len(members):
             constraints.append(
                 cp.norm(members - cp.reshape(q[c], (1, 2), order="C"), 2, axis=1) <= range_m
@@ -146,8 +154,8 @@ def relocate_stepwise(
         raise InputError(f"relocation step: must be > 0 m, got {step_m}")
     d = np.asarray(dock, dtype=float)
     out = clustering.ch_positions.copy()
-    for c in range(clustering.n_chs):
-        members = sensors[clustering.members(c)]
+    for c, index in enumerate(member_lists(clustering)):
+        members = sensors[index]
         position = out[c]
         while True:
             gap = d - position
@@ -176,8 +184,10 @@ def _keep_feasible(
     found by bisection; the loss is at the scale of the solver's tolerance.
     """
 
+    lists = member_lists(clustering)
+
     def feasible(c: int, point: NDArray[np.float64]) -> bool:
-        members = sensors[clustering.members(c)]
+        members = sensors[lists[c]]
         far = float(np.max(np.linalg.norm(members - point, axis=1))) if len(members) else 0.0
         return far <= range_m and 0 <= point[0] <= area[0] and 0 <= point[1] <= area[1]
 

@@ -34,7 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from milp_uav.clustering.relocation import CONE_TIME_LIMIT_S, moved_record, solve_cone
+from milp_uav.clustering.relocation import (
+    CONE_TIME_LIMIT_S,
+    member_lists,
+    moved_record,
+    solve_cone,
+)
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.objective import LexValue
@@ -195,8 +200,8 @@ def relocate_along_routes(
     # [snippet rr-program]
     q = cp.Variable((k, 2))
     cons = [q >= 0, q[:, 0] <= region.area[0], q[:, 1] <= region.area[1]]  # RR.4
-    for c in range(k):  # RR.3
-        members = region.sensors[region.clustering.members(c)]
+    for c, index in enumerate(member_lists(region.clustering)):  # RR.3
+        members = region.sensors[index]
         if len(members):
             row = cp.reshape(q[c], (1, 2), order="C")
             cons.append(cp.norm(members - row, 2, axis=1) <= region.range_m * (1 - MARGIN))
