@@ -254,8 +254,6 @@ def hca(scenario: Scenario, field: SensorField, linkage: str = DEFAULT_LINKAGE) 
     raise AssertionError("unreachable: singletons always meet range and capacity")
 
 
-
-
 def _sensors(field: SensorField) -> NDArray[np.float64]:
     return np.asarray(field.sensors, dtype=float)
 
