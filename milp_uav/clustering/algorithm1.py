@@ -30,27 +30,32 @@ exactly the same point, more than F of them, can defeat that start too; then
 
 The search over k (``search``):
 
-- ``"linear"``: the paper's loop, every k in turn from ceil(M / F), each k from its own
-  random start, the first k that assigns every sensor kept. One generator, seeded by the
-  scenario, draws the starts of k = k0, k0 + 1, ... in turn.
+- ``"linear"`` (default): the paper's loop, every k in turn from ceil(M / F), each k
+  from its own random start, the first k that assigns every sensor kept. One generator,
+  seeded by the scenario, draws the starts of k = k0, k0 + 1, ... in turn.
 - ``"bisect"``: the same runs, but only O(log M) of them: k grows by 1, 2, 4, ... until a
   k assigns every sensor, then bisection between the last k that failed and that one.
   Each k is started exactly as the linear search would start it (the generator is
-  advanced past the draws of the smaller k, not rerun), so every run is one of the
-  linear search's. It returns a k that assigns every sensor while k - 1 does not; the
-  linear search's k is never larger, and equal when success is monotone in k. It is not
-  monotone in general (each k has its own random start: on the paper's field, seed 1,
-  k = 46 succeeds, 47-51 fail, 52 succeeds), so bisection may stop at a larger k than the
-  paper's loop. All constraints (range, capacity, every sensor assigned) hold either way.
-- ``"auto"`` (default): linear up to ``AUTO_LINEAR_SENSORS`` sensors (the paper's fields
-  and four times them: the paper's answer, as it always was), bisection above, where the
-  linear search's cost grows as M^2 (about M / F values of k, each a K-means over M
-  sensors).
+  advanced past the draws of the smaller k, not rerun: :class:`Starts`), so every run is
+  one of the linear search's. It returns a k that assigns every sensor while k - 1 does
+  not; the linear search's k is never larger, and equal when success is monotone in k.
+  It is not monotone: each k has its own random start, and the linear search keeps the
+  first lucky one (paper's field, seed 1: k = 46 succeeds, 47-51 fail, 52-54 succeed).
+  Measured on the paper's field, bisection keeps 58, 54 and 52 CHs where the paper's loop
+  keeps 46, 45 and 42 (seeds 1-3), 180 against 104 with d_th = 400 m: not the default.
+
+The linear search runs about M / F values of k, each a K-means over M sensors: its cost
+grows as M^2. A field of more than ``tile_sensors`` sensors (default 4,000, twice the
+paper's) is therefore cut into tiles of at most that many, and each tile searched on its
+own, with its own generator (:mod:`milp_uav.clustering.tiles`): cost and memory grow as
+M. On the paper's fields (one tile, the whole area, the scenario's seed) the result is
+the paper's loop as it always ran here, to the bit. On a tiled field ``max_chs`` bounds
+each tile's k.
 
 Each K-means run costs O(M log k) per iteration (a k-d tree over the CHs), memory O(M).
 A run stops as soon as an iteration leaves every assignment unchanged (the next one
 would move no CH), which gives the same CHs, assignment and iteration count as running
-that iteration.
+that iteration. The means are summed in sensor order (``bincount``), as before.
 """
 
 from __future__ import annotations
@@ -99,8 +104,9 @@ class Algorithm1Options:
     ``init`` is the first start ("area": uniform in the area, the paper's; "sensors": at
     random sensors); an "area" start that fails at every k falls back to "sensors".
     ``time_limit_s`` (none by default) stops the search for k with an InputError.
-    ``search`` is how k is searched: "linear" (the paper's loop), "bisect", or "auto"
-    (linear up to ``AUTO_LINEAR_SENSORS`` sensors); see the module's docstring.
+    ``search`` is how k is searched: "linear" (the paper's loop) or "bisect";
+    ``tile_sensors`` the most sensors searched together (None: the whole field at once);
+    see the module's docstring.
     """
 
     max_iterations: int = 300
@@ -126,6 +132,8 @@ class Algorithm1Options:
             raise InputError(f"tolerance_m: must be >= 0, got {self.tolerance_m}")
         if self.max_chs is not None and self.max_chs < 1:
             raise InputError(f"max_chs: must be >= 1, got {self.max_chs}")
+        if self.tile_sensors is not None and self.tile_sensors < 1:
+            raise InputError(f"tile_sensors: must be >= 1, got {self.tile_sensors}")
         if self.time_limit_s is not None and not (
             self.time_limit_s > 0 and math.isfinite(self.time_limit_s)
         ):
