@@ -17,8 +17,9 @@ Choices the paper leaves open, made explicit here:
   way the number of CHs is searched in the other methods.
 - **Large fields**: both run on tiles of at most 4,000 sensors
   (:mod:`milp_uav.clustering.tiles`), the paper's field being one tile. HCA's linkage
-  holds every pairwise distance of the sensors it clusters: M^2 / 2 numbers on the
-  whole field (0.26 GB at 8,000 sensors, 40 GB at 100,000), at most 64 MB per tile.
+  holds every pairwise distance of the sensors it clusters, M^2 / 2 numbers and a copy:
+  8.0 GB measured at 32,000 sensors on the whole field (about 80 GB at 100,000), at
+  most about 0.13 GB per tile of 4,000.
 """
 
 from __future__ import annotations
@@ -119,7 +120,8 @@ def hca(
     A field of more than ``tile_sensors`` sensors is cut into tiles of at most that many
     (:mod:`milp_uav.clustering.tiles`; None: never), each clustered and cut on its own:
     the linkage needs every pairwise distance of the sensors it clusters, M^2 / 2 numbers
-    (80 GB at 100,000 sensors), a tile's at most ``tile_sensors``^2 / 2 (64 MB).
+    and a copy (about 80 GB at 100,000 sensors), a tile's at most ``tile_sensors``^2 / 2
+    (0.13 GB with its copy at 4,000).
     """
     if linkage not in HCA_LINKAGES:
         raise InputError(
