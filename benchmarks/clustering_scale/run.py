@@ -5,9 +5,8 @@ Each run is one `milp-uav cluster` process under GNU time (`/usr/bin/time -v`): 
 time is the figure to compare (the wall time includes waiting for the cores). The field
 grows at 2,000 sensors per 25 km^2 (side = 5 km * sqrt(M / 2000)), one dock at the
 centre, every other value the paper's default. Rows are appended to results.csv as each
-run ends. ``--src DIR`` runs the package found
-in DIR instead of the installed one (to measure another revision: ``git archive`` it
-there), ``--label`` names the revision in the table.
+run ends. ``--src DIR`` runs the package found in DIR instead of the installed one (to
+measure another revision: ``git archive`` it there), ``--label`` names the revision.
 
     nice python benchmarks/clustering_scale/run.py --label after
 """
