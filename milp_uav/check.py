@@ -894,17 +894,20 @@ def check_trajectories(
     slots_f = end / delta + 1 if all(math.isfinite(e) for e in ends) else math.inf
     if not routes:
         return TrajectoryReport(1, 0.0, limit, None, d_safe, ())
-    if slots_f > MAX_TRAJECTORY_SLOTS or slots_f * len(routes) ** 2 > MAX_TRAJECTORY_PAIR_SLOTS:
+    if slots_f > MAX_TRAJECTORY_SLOTS:
         shown = f"{slots_f:.3g}" if math.isfinite(slots_f) else "infinitely many"
         refused = Violation(
             "trajectory",
             "routes",
             f"not checked: {len(routes)} UAVs over {shown} slots exceed what the checker "
-            f"samples ({MAX_TRAJECTORY_SLOTS} slots, {MAX_TRAJECTORY_PAIR_SLOTS} UAV-pair slots)",
+            f"samples ({MAX_TRAJECTORY_SLOTS} slots)",
         )
         return TrajectoryReport(0, math.nan, limit, None, d_safe, (refused,))
     slots = math.ceil(end / delta - 1e-9) + 1
-    sampler = _TrajectorySampler(doc, routes, timings, limit, d_safe)
+    # every pair each slot while that is cheap; beyond, a k-d tree per slot finds each
+    # UAV's nearest neighbour and the pairs closer than d_safe (the same minima)
+    by_tree = slots * len(routes) ** 2 > MAX_TRAJECTORY_PAIR_SLOTS
+    sampler = _TrajectorySampler(doc, routes, timings, limit, d_safe, by_tree)
     chunk = max(1, _CHUNK_SAMPLES // len(routes))
     for first in range(0, slots, chunk):
         times = np.arange(first, min(first + chunk, slots)) * delta
@@ -922,8 +925,12 @@ class _TrajectorySampler:
         timings: dict[int, RouteTiming],
         step_limit: float,
         d_safe: float,
+        by_tree: bool = False,
     ) -> None:
         self.doc = doc
+        self.by_tree = by_tree
+        self.tree_least = math.inf
+        self.tree_pairs: dict[tuple[int, int], tuple[float, int]] = {}  # closer than d_safe
         self.routes = routes
         self.timings = timings
         docks = doc.scenario.field.dock_positions
@@ -935,8 +942,9 @@ class _TrajectorySampler:
         self.last: np.ndarray | None = None  # positions at the previous slot, (U, 2)
         self.max_step = np.zeros(u)
         self.max_step_slot = np.zeros(u, dtype=int)
-        self.min_gap = np.full((u, u), np.inf)
-        self.min_gap_slot = np.zeros((u, u), dtype=int)
+        shape = (0, 0) if by_tree else (u, u)
+        self.min_gap = np.full(shape, np.inf)
+        self.min_gap_slot = np.zeros(shape, dtype=int)
 
     def add(self, first: int, times: np.ndarray) -> None:
         paths = np.stack(
@@ -962,6 +970,9 @@ class _TrajectorySampler:
         dock = self.dock_xy[:, None, :]  # each UAV's own dock
         x, y = paths[..., 0], paths[..., 1]
         away = np.hypot(x - dock[..., 0], y - dock[..., 1]) > max(self.d_safe, POSITION_TOL_M)
+        if self.by_tree:
+            self._add_by_tree(paths, away, first)
+            return
         for a in range(len(self.routes) - 1):
             dx, dy = x[a + 1 :] - x[a], y[a + 1 :] - y[a]
             gaps = dx * dx + dy * dy  # squared, (U - a - 1, T); the root of the least only
@@ -972,6 +983,39 @@ class _TrajectorySampler:
             better = least < row
             row[better] = least[better]
             self.min_gap_slot[a, a + 1 :][better] = k[better] + first
+
+    def _add_by_tree(self, paths: np.ndarray, away: np.ndarray, first: int) -> None:
+        from scipy.spatial import cKDTree
+
+        for t in range(paths.shape[1]):
+            who = np.flatnonzero(away[:, t])
+            if len(who) < 2:
+                continue
+            points = paths[who, t, :]
+            tree = cKDTree(points)
+            nearest, _ = tree.query(points, k=2)
+            self.tree_least = min(self.tree_least, float(nearest[:, 1].min()))
+            if self.d_safe <= 0:
+                continue
+            for i, j in tree.query_pairs(self.d_safe - ABS_TOL):
+                a, b = sorted((int(who[i]), int(who[j])))
+                gap = float(np.hypot(*(points[i] - points[j])))
+                if gap < self.tree_pairs.get((a, b), (math.inf, 0))[0]:
+                    self.tree_pairs[(a, b)] = (gap, first + t)
+
+    def _close_pairs(self) -> tuple[float | None, list[tuple[int, int, float, int]]]:
+        """The least separation and every pair closer than d_safe (gap, slot)."""
+        if self.by_tree:
+            least = self.tree_least if math.isfinite(self.tree_least) else None
+            pairs = [(a, b, g, k) for (a, b), (g, k) in sorted(self.tree_pairs.items())]
+            return least, pairs
+        finite = self.min_gap[np.isfinite(self.min_gap)]
+        least = float(finite.min()) if finite.size else None
+        close = zip(*np.nonzero(self.min_gap < self.d_safe - ABS_TOL), strict=True)
+        return least, [
+            (int(a), int(b), float(self.min_gap[a, b]), int(self.min_gap_slot[a, b]))
+            for a, b in close
+        ]
 
     def report(self, slots: int) -> TrajectoryReport:
         doc = self.doc
@@ -988,15 +1032,13 @@ class _TrajectorySampler:
                         self.step_limit,
                     )
                 )
-        finite = self.min_gap[np.isfinite(self.min_gap)]
-        least = float(finite.min()) if finite.size else None
-        for a, b in zip(*np.nonzero(self.min_gap < self.d_safe - ABS_TOL), strict=True):
-            gap = float(self.min_gap[a, b])
+        least, close = self._close_pairs()
+        for a, b, gap, slot in close:
             ua, ub = doc.routes[self.routes[a]].uav, doc.routes[self.routes[b]].uav
             violations.append(
                 Violation(
                     "separation",
-                    f"UAVs {ua} and {ub}, slot {self.min_gap_slot[a, b]}",
+                    f"UAVs {ua} and {ub}, slot {slot}",
                     f"{gap:.3f} m apart, d_safe = {self.d_safe:g} m (P1.d)",
                     gap,
                     self.d_safe,

@@ -770,3 +770,30 @@ def test_a_uav_near_another_dock_is_not_exempt(two_dock_scenario: Scenario) -> N
     found = check_solution(with_scenario(doc, safety_distance_m=30.0))
     assert [v.kind for v in found] == ["separation"]
     assert 5.0 <= found[0].quantity <= 10.0 + 1e-9  # UAV 1 beyond 530 m north, UAV 0 at 525
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("d_safe", [0.0, 150.0, 400.0])
+def test_the_k_d_tree_separation_check_finds_what_every_pair_finds(
+    d_safe: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Past the pair budget the checker samples each slot with a k-d tree; on a plan small
+    enough for both, both give the same least separation and the same violating pairs."""
+    import dataclasses
+
+    import milp_uav.check as check_module
+    from milp_uav.pipeline import run_pipeline
+
+    sc = Scenario().replace(n_sensors=300, width_m=3000.0, height_m=3000.0, deadline_s=80.0)
+    doc = run_pipeline(sc, "algo1", "greedy").document
+    doc = dataclasses.replace(doc, scenario=doc.scenario.replace(safety_distance_m=d_safe))
+    dense = check_module.check_trajectories(doc)
+    monkeypatch.setattr(check_module, "MAX_TRAJECTORY_PAIR_SLOTS", 0)
+    tree = check_module.check_trajectories(doc)
+    assert tree.min_separation_m == pytest.approx(dense.min_separation_m, abs=1e-9)
+    assert sorted(v.where for v in tree.violations) == sorted(v.where for v in dense.violations)
+    assert [v.quantity for v in sorted(tree.violations, key=lambda v: v.where)] == pytest.approx(
+        [v.quantity for v in sorted(dense.violations, key=lambda v: v.where)]
+    )
+    if d_safe == 400.0:
+        assert any(v.kind == "separation" for v in dense.violations)  # the case is not empty
