@@ -833,10 +833,14 @@ def _joined_info(
     details = {"components": summaries, "unreachable": unreachable}
     message = f"{len(components)} depot component(s), {sum(c.coupled for c in components)} coupled"
     if not levels:  # heuristics record no levels: the record of a heuristic
-        interrupted = any(i.termination is Termination.INTERRUPTED for i in infos)
+        stops = [i.termination for i in infos]
+        worst = next(
+            (t for t in (Termination.INTERRUPTED, Termination.TIME_LIMIT) if t in stops),
+            Termination.COMPLETED,
+        )
         return SolveInfo(
             f"{router} by depot",
-            Termination.INTERRUPTED if interrupted else Termination.COMPLETED,
+            worst,
             SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
             objective=float(value.cost),
             runtime_s=_since(started),
