@@ -17,7 +17,7 @@ from milp_uav.improve import improve_plan
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance
 from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
-from milp_uav.problems.uav import field_routing_instance, uav_multi_depot_instance
+from milp_uav.problems.uav import field_multi_depot_instance, field_routing_instance
 from milp_uav.progress import spinner
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import DEFAULT_ROUTER, route
@@ -269,13 +269,7 @@ def _routed_from_docks(
     field_s: float,
 ) -> PipelineResult:
     """The routing stage with several docks (:mod:`milp_uav.routing.multi_depot`)."""
-    members = [clustering.members(c) for c in range(clustering.n_chs)]
-    instance = uav_multi_depot_instance(
-        scenario,
-        clustering.ch_positions,
-        ch_packets=sensor_field.ch_packets(members),
-        ch_deadlines_s=sensor_field.ch_deadlines_s(members),
-    )
+    instance = field_multi_depot_instance(scenario, sensor_field, clustering)
     label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs ({router})"
     with spinner(label):
         solution = route_from_depots(

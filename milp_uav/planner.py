@@ -191,7 +191,7 @@ def _from_docks(
     (:mod:`milp_uav.routing.multi_depot`), the best kept. The route-aware loop plans from
     one dock only."""
     from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
-    from milp_uav.problems.uav import uav_multi_depot_instance
+    from milp_uav.problems.uav import field_multi_depot_instance
     from milp_uav.routing.multi_depot import route_from_depots
 
     begun = time.perf_counter()
@@ -208,13 +208,7 @@ def _from_docks(
             break
         if placed != "as placed":
             clustering = move_chs_towards_dock(scenario, field, clustering)
-        members = [clustering.members(c) for c in range(clustering.n_chs)]
-        instance = uav_multi_depot_instance(
-            scenario,
-            clustering.ch_positions,
-            ch_packets=field.ch_packets(members),
-            ch_deadlines_s=field.ch_deadlines_s(members),
-        )
+        instance = field_multi_depot_instance(scenario, field, clustering)
         label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs"
         with spinner(label + " (exact)"):
             solution = route_from_depots(instance, "exact", time_limit_s=clock.share(ROUTING_SHARE))

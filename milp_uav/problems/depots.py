@@ -130,6 +130,26 @@ class MultiDepotInstance:
         nodes = np.concatenate([[depot], np.asarray(customers, dtype=np.intp)]).astype(np.intp)
         if np.any(nodes[1:] < self.n_depots) or np.any(nodes[1:] >= self.n_nodes):
             raise ValueError("a view holds customers only")
+        sliced = self._sliced(nodes, 1)
+        sliced["details"]["depot"] = int(depot)
+        return RoutingInstance(
+            name=f"{self.name} dock {depot}",
+            capacity=self.capacity,
+            horizon=self.horizon,
+            objective=self.objective,
+            max_vehicles=self.vehicles_per_depot,
+            fixed_vehicle_cost=self.fixed_vehicle_cost,
+            **sliced,
+        )
+
+    def restricted(self, depots: Any, customers: Any) -> MultiDepotInstance:
+        """The instance over some depots and customers (renumbered in the order given)."""
+        depots = np.asarray(depots, dtype=np.intp)
+        nodes = np.concatenate([depots, np.asarray(customers, dtype=np.intp)]).astype(np.intp)
+        return dataclasses.replace(self, n_depots=len(depots), **self._sliced(nodes, len(depots)))
+
+    def _sliced(self, nodes: NDArray[np.intp], n_depots: int) -> dict[str, Any]:
+        """The node-indexed fields over ``nodes`` (its first ``n_depots`` are depots)."""
         grid = np.ix_(nodes, nodes)
         speeds = None
         if self.speeds is not None:
@@ -139,57 +159,20 @@ class MultiDepotInstance:
         details = dict(self.details)
         for key in ("hover_points", "ch_positions"):
             if key in details:  # per CH: customer node n_depots + i is row i
-                details[key] = np.asarray(details[key])[nodes[1:] - self.n_depots]
-        details["depot"] = int(depot)
-        return RoutingInstance(
-            name=f"{self.name} dock {depot}",
-            travel_time=self.travel_time[grid],
-            cost=self.cost[grid],
-            resource=self.resource[grid],
-            capacity=self.capacity,
-            ready=self.ready[nodes],
-            due=self.due[nodes],
-            service=self.service[nodes],
-            horizon=self.horizon,
-            objective=self.objective,
-            max_vehicles=self.vehicles_per_depot,
-            fixed_vehicle_cost=self.fixed_vehicle_cost,
-            penalty=None if self.penalty is None else self.penalty[nodes],
-            coordinates=None if self.coordinates is None else self.coordinates[nodes],
-            labels=tuple(self.labels[k] for k in nodes),
-            details=details,
-            speeds=speeds,
-        )
-
-    def restricted(self, depots: Any, customers: Any) -> MultiDepotInstance:
-        """The instance over some depots and customers (renumbered in the order given)."""
-        depots = np.asarray(depots, dtype=np.intp)
-        nodes = np.concatenate([depots, np.asarray(customers, dtype=np.intp)]).astype(np.intp)
-        grid = np.ix_(nodes, nodes)
-        speeds = None
-        if self.speeds is not None:
-            speeds = LegSpeeds(
-                self.speeds.model, self.speeds.distance[grid], self.speeds.at_max_speed[grid]
-            )
-        details = dict(self.details)
-        for key in ("hover_points", "ch_positions"):
-            if key in details:
-                details[key] = np.asarray(details[key])[nodes[len(depots) :] - self.n_depots]
-        return dataclasses.replace(
-            self,
-            n_depots=len(depots),
-            travel_time=self.travel_time[grid],
-            cost=self.cost[grid],
-            resource=self.resource[grid],
-            ready=self.ready[nodes],
-            due=self.due[nodes],
-            service=self.service[nodes],
-            penalty=None if self.penalty is None else self.penalty[nodes],
-            coordinates=None if self.coordinates is None else self.coordinates[nodes],
-            labels=tuple(self.labels[k] for k in nodes),
-            details=details,
-            speeds=speeds,
-        )
+                details[key] = np.asarray(details[key])[nodes[n_depots:] - self.n_depots]
+        return {
+            "travel_time": self.travel_time[grid],
+            "cost": self.cost[grid],
+            "resource": self.resource[grid],
+            "ready": self.ready[nodes],
+            "due": self.due[nodes],
+            "service": self.service[nodes],
+            "penalty": None if self.penalty is None else self.penalty[nodes],
+            "coordinates": None if self.coordinates is None else self.coordinates[nodes],
+            "labels": tuple(self.labels[k] for k in nodes),
+            "details": details,
+            "speeds": speeds,
+        }
 
 
 def evaluate_depot_routes(

@@ -180,6 +180,19 @@ def field_routing_instance(
     )
 
 
+def field_multi_depot_instance(
+    scenario: Scenario, sensor_field: SensorField, clustering: Clustering
+) -> MultiDepotInstance:
+    """:func:`field_routing_instance` from every dock of the scenario."""
+    members = [clustering.members(c) for c in range(clustering.n_chs)]
+    return uav_multi_depot_instance(
+        scenario,
+        clustering.ch_positions,
+        ch_packets=sensor_field.ch_packets(members),
+        ch_deadlines_s=sensor_field.ch_deadlines_s(members),
+    )
+
+
 def ch_subset(n_chs: int, k: int, seed: int) -> NDArray[np.intp]:
     """``k`` of the CH indices 0..n_chs-1 drawn at random, sorted.
 
