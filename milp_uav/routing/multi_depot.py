@@ -477,11 +477,16 @@ def _coupled_set_partitioning(
     component: DepotComponent,
     time_limit_s: float | None,
     options: dict[str, Any],
+    router: str = "sp",
 ) -> tuple[list[DepotRoute], SolveInfo]:
     """Set partitioning over every route of every depot of the component, level by level,
     from the assign-then-route heuristic's plan (its routes are columns, so the result is
     never worse than it); routes that cannot beat the incumbent are eliminated by reduced
-    cost before each minimisation (:func:`solve_with_column_elimination`)."""
+    cost before each minimisation (:func:`solve_with_column_elimination`).
+
+    With ``router`` 'exact', a component whose enumeration is incomplete is solved by
+    column generation priced per dock instead (:mod:`milp_uav.routing.multi_depot_pricing`),
+    which has a bound where the set partitioning over a partial enumeration has none."""
     started = time.perf_counter()
     known = {"max_routes", "enumeration_seconds", "time_limit_s", "mip_rel_gap", "threads"}
     unknown = sorted(set(options) - known)
@@ -496,22 +501,78 @@ def _coupled_set_partitioning(
         instance, component, WARM_START_ROUTER, WARM_START_SHARE * limit, {}
     )
     columns = _depot_columns(instance, component, sp_options, deadline)
-    columns.add(instance, start_routes)
-    reachable = sorted({j for r in columns.routes for j in r})
-    levels: list[LevelRecord] = []
-    incumbent: list[DepotRoute] = [r for r in start_routes if r[1]]
-    details: dict[str, Any] = {
-        "routes": len(columns.routes),
-        "enumeration_complete": columns.complete,
-        "depots": list(component.depots),
-        "start": _lex_text(evaluate_depot_routes(instance, incumbent)),
-    }
-    message = "" if columns.complete else "route enumeration incomplete: no bound"
+    if not columns.complete and router == "exact" and instance.speeds is None:
+        from milp_uav.routing.multi_depot_pricing import solve_coupled_by_pricing
 
-    def record(kind: LevelKind, info: SolveInfo, value: float | None) -> None:
-        bound = info.best_bound if columns.complete else None
-        proven = columns.complete and info.proven_optimal and all(lv.proven for lv in levels)
-        levels.append(
+        priced = {k: v for k, v in options.items() if k in ("mip_rel_gap", "threads", "max_routes")}
+        return solve_coupled_by_pricing(
+            instance,
+            component,
+            "exact",
+            max(deadline - time.perf_counter(), 2 * MIN_LEVEL_S),
+            priced,
+            start_routes=start_routes,
+            started=started,
+            time_limit_s=limit,
+            note=f"route enumeration incomplete ({len(columns.routes)} routes): priced per dock",
+        )
+    columns.add(instance, start_routes)
+    run = _CoupledMaster(
+        instance,
+        columns,
+        sp_options,
+        deadline,
+        incumbent=[r for r in start_routes if r[1]],
+        details={
+            "routes": len(columns.routes),
+            "enumeration_complete": columns.complete,
+            "depots": list(component.depots),
+            "start": _lex_text(evaluate_depot_routes(instance, start_routes)),
+        },
+    )
+    served = _sp_served_level(run)
+    fleet = None if served is None else _sp_fleet_level(run, served)
+    if served is not None and fleet is not None:
+        _sp_cost_level(run, served, fleet)
+    if not columns.routes and columns.complete:
+        run.levels = [LevelRecord(k, 0.0, 0.0, None, 0.0, True) for k in LevelKind]
+    message = "" if columns.complete else "route enumeration incomplete: no bound"
+    value = evaluate_depot_routes(instance, run.incumbent)
+    info = _levels_info("sp-depots", value, run.levels, started, limit, run.details, message)
+    return run.incumbent, info
+
+
+@dataclass
+class _CoupledMaster:
+    """The set-partitioning master of a coupled component over known columns, its levels
+    recorded as they are solved, and the incumbent (routes of the whole instance's nodes).
+
+    ``complete``: the columns hold every route that can be in a better solution, so the
+    masters' bounds are the component's."""
+
+    instance: MultiDepotInstance
+    columns: _DepotColumns
+    options: SetPartitioningOptions
+    deadline: float
+    incumbent: list[DepotRoute]
+    details: dict[str, Any]
+    levels: list[LevelRecord] = field(default_factory=list)
+
+    @property
+    def complete(self) -> bool:
+        return self.columns.complete
+
+    @property
+    def reachable(self) -> list[int]:
+        return sorted({j for r in self.columns.routes for j in r})
+
+    def has_time(self) -> bool:
+        return time_left(self.deadline) > MIN_LEVEL_S
+
+    def record(self, kind: LevelKind, info: SolveInfo, value: float | None) -> None:
+        bound = info.best_bound if self.complete else None
+        proven = self.complete and info.proven_optimal and all(lv.proven for lv in self.levels)
+        self.levels.append(
             LevelRecord(
                 kind,
                 value,
@@ -522,14 +583,19 @@ def _coupled_set_partitioning(
             )
         )
 
-    def solve(compiled: CompiledModel, method: str) -> tuple[SolveInfo, list[DepotRoute] | None]:
-        x = columns.vector(incumbent) if incumbent else None
+    def solve(
+        self, compiled: CompiledModel, method: str
+    ) -> tuple[SolveInfo, list[DepotRoute] | None]:
+        """One level's master from the incumbent (eliminating by reduced cost when the
+        incumbent is a feasible point of a minimisation)."""
+        columns = self.columns
+        x = columns.vector(self.incumbent) if self.incumbent else None
         level_options = dataclasses.replace(
-            sp_options, time_limit_s=max(time_left(deadline), MIN_LEVEL_S)
+            self.options, time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S)
         )
         if x is not None and not compiled.maximise and compiled.is_feasible_point(x):
             info, values = solve_with_column_elimination(
-                compiled, x, level_options, method, details
+                compiled, x, level_options, method, self.details
             )
         else:
             start = None if x is None else (np.arange(len(x)), x)
@@ -539,52 +605,69 @@ def _coupled_set_partitioning(
         chosen = np.flatnonzero(values > 0.5)
         return info, [(columns.depots[k], columns.routes[k]) for k in chosen]
 
-    served_target: int | None = None
-    if columns.routes and time_left(deadline) > MIN_LEVEL_S:
-        singles = all(d >= 0 for d, _ in _single_depots(columns, reachable))
-        unlimited = instance.max_vehicles is None and instance.max_vehicles_per_depot is None
-        if singles and unlimited:
-            served_target = len(reachable)
-            if sum(len(r) for _, r in incumbent) < served_target:
-                incumbent = [_single_depots_route(columns, j) for j in reachable]
-            levels.append(
-                LevelRecord(
-                    LevelKind.SERVED,
-                    float(served_target),
-                    float(served_target),
-                    None,
-                    0.0,
-                    columns.complete,
-                )
+    def level_rows(self, served: int) -> dict[str, Any]:
+        """The rows that fix the served level: a partition once every customer is served."""
+        everyone = served == len(self.reachable)
+        return {"partition": everyone, "min_served": None if everyone else served}
+
+
+def _sp_served_level(run: _CoupledMaster) -> int | None:
+    """The most customers served: every reachable one without a fleet limit when each has
+    a route of its own, else the served master."""
+    instance, columns, reachable = run.instance, run.columns, run.reachable
+    if not columns.routes or not run.has_time():
+        return None
+    singles = all(d >= 0 for d, _ in _single_depots(columns, reachable))
+    unlimited = instance.max_vehicles is None and instance.max_vehicles_per_depot is None
+    if singles and unlimited:
+        served_target = len(reachable)
+        if sum(len(r) for _, r in run.incumbent) < served_target:
+            run.incumbent = [_single_depots_route(columns, j) for j in reachable]
+        run.levels.append(
+            LevelRecord(
+                LevelKind.SERVED,
+                float(served_target),
+                float(served_target),
+                None,
+                0.0,
+                columns.complete,
             )
-        else:
-            info, chosen = solve(_master(instance, columns, "served"), "highs-md-served")
-            if chosen is not None:
-                incumbent = chosen
-                served_target = sum(len(r) for _, r in chosen)
-            record(LevelKind.SERVED, info, None if served_target is None else float(served_target))
-    fleet: int | None = None
-    if served_target is not None and time_left(deadline) > MIN_LEVEL_S:
-        everyone = served_target == len(reachable)
-        rows: dict[str, Any] = {
-            "partition": everyone,
-            "min_served": None if everyone else served_target,
-        }
-        info, chosen = solve(_master(instance, columns, "fleet", **rows), "highs-md-fleet")
-        if chosen is not None:
-            fleet = len(chosen)
-            incumbent = _cheapest_of(instance, [chosen, incumbent], served_target, fleet)
-        record(LevelKind.VEHICLES, info, None if fleet is None else float(fleet))
-        if fleet is not None and time_left(deadline) > MIN_LEVEL_S:
-            compiled = _master(instance, columns, "total_cost", max_vehicles=fleet, **rows)
-            info, chosen = solve(compiled, "highs-md-cost")
-            if chosen is not None:
-                incumbent = _cheapest_of(instance, [chosen, incumbent], served_target, fleet)
-            record(LevelKind.COST, info, evaluate_depot_routes(instance, incumbent).cost)
-    if not columns.routes and columns.complete:
-        levels = [LevelRecord(k, 0.0, 0.0, None, 0.0, True) for k in LevelKind]
-    value = evaluate_depot_routes(instance, incumbent)
-    return incumbent, _levels_info("sp-depots", value, levels, started, limit, details, message)
+        )
+        return served_target
+    info, chosen = run.solve(_master(instance, columns, "served"), "highs-md-served")
+    target = None
+    if chosen is not None:
+        run.incumbent = chosen
+        target = sum(len(r) for _, r in chosen)
+    run.record(LevelKind.SERVED, info, None if target is None else float(target))
+    return target
+
+
+def _sp_fleet_level(run: _CoupledMaster, served: int) -> int | None:
+    """The fewest vehicles serving ``served`` customers."""
+    if not run.has_time():
+        return None
+    compiled = _master(run.instance, run.columns, "fleet", **run.level_rows(served))
+    info, chosen = run.solve(compiled, "highs-md-fleet")
+    fleet = None
+    if chosen is not None:
+        fleet = len(chosen)
+        run.incumbent = _cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
+    run.record(LevelKind.VEHICLES, info, None if fleet is None else float(fleet))
+    return fleet
+
+
+def _sp_cost_level(run: _CoupledMaster, served: int, fleet: int) -> None:
+    """The least cost serving ``served`` customers with at most ``fleet`` vehicles."""
+    if not run.has_time():
+        return
+    compiled = _master(
+        run.instance, run.columns, "total_cost", max_vehicles=fleet, **run.level_rows(served)
+    )
+    info, chosen = run.solve(compiled, "highs-md-cost")
+    if chosen is not None:
+        run.incumbent = _cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
+    run.record(LevelKind.COST, info, evaluate_depot_routes(run.instance, run.incumbent).cost)
 
 
 def _single_depots(columns: _DepotColumns, reachable: list[int]) -> list[tuple[int, int]]:
