@@ -229,6 +229,31 @@ def price_routes(
     return PricingResult(routes, best if complete else None, int(n_labels))
 
 
+def completion_bounds(
+    data: LabellingData, arc_reduced: NDArray[np.float64], allowed: NDArray[np.bool_]
+) -> tuple[NDArray[np.float64], float, float]:
+    """The completion bounds :func:`price_routes` prunes by: ``(bound, t0, per_bucket)``,
+    ``bound[j, b]`` at most the reduced cost of any way back to the depot from customer
+    j served from the start of time bucket ``b = int((start - t0) * per_bucket)`` (the
+    last bucket beyond); see :func:`_completion_bounds`."""
+    n = data.n_nodes
+    network = (
+        data.travel_time,
+        data.service,
+        data.ready,
+        data.latest + FEASIBILITY_TOL,
+        data.resource,
+        data.back,
+        _matrix("arc_reduced", arc_reduced, n, np.float64),
+        _matrix("allowed", allowed, n, np.bool_),
+        data.customers,
+        data.capacity + FEASIBILITY_TOL,
+        data.horizon + FEASIBILITY_TOL,
+    )
+    bound, t0, per_bucket = _completion_bounds(network, _BUCKETS)
+    return bound, float(t0), float(per_bucket)
+
+
 def _matrix(name: str, value: NDArray[Any], n: int, dtype: Any) -> NDArray[Any]:
     a: NDArray[Any] = np.ascontiguousarray(value, dtype=dtype)
     if a.shape != (n, n):

@@ -52,6 +52,8 @@ from milp_uav.routing.set_partitioning import (
 from milp_uav.solve import CompiledModel, solve_compiled
 
 COUPLED_EXACT_ROUTERS = ("exact", "sp")
+# routers whose coupled components are solved by column generation priced per dock
+COUPLED_PRICED_ROUTERS = ("bpc", "cg")
 # Above this many customers a coupled component is not searched at once by OR-Tools or
 # PyVRP: the model holds a vehicle slot per reachable customer of every dock (about 1,600
 # slots for 16 docks over 833 CHs), and the per-dock searches of assign-then-route get the
@@ -257,7 +259,9 @@ def _solve_component(
         routes = [(depot, tuple(int(customers[j - 1]) for j in r)) for r in solution.routes]
         return routes, solution.info
     if router in COUPLED_EXACT_ROUTERS:
-        return _coupled_set_partitioning(instance, component, time_limit_s, options)
+        return _coupled_set_partitioning(instance, component, time_limit_s, options, router)
+    if router in COUPLED_PRICED_ROUTERS and instance.speeds is None:
+        return _coupled_by_pricing(instance, component, router, time_limit_s, options)
     if router == "milp":  # the depot-indexed arc MILP [MD.arc.once]
         from milp_uav.routing.multi_depot_arc import solve_coupled_arc_milp
 
@@ -507,13 +511,13 @@ def _coupled_set_partitioning(
         priced = {k: v for k, v in options.items() if k in ("mip_rel_gap", "threads", "max_routes")}
         return solve_coupled_by_pricing(
             instance,
-            component,
+            component.depots,
+            component.customers,
             "exact",
-            max(deadline - time.perf_counter(), 2 * MIN_LEVEL_S),
+            limit,
             priced,
-            start_routes=start_routes,
+            start_routes,
             started=started,
-            time_limit_s=limit,
             note=f"route enumeration incomplete ({len(columns.routes)} routes): priced per dock",
         )
     columns.add(instance, start_routes)
@@ -668,6 +672,33 @@ def _sp_cost_level(run: _CoupledMaster, served: int, fleet: int) -> None:
     if chosen is not None:
         run.incumbent = _cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
     run.record(LevelKind.COST, info, evaluate_depot_routes(run.instance, run.incumbent).cost)
+
+
+def _coupled_by_pricing(
+    instance: MultiDepotInstance,
+    component: DepotComponent,
+    router: str,
+    time_limit_s: float | None,
+    options: dict[str, Any],
+) -> tuple[list[DepotRoute], SolveInfo]:
+    """Column generation priced per dock [MD.cg.master], from the assign-then-route plan."""
+    from milp_uav.routing.multi_depot_pricing import solve_coupled_by_pricing
+
+    started = time.perf_counter()
+    limit = time_limit_s if time_limit_s is not None else DEFAULT_COUPLED_TIME_S
+    start_routes, _ = _assigned_then_routed(
+        instance, component, WARM_START_ROUTER, WARM_START_SHARE * limit, {}
+    )
+    return solve_coupled_by_pricing(
+        instance,
+        component.depots,
+        component.customers,
+        router,
+        limit,
+        options,
+        start_routes,
+        started=started,
+    )
 
 
 def _single_depots(columns: _DepotColumns, reachable: list[int]) -> list[tuple[int, int]]:
