@@ -15,10 +15,13 @@ solved as one coupled problem.
   over the routes enumerated from each of its depots (``exact``, ``sp``: the depot serving
   each customer is the optimiser's choice) [MD.sp], by the depot-indexed arc MILP
   (``milp``, :mod:`milp_uav.routing.multi_depot_arc`); OR-Tools and PyVRP plan every dock of
-  it at once [MD.native] (up to ``NATIVE_MAX_CUSTOMERS`` customers); beyond, and for the
-  other routers (``bpc``, ``cg``, ``vrpsolver``), a heuristic assigns each customer to its
-  nearest reaching depot, routes each depot alone, and offers the customers left unserved
-  to their other depots [MD.assign] (no bound).
+  it at once [MD.native] (up to ``NATIVE_MAX_CUSTOMERS`` customers); ``bpc`` and ``cg``
+  solve it by column generation priced per dock, with a bound per level
+  (:mod:`milp_uav.routing.multi_depot_pricing`; ``exact`` too when the enumeration is
+  incomplete); beyond, and for the other routers (``vrpsolver``; ``bpc``, ``cg`` with
+  least-energy speeds), a heuristic assigns each customer to its nearest reaching depot,
+  routes each depot alone, and offers the customers left unserved to their other depots
+  [MD.assign] (no bound).
 
 Independent components can run in parallel processes (``workers``) or on a Dask cluster
 (``scheduler``), through the package's one executor (:mod:`milp_uav.parallel`).

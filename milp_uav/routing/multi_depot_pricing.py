@@ -461,10 +461,12 @@ def _priced_level(
         "lp_bound": bound,
         "stop": stop,
         "columns": len(master.columns),
+        "lp_seconds": round(time.perf_counter() - start, 3),
     }
     run.details[f"priced_{spec.name}"] = record
     routes = _integer_master(run, spec, incumbent, _midpoint(deadline), record)
     value = spec.minimised(evaluate_depot_routes(run.instance, routes))
+    record["integer_master_value"] = spec.level_value(evaluate_depot_routes(run.instance, routes))
     proven = _meets(kind, value, bound)
     if not proven and best is not None and time_left(deadline) > MIN_LEVEL_S:
         routes, value, bound, proven = _enumerated(

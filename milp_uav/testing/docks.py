@@ -2,9 +2,10 @@
 
 Every router runs on the case's :class:`~milp_uav.problems.depots.MultiDepotInstance`
 through :func:`milp_uav.routing.multi_depot.route_from_depots` (the separate depot
-components by the router itself, the coupled ones by set partitioning for ``exact`` and
-``sp``, assign-then-route for the others), and each result is judged against the dock
-oracle (:mod:`milp_uav.testing.dock_oracle`, which shares no code with it):
+components by the router itself; the coupled ones by set partitioning for ``exact`` and
+``sp``, column generation priced per dock for ``bpc`` and ``cg``, each other router's own
+way), and each result is judged against the dock oracle
+(:mod:`milp_uav.testing.dock_oracle`, which shares no code with it):
 
 - ``invalid``: routes that break the instance by the oracle's check (a route from no
   dock, a CH twice or not reachable from its dock, a deadline, T_F or the battery
