@@ -92,10 +92,13 @@ class _Dock:
     view: RoutingInstance
     data: LabellingData
     limit: float  # the most routes of this dock in any solution of the component
+    position: dict[int, int] = field(default_factory=dict)  # instance node -> view node
+
+    def __post_init__(self) -> None:
+        self.position = {int(j): k for k, j in enumerate(self.nodes)}
 
     def local(self, route: tuple[int, ...]) -> tuple[int, ...]:
-        where = {int(j): k for k, j in enumerate(self.nodes)}
-        return tuple(where[j] for j in route)
+        return tuple(self.position[j] for j in route)
 
     def of_view(self, route: tuple[int, ...]) -> tuple[int, ...]:
         return tuple(int(self.nodes[k]) for k in route)
@@ -266,7 +269,7 @@ class _Run:
             if not r or d not in index:
                 continue
             dock = self.docks[index[d]]
-            if not set(r) <= set(dock.nodes[1:].tolist()):
+            if not all(j in dock.position and j != dock.depot for j in r):
                 continue
             value = evaluate_depot_routes(self.instance, [(d, r)])
             if value.feasible:

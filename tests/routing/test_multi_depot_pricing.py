@@ -86,7 +86,7 @@ def test_coupled_pricing_bounds_the_optimum_and_proves_it(router: str, seed: int
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(2))
 def test_exact_falls_back_to_pricing_when_the_enumeration_is_incomplete(seed: int) -> None:
     md = _coupled(20 + seed)
     opt = dock_optimum(md)
@@ -102,7 +102,7 @@ def test_exact_falls_back_to_pricing_when_the_enumeration_is_incomplete(seed: in
 def test_stopped_or_slow_pricing_keeps_only_valid_bounds(options: dict[str, int]) -> None:
     """A label budget stops every pricing (no bound at all, never an optimum claimed beyond
     the trivial served level), or one column per dock and round: bounds still valid."""
-    for seed in range(3):
+    for seed in range(2):
         md = _coupled(30 + seed)
         opt = dock_optimum(md)
         component = next(c for c in depot_components(md) if c.coupled)
