@@ -624,11 +624,10 @@ def _enumerated(
     value = spec.minimised(evaluate_depot_routes(run.instance, routes))
     if info is None:
         return routes, value, bound, False
-    if info.proven_optimal:
-        return routes, value, value, True
-    if info.best_bound is not None:  # the master's bound, no better than the incumbent
-        sp_bound = -info.best_bound if spec.name == "served" else info.best_bound
-        bound = max(bound if bound is not None else -math.inf, min(sp_bound, value))
+    sign = -1.0 if spec.name == "served" else 1.0
+    exact = info.objective if info.proven_optimal else info.best_bound
+    if exact is not None:  # the master's optimum or bound, no better than the incumbent
+        bound = max(bound if bound is not None else -math.inf, min(sign * exact, value))
     return routes, value, bound, _meets(spec.kind, value, bound)
 
 
