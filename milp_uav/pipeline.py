@@ -21,9 +21,9 @@ from milp_uav.problems.uav import field_multi_depot_instance, field_routing_inst
 from milp_uav.progress import spinner
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import DEFAULT_ROUTER, route
-from milp_uav.routing.base import RoutingSolution
+from milp_uav.routing.base import MultiDepotSolution, RoutingSolution
 from milp_uav.routing.hover import RangeResult, route_with_hover_range
-from milp_uav.routing.multi_depot import MultiDepotSolution, route_from_depots
+from milp_uav.routing.multi_depot import route_from_depots
 from milp_uav.scenario import Scenario
 from milp_uav.solution import ClusterHead, RouteRecord, SolutionDocument, Unvisited
 
@@ -203,59 +203,75 @@ def run_pipeline(
             list(field_notes),
             timings["field"],
         )
-        timings["routing"] = time.perf_counter() - start
-        result.timings_s.update(timings)
-        return result
+    else:
+        notes = list(field_notes)
+        clustering, instance, solution, records = _routed_from_the_dock(
+            scenario,
+            sensor_field,
+            clustering,
+            router,
+            move_chs,
+            {"routing_time_limit_s": routing_time_limit_s, "routing_options": routing_options},
+            improve_options,
+            notes,
+        )
+        result = plan_result(
+            scenario,
+            sensor_field,
+            clustering,
+            instance,
+            solution,
+            records,
+            router,
+            notes=notes,
+            field_s=timings["field"],
+        )
+    timings["routing"] = time.perf_counter() - start
+    result.timings_s.update(timings)
+    return result
+
+
+def _routed_from_the_dock(
+    scenario: Scenario,
+    sensor_field: SensorField,
+    clustering: Clustering,
+    router: str,
+    move_chs: str,
+    limits: dict[str, Any],
+    improve_options: dict[str, Any] | None,
+    notes: list[str],
+) -> tuple[Clustering, RoutingInstance, RoutingSolution, list[RouteRecord]]:
+    """The one-dock routing stage: hover points within range, the route-aware loop, or the
+    router alone (``limits``: the routing time limit and options); appends its notes.
+    Returns the (possibly moved) clustering, its instance, the routes and their records."""
+    time_limit_s, options = limits["routing_time_limit_s"], limits["routing_options"] or {}
     instance = field_routing_instance(scenario, sensor_field, clustering)
-    notes = list(field_notes)
     range_mode = scenario.uav.hover_radius_m > 0
     label = f"routing UAVs over {clustering.n_chs} CHs ({router}"
     with spinner(label + (", hover points within range)" if range_mode else ")")):
         if range_mode:
             ranged = route_with_hover_range(
-                scenario,
-                clustering.ch_positions,
-                router,
-                time_limit_s=routing_time_limit_s,
-                **(routing_options or {}),
+                scenario, clustering.ch_positions, router, time_limit_s=time_limit_s, **options
             )
-            solution = ranged.solution
-            records = range_route_records(clustering, ranged)
             notes.append(
                 f"hover points optimised within {scenario.uav.hover_radius_m:g} m of each CH "
                 f"(Algorithm 1 (Range)); {ranged.rounds} re-routing rounds; the router's own "
                 "record is for the hover points it was given"
             )
-        elif move_chs in LOOP_MOVES:
-            limits: dict[str, Any] = {
-                "routing_time_limit_s": routing_time_limit_s,
-                "routing_options": routing_options,
-            }
+            return clustering, instance, ranged.solution, range_route_records(clustering, ranged)
+        if move_chs in LOOP_MOVES:
             plan = improve_plan(
                 scenario, sensor_field, clustering, router, **limits, **(improve_options or {})
             )
-            clustering, instance, solution = plan.clustering, plan.instance, plan.solution
-            records = route_records(instance, solution.routes)
             notes.append(f"CH sites moved along the routes: {plan.stopped}")
-        else:
-            solution = route(
-                instance, router, time_limit_s=routing_time_limit_s, **(routing_options or {})
+            return (
+                plan.clustering,
+                plan.instance,
+                plan.solution,
+                route_records(plan.instance, plan.solution.routes),
             )
-            records = route_records(instance, solution.routes)
-    result = plan_result(
-        scenario,
-        sensor_field,
-        clustering,
-        instance,
-        solution,
-        records,
-        router,
-        notes=notes,
-        field_s=timings["field"],
-    )
-    timings["routing"] = time.perf_counter() - start
-    result.timings_s.update(timings)
-    return result
+        solution = route(instance, router, time_limit_s=time_limit_s, **options)
+        return clustering, instance, solution, route_records(instance, solution.routes)
 
 
 def _routed_from_docks(

@@ -17,7 +17,8 @@ depots), and this module adds what several depots change:
   depots' largest arc cost, the bound C of that module's docstring with every vehicle
   leaving the costliest depot;
 - the result: routes as (depot, customer nodes), re-checked on the float instance by
-  :func:`~milp_uav.problems.depots.evaluate_depot_routes` (:class:`MultiDepotSolution`);
+  :func:`~milp_uav.problems.depots.evaluate_depot_routes`
+  (:class:`~milp_uav.routing.base.MultiDepotSolution`);
   routes that break it are never hidden: the status is ``NONE`` and the message lists the
   violations, as for one depot.
 
@@ -28,58 +29,31 @@ layer, node for node.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, Generic
 
 import numpy as np
 
-from milp_uav.objective import LexValue
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
-from milp_uav.problems.routing import RouteSetValue, RoutingInstance
-from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.problems.routing import RoutingInstance
+from milp_uav.result import Termination
+from milp_uav.routing.base import MultiDepotSolution, nonempty_depot_routes
 from milp_uav.routing.scaling import (
     LOST_TO_ROUNDING,
     Model,
     ObjectiveWeights,
     ScaleOptions,
     ScaleOverflow,
+    early_exit_reason,
     effective_capacity,
     fit_scales,
+    heuristic_info,
     objective_weights,
     starting_scales,
 )
 
 UNREACHABLE = "no depot's own route to it keeps its window, the horizon and the capacity"
-
-
-@dataclass(frozen=True)
-class MultiDepotSolution:
-    """Routes as (depot, customer nodes), the float evaluation, the record.
-
-    ``value`` is recomputed on the exact (float) instance by :func:`evaluate_depot_routes`,
-    whatever the router computed internally.
-    """
-
-    routes: tuple[DepotRoute, ...]
-    value: RouteSetValue
-    info: SolveInfo
-
-    @classmethod
-    def of(
-        cls,
-        instance: MultiDepotInstance,
-        routes: Iterable[DepotRoute],
-        info: SolveInfo,
-    ) -> MultiDepotSolution:
-        kept = _nonempty(routes)
-        return cls(kept, evaluate_depot_routes(instance, kept), info)
-
-    @property
-    def lex(self) -> LexValue:
-        """The value in P4's lexicographic order (more served, fewer vehicles, less cost)."""
-        return LexValue.of(self.value.served, self.value.vehicles, self.value.cost)
 
 
 def as_routing_instance(instance: MultiDepotInstance) -> RoutingInstance:
@@ -272,24 +246,17 @@ class DepotRun(Generic[Model]):
         """The result when no search is needed, else None: a ``'cost'`` instance with a
         customer none can serve, no customer to route, or no vehicle."""
         scaled = self.scaled
-        if not scaled.lexicographic and (scaled.unreachable or scaled.lost):
-            bad = sorted({*scaled.unreachable, *scaled.lost})
-            return self.finish(
-                [],
-                Termination.COMPLETED,
-                found=False,
-                message=f"every customer must be served, and {bad[:10]} cannot be",
-            )
-        if len(scaled.model.nodes) == scaled.instance.n_depots:
-            return self.finish([], Termination.COMPLETED, message="no customer to route")
-        if scaled.used_at_most < 1:
-            return self.finish(
-                [],
-                Termination.COMPLETED,
-                found=scaled.lexicographic,
-                message="the fleet limit is 0 vehicles",
-            )
-        return None
+        reason = early_exit_reason(
+            scaled.lexicographic,
+            scaled.unreachable,
+            scaled.lost,
+            no_customer=len(scaled.model.nodes) == scaled.instance.n_depots,
+            no_vehicle=scaled.used_at_most < 1,
+        )
+        if reason is None:
+            return None
+        message, found = reason
+        return self.finish([], Termination.COMPLETED, message=message, found=found)
 
     def finish(
         self,
@@ -299,42 +266,28 @@ class DepotRun(Generic[Model]):
         found: bool = True,
         notes: Iterable[str] = (),
     ) -> MultiDepotSolution:
-        """The result, the routes (instance nodes) re-checked on the exact (float) instance."""
-        instance, lost = self.scaled.instance, self.scaled.lost
-        kept = _nonempty(routes)
+        """The result, the routes (instance nodes) re-checked on the exact (float) instance
+        (:func:`~milp_uav.routing.scaling.heuristic_info`)."""
+        instance = self.scaled.instance
+        kept = nonempty_depot_routes(routes)
         value = evaluate_depot_routes(instance, kept)
-        status = SolutionStatus.FEASIBLE if found and value.feasible else SolutionStatus.NONE
-        parts = [message] if message else []
-        if found and not value.feasible:
-            parts.append(
-                f"{self.solver_name}'s routes violate the exact instance: "
-                + "; ".join(value.violations[:5])
-            )
-        if lost:
-            parts.append(
-                f"customers {sorted(lost)} lost to integer rounding; "
-                "raise time_scale or resource_scale"
-            )
-        parts += [*self.scaled.notes, *notes]
         per_depot = [0] * instance.n_depots
         for d, _ in kept:
             per_depot[d] += 1
         self.details.update(
             served=value.served, vehicles=value.vehicles, vehicles_used_per_depot=per_depot
         )
-        info = SolveInfo(
+        info = heuristic_info(
+            value,
+            termination,
             method=self.method,
-            termination=termination,
-            status=status,
-            objective=float(value.cost) if status is SolutionStatus.FEASIBLE else None,
-            runtime_s=time.perf_counter() - self.started,
+            solver_name=self.solver_name,
+            started=self.started,
             time_limit_s=self.time_limit_s,
-            message="; ".join(parts),
             details=self.details,
+            message=message,
+            found=found,
+            lost=self.scaled.lost,
+            notes=[*self.scaled.notes, *notes],
         )
         return MultiDepotSolution(kept, value, info)
-
-
-def _nonempty(routes: Iterable[DepotRoute]) -> tuple[DepotRoute, ...]:
-    """The routes that visit a customer, as plain integers."""
-    return tuple((int(d), tuple(int(j) for j in r)) for d, r in routes if len(r))

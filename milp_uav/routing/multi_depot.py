@@ -43,6 +43,7 @@ from milp_uav.parallel import check_jobs, completed
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
 from milp_uav.problems.routing import RouteSetValue
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
+from milp_uav.routing.base import DepotComponent, MultiDepotSolution
 from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
 from milp_uav.routing.lexicographic import LevelKind, LevelRecord, levels_of, time_left
 from milp_uav.routing.set_partitioning import (
@@ -63,36 +64,6 @@ WARM_START_SHARE = 0.1
 # a level of the coupled master is not started with less time than this
 MIN_LEVEL_S = 0.05
 DEFAULT_COUPLED_TIME_S = 60.0
-
-
-@dataclass(frozen=True)
-class DepotComponent:
-    """Depots linked by the customers they share, and every customer they reach."""
-
-    depots: tuple[int, ...]
-    customers: tuple[int, ...]
-
-    @property
-    def coupled(self) -> bool:
-        return len(self.depots) > 1
-
-
-@dataclass(frozen=True)
-class MultiDepotSolution:
-    """Routes as (depot, customer nodes), their float evaluation, and the solve record.
-
-    ``info.details["components"]`` holds one summary per depot component.
-    """
-
-    routes: tuple[DepotRoute, ...]
-    value: RouteSetValue
-    info: SolveInfo
-    components: tuple[DepotComponent, ...] = ()
-    component_infos: tuple[SolveInfo, ...] = field(default=(), repr=False)
-
-    @property
-    def lex(self) -> LexValue:
-        return LexValue.of(self.value.served, self.value.vehicles, self.value.cost)
 
 
 def depot_components(instance: MultiDepotInstance) -> tuple[DepotComponent, ...]:

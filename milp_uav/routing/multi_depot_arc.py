@@ -31,6 +31,7 @@ from milp_uav.models.p4_arc_depots import (
 from milp_uav.options import options_object
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
 from milp_uav.result import SolveInfo
+from milp_uav.routing.base import DepotComponent
 from milp_uav.routing.exact import ArcMilpOptions
 from milp_uav.routing.lexicographic import MIN_LEVEL_S, LevelKind, LevelRecord, time_left
 from milp_uav.solve import solve
@@ -59,7 +60,6 @@ def solve_coupled_arc_milp(
     """
     from milp_uav.routing.multi_depot import (
         DEFAULT_COUPLED_TIME_S,
-        DepotComponent,
         _assigned_then_routed,
         _levels_info,
     )

@@ -50,10 +50,10 @@ from typing import Any
 
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance
 from milp_uav.result import Termination
+from milp_uav.routing.base import MultiDepotSolution
 from milp_uav.routing.depot_scaling import (
     DepotRun,
     DepotScaledInstance,
-    MultiDepotSolution,
     scale_depot_instance,
 )
 from milp_uav.routing.ortools_router import (

@@ -55,10 +55,10 @@ import numpy as np
 from milp_uav.errors import InputError
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
 from milp_uav.problems.routing import RoutingInstance
+from milp_uav.routing.base import MultiDepotSolution
 from milp_uav.routing.depot_scaling import (
     DepotRun,
     DepotScaledInstance,
-    MultiDepotSolution,
     as_routing_instance,
     scale_depot_instance,
 )

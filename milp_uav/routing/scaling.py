@@ -96,6 +96,7 @@ from numpy.typing import NDArray
 from milp_uav.errors import InputError
 from milp_uav.problems.routing import (
     FEASIBILITY_TOL,
+    RouteSetValue,
     RoutingInstance,
     evaluate_routes,
     unreachable_customers,
@@ -455,24 +456,17 @@ class HeuristicRun(Generic[Model]):
     def early_exit(self) -> RoutingSolution | None:
         """The result when no search is needed (see the module docstring), else None."""
         scaled = self.scaled
-        if not scaled.lexicographic and (scaled.unreachable or scaled.lost):
-            bad = sorted({*scaled.unreachable, *scaled.lost})
-            return self.finish(
-                [],
-                Termination.COMPLETED,
-                found=False,
-                message=f"every customer must be served, and {bad[:10]} cannot be",
-            )
-        if len(scaled.model.nodes) == 1:
-            return self.finish([], Termination.COMPLETED, message="no customer to route")
-        if scaled.n_vehicles < 1:
-            return self.finish(
-                [],
-                Termination.COMPLETED,
-                found=scaled.lexicographic,
-                message="the fleet limit is 0 vehicles",
-            )
-        return None
+        reason = early_exit_reason(
+            scaled.lexicographic,
+            scaled.unreachable,
+            scaled.lost,
+            no_customer=len(scaled.model.nodes) == 1,
+            no_vehicle=scaled.n_vehicles < 1,
+        )
+        if reason is None:
+            return None
+        message, found = reason
+        return self.finish([], Termination.COMPLETED, message=message, found=found)
 
     def finish(
         self,
@@ -482,36 +476,87 @@ class HeuristicRun(Generic[Model]):
         found: bool = True,
         notes: Iterable[str] = (),
     ) -> RoutingSolution:
-        """The result, the routes (instance nodes) re-checked on the exact (float) instance.
-
-        Routes that break the exact instance are never hidden: the status is NONE and
-        the message lists the violations. Customers lost to rounding are named with the
-        remedy; ``notes`` come last in the message.
-        """
-        instance, lost = self.scaled.instance, self.scaled.lost
+        """The result, the routes (instance nodes) re-checked on the exact (float) instance
+        (:func:`heuristic_info`)."""
+        instance = self.scaled.instance
         value = evaluate_routes(instance, routes)
-        status = SolutionStatus.FEASIBLE if found and value.feasible else SolutionStatus.NONE
-        parts = [message] if message else []
-        if found and not value.feasible:
-            parts.append(
-                f"{self.solver_name}'s routes violate the exact instance: "
-                + "; ".join(value.violations[:5])
-            )
-        if lost:
-            parts.append(
-                f"customers {sorted(lost)} lost to integer rounding; "
-                "raise time_scale or resource_scale"
-            )
-        parts += [*self.scaled.notes, *notes]
         self.details.update(served=value.served, vehicles=value.vehicles)
-        info = SolveInfo(
+        info = heuristic_info(
+            value,
+            termination,
             method=self.method,
-            termination=termination,
-            status=status,
-            objective=float(value.cost) if status is SolutionStatus.FEASIBLE else None,
-            runtime_s=time.perf_counter() - self.started,
+            solver_name=self.solver_name,
+            started=self.started,
             time_limit_s=self.time_limit_s,
-            message="; ".join(parts),
             details=self.details,
+            message=message,
+            found=found,
+            lost=self.scaled.lost,
+            notes=[*self.scaled.notes, *notes],
         )
         return RoutingSolution.of(instance, routes, info)
+
+
+def early_exit_reason(
+    lexicographic: bool,
+    unreachable: dict[int, str],
+    lost: dict[int, str],
+    *,
+    no_customer: bool,
+    no_vehicle: bool,
+) -> tuple[str, bool] | None:
+    """(message, found) of a heuristic's result when no search is needed, else None: a
+    ``'cost'`` instance with a customer none can serve, no customer to route, or no
+    vehicle (one depot or several)."""
+    if not lexicographic and (unreachable or lost):
+        bad = sorted({*unreachable, *lost})
+        return f"every customer must be served, and {bad[:10]} cannot be", False
+    if no_customer:
+        return "no customer to route", True
+    if no_vehicle:
+        return "the fleet limit is 0 vehicles", lexicographic
+    return None
+
+
+def heuristic_info(
+    value: RouteSetValue,
+    termination: Termination,
+    *,
+    method: str,
+    solver_name: str,
+    started: float,
+    time_limit_s: float,
+    details: dict[str, Any],
+    message: str,
+    found: bool,
+    lost: dict[int, str],
+    notes: Iterable[str],
+) -> SolveInfo:
+    """The record of a heuristic's routes evaluated on the exact (float) instance as
+    ``value`` (one depot or several).
+
+    Routes that break the exact instance are never hidden: the status is NONE and the
+    message lists the violations. Customers lost to rounding are named with the remedy;
+    ``notes`` come last in the message.
+    """
+    status = SolutionStatus.FEASIBLE if found and value.feasible else SolutionStatus.NONE
+    parts = [message] if message else []
+    if found and not value.feasible:
+        parts.append(
+            f"{solver_name}'s routes violate the exact instance: " + "; ".join(value.violations[:5])
+        )
+    if lost:
+        parts.append(
+            f"customers {sorted(lost)} lost to integer rounding; raise time_scale or resource_scale"
+        )
+    parts += list(notes)
+    return SolveInfo(
+        method=method,
+        termination=termination,
+        status=status,
+        objective=float(value.cost) if status is SolutionStatus.FEASIBLE else None,
+        runtime_s=time.perf_counter() - started,
+        time_limit_s=time_limit_s,
+        message="; ".join(parts),
+        details=details,
+    )
