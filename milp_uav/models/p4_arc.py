@@ -105,9 +105,9 @@ def arc_model_data(instance: RoutingInstance) -> ArcModelData:
     customers = tuple(j for j in instance.customers if j not in unreachable)
     earliest = instance.earliest_start
     latest = instance.latest_start
-    sp_res = instance.shortest_resources
-    used_lb = sp_res[0].copy()
-    used_ub = instance.capacity - sp_res[:, 0]
+    back = instance.resources_to_depot
+    used_lb = instance.resources_from_depot.copy()
+    used_ub = instance.capacity - back
     earliest[0] = latest[0] = instance.ready[0]
     used_lb[0] = used_ub[0] = 0.0
     # a customer kept can miss these by at most FEASIBILITY_TOL: no empty interval
@@ -130,8 +130,8 @@ def arc_model_data(instance: RoutingInstance) -> ArcModelData:
             if late:
                 removed_time += 1
                 continue
-            back = 0.0 if j == 0 else sp_res[j, 0]
-            if used_lb[i] + instance.resource[i, j] + back > instance.capacity + FEASIBILITY_TOL:
+            back_j = 0.0 if j == 0 else back[j]
+            if used_lb[i] + instance.resource[i, j] + back_j > instance.capacity + FEASIBILITY_TOL:
                 removed_res += 1
                 continue
             arcs.append((i, j))

@@ -147,17 +147,45 @@ class RoutingInstance:
 
         A path i -> k -> j takes s_i + t_ik + s_k + t_kj (the vehicle serves what it
         visits); waiting is ignored, so this is a lower bound on every route's timing.
+        O(n^3): the bounds below need only the depot's row and column
+        (:attr:`times_from_depot`, :attr:`times_to_depot`).
         """
-        step = self.service[:, None] + self.travel_time
-        np.fill_diagonal(step, 0.0)
-        return shortest_paths(step)
+        return shortest_paths(self._time_steps())
 
     @cached_property
     def shortest_resources(self) -> NDArray[np.float64]:
         """[i, j]: least resource of any path from i to j (a lower bound for every route)."""
+        return shortest_paths(self._resource_steps())
+
+    def _time_steps(self) -> NDArray[np.float64]:
+        step = self.service[:, None] + self.travel_time
+        np.fill_diagonal(step, 0.0)
+        return step
+
+    def _resource_steps(self) -> NDArray[np.float64]:
         resource = self.resource.copy()
         np.fill_diagonal(resource, 0.0)
-        return shortest_paths(resource)
+        return resource
+
+    @cached_property
+    def times_from_depot(self) -> NDArray[np.float64]:
+        """``shortest_times[0]``: the least time from the depot to each node, any path."""
+        return shortest_from(self._time_steps(), 0)
+
+    @cached_property
+    def times_to_depot(self) -> NDArray[np.float64]:
+        """``shortest_times[:, 0]``: the least time from each node back to the depot."""
+        return shortest_from(self._time_steps().T, 0)
+
+    @cached_property
+    def resources_from_depot(self) -> NDArray[np.float64]:
+        """``shortest_resources[0]``: the least resource from the depot to each node."""
+        return shortest_from(self._resource_steps(), 0)
+
+    @cached_property
+    def resources_to_depot(self) -> NDArray[np.float64]:
+        """``shortest_resources[:, 0]``: the least resource from each node back to the depot."""
+        return shortest_from(self._resource_steps().T, 0)
 
     @property
     def latest_start(self) -> NDArray[np.float64]:
@@ -166,14 +194,14 @@ class RoutingInstance:
         The way back is the shortest path to the depot (through other customers if that
         is quicker), so the bound is valid without the triangle inequality.
         """
-        out = np.minimum(self.due, self.horizon - self.shortest_times[:, 0])
+        out = np.minimum(self.due, self.horizon - self.times_to_depot)
         out[0] = self.due[0]
         return out
 
     @property
     def earliest_start(self) -> NDArray[np.float64]:
         """Earliest service start at each node: its ready time or the shortest path there."""
-        out = np.maximum(self.ready, self.ready[0] + self.shortest_times[0])
+        out = np.maximum(self.ready, self.ready[0] + self.times_from_depot)
         out[0] = self.ready[0]
         return out
 
@@ -415,6 +443,23 @@ def shortest_paths(weight: NDArray[np.float64]) -> NDArray[np.float64]:
     return d
 
 
+def shortest_from(weight: NDArray[np.float64], source: int) -> NDArray[np.float64]:
+    """Least path weight from ``source`` to every node of a dense non-negative matrix
+    (Dijkstra, O(n^2)): row ``source`` of :func:`shortest_paths`."""
+    n = len(weight)
+    dist = np.full(n, math.inf)
+    dist[source] = 0.0
+    open_ = np.ones(n, dtype=bool)
+    for _ in range(n):
+        u = int(np.argmin(np.where(open_, dist, math.inf)))
+        if not open_[u] or not math.isfinite(dist[u]):
+            break
+        open_[u] = False
+        # non-negative weights: a closed node's distance cannot improve
+        dist = np.minimum(dist, dist[u] + weight[u])
+    return dist
+
+
 def unreachable_customers(instance: RoutingInstance) -> dict[int, str]:
     """Customers that no route can serve, provably, with the reason.
 
@@ -428,9 +473,8 @@ def unreachable_customers(instance: RoutingInstance) -> dict[int, str]:
     single route coincide.)
     """
     earliest = instance.earliest_start
-    latest_return = earliest + instance.shortest_times[:, 0]
-    res = instance.shortest_resources
-    round_trip = res[0] + res[:, 0]
+    latest_return = earliest + instance.times_to_depot
+    round_trip = instance.resources_from_depot + instance.resources_to_depot
     out = {}
     for j in instance.customers:
         reasons = []

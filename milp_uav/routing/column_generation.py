@@ -190,7 +190,7 @@ def price_reference(
     latest = instance.latest_start
     tt, svc, ready = instance.travel_time, instance.service, instance.ready
     res, cost = instance.resource, instance.cost
-    back = instance.shortest_resources[:, 0]
+    back = instance.resources_to_depot
     cap = instance.capacity + FEASIBILITY_TOL
     horizon = instance.horizon + FEASIBILITY_TOL
     # label: (time, resource, reduced cost, memory, node, parent)

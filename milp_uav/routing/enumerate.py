@@ -113,7 +113,7 @@ def enumerate_routes(
     unreachable = unreachable_customers(instance)
     customers = [j for j in instance.customers if j not in unreachable]
     latest = instance.latest_start
-    back = instance.shortest_resources[:, 0]  # least resource back: a bound for pruning
+    back = instance.resources_to_depot  # least resource back: a bound for pruning
     horizon = instance.horizon + FEASIBILITY_TOL
     cap = instance.capacity + FEASIBILITY_TOL
     tt, svc, ready = instance.travel_time, instance.service, instance.ready
@@ -242,7 +242,7 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
     unreachable = unreachable_customers(instance)
     customers = [j for j in instance.customers if j not in unreachable]
     latest = instance.latest_start
-    back = instance.shortest_resources[:, 0]
+    back = instance.resources_to_depot
     horizon = instance.horizon + FEASIBILITY_TOL
     cap = instance.capacity + FEASIBILITY_TOL
     tt, svc = instance.travel_time, instance.service

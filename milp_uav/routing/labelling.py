@@ -123,7 +123,7 @@ class LabellingData:
             ready=np.ascontiguousarray(instance.ready, dtype=np.float64),
             latest=np.ascontiguousarray(instance.latest_start, dtype=np.float64),
             resource=np.ascontiguousarray(instance.resource, dtype=np.float64),
-            back=np.ascontiguousarray(instance.shortest_resources[:, 0], dtype=np.float64),
+            back=np.ascontiguousarray(instance.resources_to_depot, dtype=np.float64),
             capacity=float(instance.capacity),
             horizon=float(instance.horizon),
             customers=np.array(chosen, dtype=np.int64),

@@ -11,6 +11,8 @@ from milp_uav.problems.routing import (
     RoutingInstance,
     evaluate_route,
     evaluate_routes,
+    shortest_from,
+    shortest_paths,
     unreachable_customers,
 )
 from milp_uav.routing.column_generation import solve_column_generation
@@ -133,3 +135,42 @@ def test_a_latest_start_uses_the_quickest_way_back(router: str) -> None:
     assert evaluate_routes(inst, [(1, 2)]).feasible
     sol = EXACT[router](inst)
     assert sol.routes == ((1, 2),) and sol.info.proven_optimal
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_depot_shortest_paths_equal_the_all_pairs_ones(seed: int) -> None:
+    """Dijkstra from and to the depot gives the depot's row and column of an independent
+    all-pairs computation (a Bellman-Ford fixed point written here), on non-metric
+    matrices with zero and very long arcs."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    weight = rng.exponential(10.0, (n, n)) * (rng.random((n, n)) < 0.8)
+    weight[rng.random((n, n)) < 0.2] = 1e6
+    np.fill_diagonal(weight, 0.0)
+    reference = weight.copy()
+    for _ in range(n):
+        reference = np.min(reference[:, :, None] + weight[None, :, :], axis=1)
+    np.testing.assert_allclose(shortest_from(weight, 0), reference[0], rtol=1e-12)
+    np.testing.assert_allclose(shortest_from(weight.T, 0), reference[:, 0], rtol=1e-12)
+    np.testing.assert_allclose(shortest_paths(weight)[0], reference[0], rtol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_an_instances_depot_bounds_are_its_all_pairs_ones(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(2, 10))
+    instance = RoutingInstance(
+        name="random",
+        travel_time=rng.exponential(5.0, (n, n)),
+        cost=rng.exponential(5.0, (n, n)),
+        resource=rng.exponential(5.0, (n, n)) * (rng.random((n, n)) < 0.7),
+        capacity=30.0,
+        ready=np.zeros(n),
+        due=np.full(n, 40.0),
+        service=rng.exponential(1.0, n),
+        horizon=60.0,
+    )
+    np.testing.assert_allclose(instance.times_from_depot, instance.shortest_times[0])
+    np.testing.assert_allclose(instance.times_to_depot, instance.shortest_times[:, 0])
+    np.testing.assert_allclose(instance.resources_from_depot, instance.shortest_resources[0])
+    np.testing.assert_allclose(instance.resources_to_depot, instance.shortest_resources[:, 0])
