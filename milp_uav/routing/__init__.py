@@ -39,6 +39,8 @@ ROUTERS = EXACT_ROUTERS + ORTOOLS_ROUTERS + OTHER_HEURISTICS + PEER_ROUTERS
 # the routers that price a route at its least-energy speeds (instance.speeds); the others
 # plan every leg at v_max and their routes are re-timed (milp_uav.routing.retiming)
 SPEED_ROUTERS = ("sp", "exact")
+# the routers whose pricing is compiled (numba): compiled before their clock starts
+PRICING_ROUTERS = ("exact", "bpc", "cg")
 # Budget of the metaheuristic that warm-starts the exact routers: at most this, and at
 # most this share of the exact router's time limit (which the warm start counts against).
 WARM_START_TIME_S = 2.0
@@ -77,6 +79,10 @@ def route(
                 fixed, router, time_limit_s=time_limit_s, warm_start=start, **options
             ),
         )
+    if router in PRICING_ROUTERS:
+        from milp_uav.routing.labelling import warm_up
+
+        warm_up()
     what = f"router {router!r}"
     if router == "pyvrp":
         from milp_uav.routing.pyvrp_router import PyvrpOptions, solve_pyvrp

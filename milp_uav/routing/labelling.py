@@ -306,6 +306,51 @@ def _path(lid: int, nodes: NDArray[np.int64], parents: NDArray[np.int64]) -> tup
     return tuple(reversed(path))
 
 
+_warmed_up = False
+
+
+def warm_up() -> None:
+    """Compile the kernels once per process (or load them from numba's on-disk cache)
+    before a router starts its clock: the first use after an install compiles for tens
+    of seconds, which a time limit should not pay for. Shared-memory and ng pricing,
+    with and without subset-row cuts, and the completion bounds are all run once on a
+    two-customer instance."""
+    global _warmed_up
+    if _warmed_up:
+        return
+    from milp_uav.progress import spinner
+
+    nodes = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    travel = np.hypot(*(nodes[:, None, :] - nodes[None, :, :]).transpose(2, 0, 1))
+    instance = RoutingInstance(
+        name="warm-up",
+        travel_time=travel,
+        cost=travel,
+        resource=travel,
+        capacity=10.0,
+        ready=np.zeros(4),
+        due=np.full(4, 10.0),
+        service=np.zeros(4),
+        horizon=10.0,
+    )
+    arc_reduced = travel - 5.0
+    allowed = np.ones((4, 4), dtype=bool)
+    no_cuts = np.zeros((0, 3), dtype=np.int32), np.zeros(0)
+    cut = np.array([[1, 2, 3]], dtype=np.int32), np.array([0.5])
+    with spinner("compiling the route pricing (the first use after an install)"):
+        customers = [1, 2, 3]
+        for data in (
+            LabellingData.of(instance, customers, None),
+            LabellingData.of(instance, customers, 2),
+        ):
+            for sets, penalties in (no_cuts, cut):
+                price_routes(data, arc_reduced, allowed, sets, penalties)
+                memory = np.ones((len(sets), 4), dtype=bool)
+                price_routes(data, arc_reduced, allowed, sets, penalties, memory)
+            completion_bounds(data, arc_reduced, allowed)
+    _warmed_up = True
+
+
 # --- the compiled kernel -------------------------------------------------------------
 # Array arguments are typed loosely: numba compiles each kernel for the dtypes it gets.
 _F = NDArray[np.float64]

@@ -117,13 +117,17 @@ def route_from_depots(
     cluster at ``scheduler``, run the independent components at once
     (:mod:`milp_uav.parallel`).
     """
-    from milp_uav.routing import ROUTERS
+    from milp_uav.routing import PRICING_ROUTERS, ROUTERS
 
     if router not in ROUTERS:
         raise InputError(f"router {router!r} not understood; use one of {', '.join(ROUTERS)}")
     if instance.objective != "lexicographic":
         raise InputError("several depots: only the lexicographic objective is handled")
     check_jobs(workers, "workers")
+    if router in PRICING_ROUTERS:
+        from milp_uav.routing.labelling import warm_up
+
+        warm_up()  # before the clock: compiling once is not the routing's time
     started = time.perf_counter()
     components = depot_components(instance)
     outcomes = _solve_components(

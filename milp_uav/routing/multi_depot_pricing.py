@@ -653,7 +653,7 @@ def enumerate_below(
     completion, t0, per_bucket = completion_bounds(data, arc_reduced, allowed)
     last_bucket = completion.shape[1] - 1
     latest = view.latest_start + FEASIBILITY_TOL
-    back = view.shortest_resources[:, 0]
+    back = view.resources_to_depot
     cap = view.capacity + FEASIBILITY_TOL
     horizon = view.horizon + FEASIBILITY_TOL
     tt, svc, ready, res = view.travel_time, view.service, view.ready, view.resource

@@ -288,3 +288,40 @@ def test_a_stopped_column_generation_pricing_puts_elementary_routes_first() -> N
     elementary = [len(set(r)) == len(r) for r, _ in stopped.routes]
     assert elementary == sorted(elementary, reverse=True)
     assert elementary[0] and not elementary[-1]
+
+
+def test_warm_up_compiles_every_kernel_the_pricing_runs() -> None:
+    """After the warm-up, pricing a real instance compiles nothing new: the kernels the
+    routers call were compiled for the same argument types before their clocks start."""
+    import numba
+
+    from milp_uav.routing import labelling
+
+    labelling.warm_up()
+    kernels = {
+        name: obj
+        for name, obj in vars(labelling).items()
+        if isinstance(obj, numba.core.registry.CPUDispatcher)
+    }
+    before = {name: len(k.signatures) for name, k in kernels.items()}
+    assert before["_label"] >= 1
+    rng = np.random.default_rng(5)
+    xy = rng.random((7, 2)) * 10
+    travel = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1))
+    instance = RoutingInstance(
+        name="random",
+        travel_time=travel,
+        cost=travel,
+        resource=travel,
+        capacity=30.0,
+        ready=np.zeros(7),
+        due=np.full(7, 25.0),
+        service=np.ones(7),
+        horizon=40.0,
+    )
+    data = labelling.LabellingData.of(instance, list(range(1, 7)), 3)
+    allowed = np.ones((7, 7), dtype=bool)
+    cuts = np.array([[1, 2, 3]], dtype=np.int32), np.array([1.0])
+    labelling.price_routes(data, travel - 8.0, allowed, *cuts)
+    labelling.completion_bounds(data, travel - 8.0, allowed)
+    assert {name: len(k.signatures) for name, k in kernels.items()} == before
