@@ -44,6 +44,7 @@ from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import route
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.scenario import Scenario
+from milp_uav.work import note_cap_hit
 
 DEFAULT_MAX_ROUNDS = 10
 DEFAULT_BUDGET_S = 120.0
@@ -176,6 +177,7 @@ def improve_plan(
             break
         if clock.left() <= 0:
             stopped = f"the budget of {budget_s:g} s ran out"
+            note_cap_hit("route-aware loop")
             break
         found, note = _one_round(scenario, field, plan, router, options, clock, merge)
         improved = found is not None and found.solution.lex.better_than(

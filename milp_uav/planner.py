@@ -15,10 +15,17 @@ then the fewest UAVs, then the least energy; the CH count is a means. The stages
    while the plan improves (:mod:`milp_uav.improve`), in the time left.
 
 Each stage's line says what it proved; the plan's routing record is the exact router's on
-the final sites. Results are reproducible up to the wall-time limits: the P2 MILP and the
-routers stop at time limits, so a loaded machine can stop them at another incumbent (29
-to 31 CHs measured for the default field at 35 s); the seeded parts (field, Algorithm 1,
-OR-Tools starts) are deterministic.
+the final sites. With a wall-time budget alone, results are reproducible up to the time
+limits: the P2 MILP and the routers stop at them, so a loaded machine can stop them at
+another incumbent (29 to 31 CHs measured for the default field at 35 s); the seeded parts
+(field, Algorithm 1) are deterministic.
+
+With ``work_limit`` (:mod:`milp_uav.work`) every stage stops on counts instead: MILP
+nodes, simplex iterations, enumeration labels, BPC nodes, column-generation iterations,
+OR-Tools solutions, the loop's rounds; every HiGHS run uses one thread, and the wall
+budget (default :data:`~milp_uav.work.DEFAULT_WORK_CAP_S`) is a safety cap only. The
+same scenario, seed and work limit then give the same plan on any load; each stage's
+line says whether the cap stopped any of its work (the plan is then not reproducible).
 """
 
 from __future__ import annotations
@@ -41,6 +48,13 @@ from milp_uav.progress import spinner
 from milp_uav.routing import route
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.scenario import Scenario
+from milp_uav.work import (
+    DEFAULT_WORK_CAP_S,
+    WorkLimit,
+    WorkLog,
+    check_work_units,
+    limited_work,
+)
 
 DEFAULT_BUDGET_S = 60.0
 SPEED_CHOICES = ("optimal", "fixed")
@@ -59,26 +73,56 @@ MIN_STAGE_S = 1.0
 
 @dataclass(frozen=True)
 class BestPlanOptions:
-    """``budget_s``: the whole run's wall time; ``speeds``: 'optimal' (each leg's speed
-    a decision, where the scenario allows it) or 'fixed' (the scenario's own profile);
+    """``budget_s``: the whole run's wall time (None: :data:`DEFAULT_BUDGET_S`, or with a
+    work limit the safety cap :data:`~milp_uav.work.DEFAULT_WORK_CAP_S`); ``work_limit``:
+    work units (:mod:`milp_uav.work`) that make the plan independent of the machine's
+    load, the budget then a safety cap only; ``speeds``: 'optimal' (each leg's speed a
+    decision, where the scenario allows it) or 'fixed' (the scenario's own profile);
     ``improve``: the route-aware loop after the first routing; ``workers`` and
     ``scheduler``: with several docks, the executor of the independent dock components
     (:mod:`milp_uav.parallel`)."""
 
-    budget_s: float = DEFAULT_BUDGET_S
+    budget_s: float | None = None
     speeds: str = "optimal"
     improve: bool = True
     workers: int = 1
     scheduler: str | None = None
+    work_limit: int | None = None
 
     def __post_init__(self) -> None:
         check_jobs(self.workers, "workers")
-        if not (self.budget_s > 0 and math.isfinite(self.budget_s)):
-            raise InputError(f"budget: must be a positive number of seconds, got {self.budget_s!r}")
+        budget = self.budget_s
+        if budget is not None and not (
+            isinstance(budget, int | float) and budget > 0 and math.isfinite(budget)
+        ):
+            raise InputError(f"budget: must be a positive number of seconds, got {budget!r}")
+        if self.work_limit is not None:
+            check_work_units(self.work_limit)
+            if self.workers > 1 or self.scheduler is not None:
+                # the limits travel in this process's context, not to other processes
+                raise InputError(
+                    "work_limit: the dock components must be solved in this process for "
+                    "the work limit to reach them; drop workers / scheduler (--jobs, "
+                    "--scheduler)"
+                )
         if self.speeds not in SPEED_CHOICES:
             raise InputError(
                 f"speeds: {self.speeds!r} not understood; use one of {', '.join(SPEED_CHOICES)}"
             )
+
+    @property
+    def wall_budget_s(self) -> float:
+        """The wall time the run may take: the budget, or a safety cap with a work limit."""
+        if self.budget_s is not None:
+            return float(self.budget_s)
+        return DEFAULT_WORK_CAP_S if self.work_limit is not None else DEFAULT_BUDGET_S
+
+    def limit_text(self) -> str:
+        """The run's limit in words, for its record."""
+        if self.work_limit is None:
+            return f"within {self.wall_budget_s:g} s"
+        cap = f"wall-time cap {self.wall_budget_s:g} s"
+        return f"within a work limit of {self.work_limit:,} units ({cap})"
 
 
 @dataclass(frozen=True)
@@ -92,14 +136,35 @@ class Stage:
 
 @dataclass
 class _Clock:
+    """The run's wall time, and under a work limit the log of what its cap stopped."""
+
     started: float
     budget_s: float
+    log: WorkLog | None = None
 
     def left(self) -> float:
         return self.budget_s - RESERVE_S - (time.perf_counter() - self.started)
 
     def share(self, fraction: float) -> float:
         return max(min(fraction * self.budget_s, self.left()), MIN_STAGE_S)
+
+    def mark(self) -> int:
+        return 0 if self.log is None else self.log.mark()
+
+    def noted(self, stage: Stage, mark: int) -> Stage:
+        """The stage with, under a work limit, whether its result is reproducible: not when
+        the wall-time cap stopped any of its work (or the run's time ran out in it)."""
+        if self.log is None:
+            return stage
+        stopped = sorted(set(self.log.since(mark)))
+        if self.left() < MIN_STAGE_S:
+            stopped.append("the run (its time ran out)")
+        if not stopped:
+            return dataclasses.replace(stage, line=f"{stage.line}; work-limited, reproducible")
+        what = ", ".join(stopped)
+        cap = f"the wall-time cap of {self.budget_s:g} s"
+        line = f"{stage.line}; NOT reproducible: {cap} stopped {what}"
+        return dataclasses.replace(stage, line=line)
 
 
 def speeds_scenario(scenario: Scenario, speeds: str) -> tuple[Scenario, str]:
@@ -120,14 +185,29 @@ def best_plan(
     field: SensorField | None = None,
     field_notes: tuple[str, ...] | list[str] = (),
 ) -> PipelineResult:
-    """Run the stages of the module docstring within ``options.budget_s``; ``field`` and
+    """Run the stages of the module docstring within ``options`` (a wall budget, or a work
+    limit with a safety cap); ``field`` and
     ``field_notes`` as in :func:`~milp_uav.pipeline.run_pipeline` (a user's own field)."""
     options = options or BestPlanOptions()
-    clock = _Clock(time.perf_counter(), options.budget_s)
+    if options.work_limit is None:
+        return _best_plan(scenario, options, field, field_notes, None)
+    with limited_work(WorkLimit(options.work_limit)) as log:
+        return _best_plan(scenario, options, field, field_notes, log)
+
+
+def _best_plan(
+    scenario: Scenario,
+    options: BestPlanOptions,
+    field: SensorField | None,
+    field_notes: tuple[str, ...] | list[str],
+    log: WorkLog | None,
+) -> PipelineResult:
+    clock = _Clock(time.perf_counter(), options.wall_budget_s, log)
     scenario, speed_note = speeds_scenario(scenario, options.speeds)
     stages: list[Stage] = []
     begun = time.perf_counter()
     sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
+    mark = clock.mark()
     with spinner(f"clustering {sensor_field.n_sensors} sensors (Algorithm 1)"):
         quick = cluster(scenario, sensor_field, "algo1")
     with spinner(f"clustering {sensor_field.n_sensors} sensors (P2 MILP)"):
@@ -138,7 +218,9 @@ def best_plan(
             time_limit_s=clock.share(CLUSTERING_SHARE),
             bound_share=P2_BOUND_SHARE,
         )
-    stages.append(_clustering_stage(clustering, quick, time.perf_counter() - begun))
+    stages.append(
+        clock.noted(_clustering_stage(clustering, quick, time.perf_counter() - begun), mark)
+    )
     if scenario.field.n_docks > 1:
         return _from_docks(
             scenario,
@@ -150,12 +232,14 @@ def best_plan(
             field_notes,
             speed_note,
         )
+    mark = clock.mark()
     plan, line, seconds = _first_routing(scenario, sensor_field, (clustering, quick), clock)
-    stages.append(Stage("routing", seconds, line + f"; {speed_note}"))
+    stages.append(clock.noted(Stage("routing", seconds, line + f"; {speed_note}"), mark))
     clustering, solution = plan
     if options.improve and clock.left() >= MIN_STAGE_S:
+        mark = clock.mark()
         clustering, solution, stage = _improve(scenario, sensor_field, clustering, solution, clock)
-        stages.append(stage)
+        stages.append(clock.noted(stage, mark))
     instance = field_routing_instance(scenario, sensor_field, clustering)
     solution = RoutingSolution.of(instance, solution.routes, solution.info)
     result = plan_result(
@@ -168,7 +252,7 @@ def best_plan(
         "exact",
         notes=[
             *field_notes,
-            f"best plan within {options.budget_s:g} s: " + "; ".join(s.line for s in stages),
+            f"best plan {options.limit_text()}: " + "; ".join(s.line for s in stages),
         ],
     )
     timings = {s.name: s.seconds for s in stages}
@@ -195,6 +279,7 @@ def _from_docks(
     from milp_uav.routing.multi_depot import route_from_depots
 
     begun = time.perf_counter()
+    mark = clock.mark()
     plans: list[tuple[tuple[int, int, float], str, Clustering, Any, Any]] = []
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
@@ -226,7 +311,7 @@ def _from_docks(
         f"exact routing from {instance.n_depots} docks of {len(plans)} site sets ({tried}); "
         f"best: {which}; {speed_note}"
     )
-    stages.append(Stage("routing", time.perf_counter() - begun, line))
+    stages.append(clock.noted(Stage("routing", time.perf_counter() - begun, line), mark))
     if options.improve:
         stages.append(Stage("improvement", 0.0, "route-aware moves: skipped (one dock only)"))
     result = documented_plan(
@@ -239,7 +324,7 @@ def _from_docks(
         solution.value.violations,
         notes=[
             *field_notes,
-            f"best plan within {options.budget_s:g} s: " + "; ".join(s.line for s in stages),
+            f"best plan {options.limit_text()}: " + "; ".join(s.line for s in stages),
         ],
     )
     timings = {s.name: s.seconds for s in stages}

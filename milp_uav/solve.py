@@ -41,6 +41,7 @@ from milp_uav.solvers import (
     check_solver_name,
     solve_with_pyomo,
 )
+from milp_uav.work import active_work, note_cap_hit
 
 DEFAULT_TIME_LIMIT_S = 60.0
 DEFAULT_MIP_REL_GAP = 1e-6
@@ -391,9 +392,9 @@ def solve_compiled(
     h = _configured_highs(highspy, compiled, options, time_limit_s=limit)
     if warm_start is not None and len(warm_start[0]):
         _set_start(h, compiled, warm_start)
-    if progress is not None:
-        _attach_progress(h, highspy, progress)
-    _run_interruptible(h)
+    checks = _work_checks(compiled)
+    stopped = _attach_callbacks(h, highspy, progress, checks)
+    _run_interruptible(h, stopped)
     mismatch = _objective_mismatch(h, compiled)
     if warm_start is not None and mismatch is not None:
         # HiGHS 1.16 can report the optimum it found in presolve's reduced space while
@@ -402,15 +403,16 @@ def solve_compiled(
         # solution: solve again without the start, within the time left.
         remaining = limit - (time.perf_counter() - start)
         h = _configured_highs(highspy, compiled, options, time_limit_s=max(remaining, 0.1))
-        if progress is not None:
-            _attach_progress(h, highspy, progress)
-        _run_interruptible(h)
+        stopped = _attach_callbacks(h, highspy, progress, checks)
+        _run_interruptible(h, stopped)
         mismatch = _objective_mismatch(h, compiled)
         note = "HiGHS returned values that did not match its objective with the MIP start; "
         note += "solved again without it"
     else:
         note = ""
-    info, values = _read_result(h, highspy, compiled, options, method, time.perf_counter() - start)
+    info, values = _read_result(
+        h, highspy, compiled, options, method, time.perf_counter() - start, stopped[0]
+    )
     if mismatch is not None:
         raise RuntimeError(
             f"HiGHS returned a solution whose objective {mismatch:.10g} differs "
@@ -501,7 +503,8 @@ def _configured_highs(
     h.setOptionValue("output_flag", bool(options.log))
     h.setOptionValue("time_limit", float(time_limit_s or options.time_limit_s))
     h.setOptionValue("mip_rel_gap", float(options.mip_rel_gap))
-    _use_threads(highspy, h, options.threads)
+    _use_threads(highspy, h, _threads(options.threads))
+    _set_work_limits(h, options.highs_options, mip=compiled.n_integer > 0)
     if "mip_abs_gap" not in options.highs_options and integral_objective(compiled):
         # An integral objective lets HiGHS stop once incumbent - bound < 1: the bound,
         # rounded up, then equals the incumbent. Exact, and often much faster.
@@ -511,6 +514,23 @@ def _configured_highs(
             raise InputError(f"HiGHS option {key}={value!r} not understood")
     h.HandleKeyboardInterrupt = True
     return h
+
+
+def _threads(threads: int | None) -> int | None:
+    """One thread under a work limit (:mod:`milp_uav.work`), else the options' count."""
+    return 1 if active_work() is not None else threads
+
+
+def _set_work_limits(h: Any, given: Mapping[str, Any], *, mip: bool) -> None:
+    """The work limit's node (MILP) or simplex iteration (LP) limit, unless the caller's
+    ``highs_options`` set one: limits that read no clock (:mod:`milp_uav.work`)."""
+    work = active_work()
+    if work is None:
+        return
+    if mip and "mip_max_nodes" not in given:
+        h.setOptionValue("mip_max_nodes", work.of("mip_nodes"))
+    if not mip and "simplex_iteration_limit" not in given:
+        h.setOptionValue("simplex_iteration_limit", work.of("lp_iterations"))
 
 
 def integral_objective(compiled: CompiledModel) -> bool:
@@ -527,7 +547,7 @@ def integral_objective(compiled: CompiledModel) -> bool:
     return bool(np.all(np.abs(values - np.round(values)) < 1e-12))
 
 
-def _run_interruptible(h: Any) -> None:
+def _run_interruptible(h: Any, work_stopped: list[bool] | None = None) -> None:
     """Run HiGHS so that Ctrl-C stops it at once and stops the whole job.
 
     A plain ``run()`` holds the signal until it returns (up to the time limit) and, with
@@ -538,7 +558,8 @@ def _run_interruptible(h: Any) -> None:
     """
     h.HandleKeyboardInterrupt = True
     h.solve()
-    _raise_if_interrupted(h)
+    if work_stopped is None or not work_stopped[0]:  # the work limit's stop is no Ctrl-C
+        _raise_if_interrupted(h)
 
 
 def _raise_if_interrupted(h: Any) -> None:
@@ -609,12 +630,40 @@ def _set_start(h: Any, compiled: CompiledModel, start: tuple[np.ndarray, np.ndar
         h.setSolution(len(cols), np.asarray(cols, dtype=np.int32), np.asarray(vals, dtype=float))
 
 
-def _attach_progress(
-    h: Any, highspy: Any, progress: Callable[[float | None, float | None], None]
-) -> None:
+def _work_checks(compiled: CompiledModel) -> int | None:
+    """Under a work limit, how many of HiGHS's limit checks a MILP may pass (else None)."""
+    work = active_work()
+    return work.of("mip_checks") if work is not None and compiled.n_integer else None
+
+
+def _attach_callbacks(
+    h: Any,
+    highspy: Any,
+    progress: Callable[[float | None, float | None], None] | None,
+    checks: int | None,
+) -> list[bool]:
+    """HiGHS's MIP callbacks: ``progress(incumbent, bound)`` as they improve, and a stop
+    after ``checks`` limit checks (the work limit's bound on the root node too, which
+    ``mip_max_nodes`` leaves unbounded). HiGHS checks its limits at points of its search
+    (each node, each round of root cuts and heuristics), never by the clock, so the stop
+    comes at the same point on any machine. Returns a flag set when that stop fired."""
+    stopped = [False]
+    if progress is None and checks is None:
+        return stopped
     last: list[float | None] = [None, None]
+    seen = [0]
 
     def on_event(callback_type: Any, message: str, data_out: Any, data_in: Any, user: Any) -> None:
+        if (
+            checks is not None
+            and callback_type == highspy.cb.HighsCallbackType.kCallbackMipInterrupt
+        ):
+            seen[0] += 1
+            if seen[0] > checks:
+                stopped[0] = True
+                data_in.user_interrupt = True
+        if progress is None:
+            return
         incumbent = getattr(data_out, "mip_primal_bound", None)
         bound = getattr(data_out, "mip_dual_bound", None)
         incumbent = incumbent if incumbent is not None and abs(incumbent) < 1e30 else None
@@ -624,8 +673,10 @@ def _attach_progress(
             progress(incumbent, bound)
 
     h.setCallback(on_event, None)
-    h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipImprovingSolution)
+    if progress is not None:
+        h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipImprovingSolution)
     h.startCallback(highspy.cb.HighsCallbackType.kCallbackMipInterrupt)
+    return stopped
 
 
 _TERMINATIONS = {
@@ -650,11 +701,17 @@ def _read_result(
     options: SolverOptions,
     method: str,
     runtime: float,
+    work_stopped: bool = False,
 ) -> tuple[SolveInfo, np.ndarray | None]:
-    """The record of a finished run, and the column values when there is a solution."""
+    """The record of a finished run, and the column values when there is a solution;
+    ``work_stopped``: the work limit interrupted the run (an iteration limit)."""
     model_status = h.getModelStatus()
     status_name = str(model_status).split(".")[-1]
     termination = _TERMINATIONS.get(status_name, Termination.ERROR)
+    if work_stopped and termination is Termination.INTERRUPTED:
+        termination = Termination.ITERATION_LIMIT
+    if termination is Termination.TIME_LIMIT:
+        note_cap_hit(method)
     info = h.getInfo()
     has_solution = info.primal_solution_status == 2
     objective = float(info.objective_function_value) if has_solution else None
@@ -762,7 +819,8 @@ def solve_lp_compiled(
     h = _to_highs(relaxed)
     h.setOptionValue("time_limit", float(options.time_limit_s))
     h.setOptionValue("output_flag", bool(options.log))
-    _use_threads(highspy, h, options.threads)
+    _use_threads(highspy, h, _threads(options.threads))
+    _set_work_limits(h, options.highs_options, mip=False)
     for key, value in options.highs_options.items():
         h.setOptionValue(key, value)
     _run_interruptible(h)
@@ -834,7 +892,8 @@ class LpMaster:
         self.h.setOptionValue("output_flag", bool(log))
         if not presolve:
             self.h.setOptionValue("presolve", "off")
-        _use_threads(self._highspy, self.h, None)
+        _use_threads(self._highspy, self.h, _threads(None))
+        _set_work_limits(self.h, {}, mip=False)
         inf = self._highspy.kHighsInf
         lower = np.array([-inf if not math.isfinite(x) else x for x in row_lower], dtype=float)
         upper = np.array([inf if not math.isfinite(x) else x for x in row_upper], dtype=float)
@@ -918,6 +977,8 @@ class LpMaster:
         self.h.run()
         _raise_if_interrupted(self.h)
         status = str(self.h.getModelStatus()).split(".")[-1]
+        if status == "kTimeLimit":
+            note_cap_hit("highs-lp-master")
         if status != "kOptimal":
             return status, None, np.zeros(self.n_columns), np.zeros(0)
         sol = self.h.getSolution()

@@ -68,6 +68,12 @@ def bounded_int(text: str, low: int, high: int) -> int:
     return value
 
 
+def work_units(text: str) -> int:
+    from milp_uav.work import MAX_WORK_UNITS
+
+    return bounded_int(text, 1, MAX_WORK_UNITS)
+
+
 def count(text: str) -> int:
     return bounded_int(text, 1, MAX_COUNT)
 

@@ -15,6 +15,7 @@ from milp_uav.errors import InputError
 def add_parser(sub: Any) -> None:
     from milp_uav.clustering.exact import ExactClusteringOptions
     from milp_uav.planner import DEFAULT_BUDGET_S, SPEED_CHOICES
+    from milp_uav.work import DEFAULT_WORK_CAP_S
 
     p = sub.add_parser(
         "run",
@@ -37,7 +38,18 @@ def add_parser(sub: Any) -> None:
         type=opt.time_limit,
         default=None,
         metavar="S",
-        help=f"wall time of the best plan in seconds (default {DEFAULT_BUDGET_S:g})",
+        help=f"wall time of the best plan in seconds (default {DEFAULT_BUDGET_S:g}); with "
+        f"--work-limit a safety cap only (default {DEFAULT_WORK_CAP_S:g})",
+    )
+    p.add_argument(
+        "--work-limit",
+        type=opt.work_units,
+        default=None,
+        metavar="N",
+        help="stop every stage of the best plan on counted work instead of wall time, so "
+        "that the same scenario, seed and N give the same plan on any machine load: N "
+        "nodes per MILP, 1000 N simplex iterations per LP and labels per route "
+        "enumeration, N BPC nodes per level, N OR-Tools solutions per start, one thread",
     )
     p.add_argument(
         "--speeds",
@@ -173,10 +185,14 @@ def best_plan_chosen(args: argparse.Namespace) -> bool:
             if value is not None:
                 raise InputError(
                     f"{flag}: applies to a chosen pipeline (--clustering, --router or "
-                    "--paper); the best plan has one budget, --budget"
+                    "--paper); the best plan has one budget, --budget (or --work-limit)"
                 )
         return True
-    for flag, value in (("--budget", args.budget), ("--speeds", args.speeds)):
+    for flag, value in (
+        ("--budget", args.budget),
+        ("--work-limit", args.work_limit),
+        ("--speeds", args.speeds),
+    ):
         if value is not None:
             raise InputError(f"{flag}: applies to the best plan only, not with {chosen[0]}")
     if args.paper and len(chosen) > 1:
@@ -201,8 +217,9 @@ def run(args: argparse.Namespace) -> int:
     if best_plan_chosen(args):
         from milp_uav.planner import BestPlanOptions, best_plan
 
-        budget = BestPlanOptions.budget_s if args.budget is None else args.budget
-        options = BestPlanOptions(budget, args.speeds or "optimal", **parallel)
+        options = BestPlanOptions(
+            args.budget, args.speeds or "optimal", work_limit=args.work_limit, **parallel
+        )
         result = best_plan(scenario, options, field=field, field_notes=field_notes)
     else:
         args.clustering = args.clustering or DEFAULT_CLUSTERING

@@ -53,6 +53,7 @@ from milp_uav.objective import relative_gap
 from milp_uav.problems.clustering import Clustering
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
+from milp_uav.work import active_work, note_cap_hit
 
 # Sensors on the boundary of a pair circle are within d_th up to rounding: count them.
 COVER_REL_TOL = 1e-9
@@ -253,8 +254,10 @@ def continuous_lp_bound(
     smoothing: float = 0.7,
     columns_per_iteration: int = 25,
     promising: int = 5000,
+    max_iterations: int | None = None,
 ) -> ContinuousBound:
-    """Column generation for the set-cover LP over all discs (see the module docstring)."""
+    """Column generation for the set-cover LP over all discs (see the module docstring),
+    for at most ``time_limit_s`` and (if given) ``max_iterations`` iterations."""
     from milp_uav.solve import LpMaster
 
     start = time.perf_counter()
@@ -264,6 +267,7 @@ def continuous_lp_bound(
     every = np.vstack([sensors, pair_circle_centres(sensors, radius)])
     every_cover = coverage_until(every, sensors, radius, deadline)
     if every_cover is None:  # no time to price: no bound but the trivial one
+        note_cap_hit("P2 continuous bound (pricing matrix)")
         return ContinuousBound(
             None, 0.0, 0, False, sites, np.zeros((0, 2)), time.perf_counter() - start
         )
@@ -283,7 +287,10 @@ def continuous_lp_bound(
     iterations = 0
     converged = False
     columns = [sites]
-    while time.perf_counter() - start < time_limit_s:
+    while max_iterations is None or iterations < max_iterations:
+        if time.perf_counter() - start >= time_limit_s:
+            note_cap_hit("P2 continuous bound")
+            break
         iterations += 1
         _status, z, _, row_duals = master.solve(time_limit_s - (time.perf_counter() - start))
         if z is None:
@@ -473,11 +480,15 @@ def enriched_sites(
     area: tuple[float, float],
     extra: NDArray[np.float64] | None,
     time_limit_s: float,
+    max_iterations: int | None = None,
 ) -> tuple[NDArray[np.float64], sp.csr_matrix, ContinuousBound]:
-    """Grid + continuous-LP discs + promising pair circles (+ extra), dominance-filtered."""
+    """Grid + continuous-LP discs + promising pair circles (+ extra), dominance-filtered;
+    the LP within ``time_limit_s`` and ``max_iterations``."""
     cov = coverage(grid, sensors, radius)
     kept = dominated_site_filter(cov)
-    lp = continuous_lp_bound(sensors, radius, grid[kept], time_limit_s=time_limit_s)
+    lp = continuous_lp_bound(
+        sensors, radius, grid[kept], time_limit_s=time_limit_s, max_iterations=max_iterations
+    )
     parts = [grid[kept], lp.columns, lp.promising]
     if extra is not None and len(extra):
         parts.append(np.asarray(extra, dtype=float).reshape(-1, 2))
@@ -533,7 +544,16 @@ def cover_clustering(
     area = (field.width_m, field.height_m)
     grid = grid_sites(field.width_m, field.height_m, options.grid_step_m)
     extra = warm_start.ch_positions if warm_start is not None else None
-    sites, cover, lp = enriched_sites(sensors, grid, r, area, extra, options.bound_share * budget)
+    work = active_work()  # a work limit bounds the LP by iterations, the time is a cap
+    sites, cover, lp = enriched_sites(
+        sensors,
+        grid,
+        r,
+        area,
+        extra,
+        options.bound_share * budget,
+        max_iterations=None if work is None else work.bound_iterations,
+    )
     uncovered = np.flatnonzero(np.asarray(cover.sum(axis=0)).ravel() == 0)
     if len(uncovered):
         raise InputError(
@@ -600,6 +620,7 @@ def _cover_record(
         "continuous_lp": lp.lp_value,
         "continuous_lp_converged": lp.converged,
         "continuous_lp_s": round(lp.seconds, 2),
+        "continuous_lp_iterations": lp.iterations,
         "bound_is_for": "the candidate sites (continuous_bound: any CH positions)",
         "master": master.info.to_dict() if master.info is not None else None,
         "level1": {

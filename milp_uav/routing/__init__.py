@@ -28,6 +28,7 @@ from milp_uav.defaults import DEFAULT_ROUTER
 from milp_uav.errors import InputError
 from milp_uav.options import options_object
 from milp_uav.problems.routing import RoutingInstance
+from milp_uav.result import Termination
 from milp_uav.routing.base import RoutingSolution
 
 ORTOOLS_ROUTERS = ("tabu", "sa", "gls", "generic-tabu", "greedy", "auto")
@@ -91,12 +92,20 @@ def route(
         if time_limit_s is not None:
             options["time_limit_s"] = time_limit_s
         return solve_vrpsolver(instance, options_object(VrpSolverOptions, what, options))
+    from milp_uav.work import active_work, note_cap_hit
+
+    work = active_work()
     if router in ORTOOLS_ROUTERS:
         from milp_uav.routing.ortools_router import OrToolsOptions, solve_ortools
 
         if time_limit_s is not None:
             options["time_limit_s"] = time_limit_s
-        return solve_ortools(instance, router, options_object(OrToolsOptions, what, options))
+        if work is not None:  # a number of solutions, the time a safety cap
+            options.setdefault("solution_limit", work.of("ortools_solutions"))
+        found = solve_ortools(instance, router, options_object(OrToolsOptions, what, options))
+        if found.info.termination is Termination.TIME_LIMIT:
+            note_cap_hit(f"OR-Tools {router}")
+        return found
     import time
 
     from milp_uav.routing.exact import ArcMilpOptions, solve_arc_milp
@@ -106,6 +115,8 @@ def route(
     started = time.perf_counter()
     if time_limit_s is not None:
         options["time_limit_s"] = time_limit_s
+    if work is not None and router in ("bpc", "exact"):
+        options.setdefault("node_limit", work.of("bpc_nodes"))
     if router == "sp":
         exact_options: Any = options_object(SetPartitioningOptions, what, options)
     elif router == "cg":
@@ -124,8 +135,9 @@ def route(
         exact_options = options_object(ArcMilpOptions, what, options)
     if warm_start is None and instance.n_nodes > 1:
         most = SHORT_WARM_START_S if router in ("bpc", "exact") else WARM_START_TIME_S
-        budget = min(most, WARM_START_SHARE * exact_options.time_limit_s)
-        warm_start = route(instance, "gls", time_limit_s=budget)
+        budget = WARM_START_SHARE * exact_options.time_limit_s
+        # under a work limit the start stops on its solutions, the time is a safety cap
+        warm_start = route(instance, "gls", time_limit_s=budget if work else min(most, budget))
     if router == "sp":
         return solve_set_partitioning(instance, exact_options, warm_start, started=started)
     if router == "bpc":

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from milp_uav.problems.routing import RoutingInstance
 from milp_uav.routing.base import RoutingSolution
 from milp_uav.routing.branch_price_cut import BranchPriceCutOptions, solve_branch_price_cut
-from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
+from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes, work_budget
 from milp_uav.routing.retiming import solved_on_restriction
 from milp_uav.routing.set_partitioning import (
     HUGE_MODEL_COLUMNS,
@@ -27,6 +27,7 @@ from milp_uav.routing.set_partitioning import (
     solve_set_partitioning,
 )
 from milp_uav.solve import SolverOptions
+from milp_uav.work import active_work
 
 # The enumeration gets at most this share of the time limit before BPC takes over.
 ENUMERATION_SHARE = 0.25
@@ -63,8 +64,10 @@ def solve_exact(
     options = options or ExactOptions()
     started = time.perf_counter() if started is None else started
     left = options.time_limit_s - (time.perf_counter() - started)
-    seconds = max(min(options.enumeration_seconds, ENUMERATION_SHARE * left), 0.01)
-    route_set = enumerate_routes(instance, EnumerationBudget(options.max_routes, seconds))
+    seconds = ENUMERATION_SHARE * left
+    if active_work() is None:  # a work limit counts labels instead
+        seconds = min(options.enumeration_seconds, seconds)
+    route_set = enumerate_routes(instance, work_budget(options.max_routes, seconds))
     if route_set.complete and len(route_set) <= SP_MAX_ROUTES:
         sp = SetPartitioningOptions(
             **_solver_fields(options),  # type: ignore[arg-type]

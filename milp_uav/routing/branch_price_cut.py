@@ -59,6 +59,7 @@ from milp_uav.routing.lexicographic import (
 )
 from milp_uav.routing.route_master import LevelSpec, LpPoint, RouteMaster
 from milp_uav.solve import SolverOptions
+from milp_uav.work import note_cap_hit
 
 METHOD = "bpc"
 NEGATIVE_RC = -1e-7
@@ -521,6 +522,7 @@ class _BpcLevels(RoutePoolLevels):
             termination = Termination.OPTIMAL
         elif time_left(deadline) <= 0:
             termination = Termination.TIME_LIMIT
+            note_cap_hit(f"bpc-{spec.name}")
         else:
             termination = Termination.COMPLETED  # a node or label budget
         info = SolveInfo(

@@ -30,7 +30,7 @@ dominating label can fly the same completion on the same schedule at no more ene
 Every closed label is then flown at its least-energy speeds, and per subset the cheapest
 order within the battery is kept; so the route set is again complete.
 
-A budget (routes kept and seconds) stops the enumeration early; the result then says
+A budget (routes kept, labels created and seconds) stops the enumeration early; the result then says
 that it is incomplete, and what was found is only a restriction of the route set.
 """
 
@@ -50,6 +50,7 @@ from milp_uav.problems.routing import (
     evaluate_route,
     unreachable_customers,
 )
+from milp_uav.work import active_work, note_cap_hit
 
 DEFAULT_MAX_ROUTES = 200_000
 DEFAULT_MAX_SECONDS = 60.0
@@ -84,10 +85,14 @@ class EnumerationBudget:
     max_routes: int = DEFAULT_MAX_ROUTES
     max_seconds: float = DEFAULT_MAX_SECONDS
     max_length: int | None = None  # longest route, in customers (None: no limit)
+    # labels created, checked as they are created: a limit that reads no clock
+    max_labels: int | None = None
 
     def __post_init__(self) -> None:
         if self.max_routes < 1:
             raise InputError(f"enumeration budget: max_routes must be >= 1, got {self.max_routes}")
+        if self.max_labels is not None and self.max_labels < 1:
+            raise InputError(f"enumeration budget: max_labels must be >= 1, got {self.max_labels}")
         if not (self.max_seconds > 0 and math.isfinite(self.max_seconds)):
             raise InputError(
                 f"enumeration budget: max_seconds must be a positive number, got "
@@ -95,6 +100,14 @@ class EnumerationBudget:
             )
         if self.max_length is not None and self.max_length < 1:
             raise InputError(f"enumeration budget: max_length must be >= 1, got {self.max_length}")
+
+
+def work_budget(max_routes: int, seconds: float) -> EnumerationBudget:
+    """The budget of an enumeration: ``seconds`` and ``max_routes``; under a work limit
+    (:mod:`milp_uav.work`) also its label budget, the seconds then a safety cap only."""
+    work = active_work()
+    labels = None if work is None else work.of("enumeration_labels")
+    return EnumerationBudget(max_routes, max(seconds, 0.01), max_labels=labels)
 
 
 def _dominated(front: list[tuple[float, float, float, int]], t: float, r: float, c: float) -> bool:
@@ -156,6 +169,9 @@ def enumerate_routes(
             if time.perf_counter() - start > budget.max_seconds:
                 stop = f"time budget of {budget.max_seconds:g} s reached"
                 break
+            if budget.max_labels is not None and len(paths) - 1 > budget.max_labels:
+                stop = f"label budget of {budget.max_labels} reached"
+                break
             for s, r, c, lid in front:
                 leave = s + svc[last]
                 for j in customers:
@@ -206,6 +222,8 @@ def _route_set(
     unreachable: dict[int, str],
 ) -> RouteSet:
     """The kept route of each customer set, its order read back through the label parents."""
+    if stop.startswith("time budget"):
+        note_cap_hit("route enumeration")
     routes = []
     costs = []
     resources = []
@@ -286,6 +304,9 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
             break
         nxt: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
         for (mask, last), front in level.items():
+            if budget.max_labels is not None and len(paths) - 1 > budget.max_labels:
+                stop = f"label budget of {budget.max_labels} reached"
+                break
             for s, lo, hi, lid in front:
                 leave = s + svc[last]
                 for j in customers:
@@ -298,6 +319,8 @@ def _enumerate_with_speeds(instance: RoutingInstance, budget: EnumerationBudget)
                     _add_speed_label(
                         nxt, paths, (mask | 1 << j, j), lid, sj, lj, hi + most[last, j]
                     )
+        if stop != "complete":
+            break
         created += sum(len(f) for f in nxt.values())
         level = nxt
         length += 1

@@ -43,13 +43,14 @@ from milp_uav.parallel import check_jobs, completed
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
 from milp_uav.problems.routing import RouteSetValue
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
-from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
+from milp_uav.routing.enumerate import enumerate_routes, work_budget
 from milp_uav.routing.lexicographic import LevelKind, LevelRecord, levels_of, time_left
 from milp_uav.routing.set_partitioning import (
     SetPartitioningOptions,
     solve_with_column_elimination,
 )
 from milp_uav.solve import CompiledModel, solve_compiled
+from milp_uav.work import active_work
 
 COUPLED_EXACT_ROUTERS = ("exact", "sp")
 # Above this many customers a coupled component is not searched at once by OR-Tools or
@@ -407,12 +408,11 @@ def _depot_columns(
             dtype=np.intp,
         )
         view = instance.view(depot, customers)
-        seconds = min(
-            options.enumeration_seconds, time_left(deadline) / (2 * (len(component.depots) - k))
-        )
-        found = enumerate_routes(
-            view, EnumerationBudget(max(options.max_routes - len(routes), 1), max(seconds, 0.01))
-        )
+        seconds = time_left(deadline) / (2 * (len(component.depots) - k))
+        if active_work() is None:  # a work limit counts labels instead
+            seconds = min(options.enumeration_seconds, seconds)
+        budget = work_budget(max(options.max_routes - len(routes), 1), seconds)
+        found = enumerate_routes(view, budget)
         complete &= found.complete
         for r, c in zip(found.routes, found.costs, strict=True):
             routes.append(tuple(int(customers[j - 1]) for j in r))

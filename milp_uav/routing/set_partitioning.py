@@ -41,6 +41,7 @@ from milp_uav.routing.enumerate import (
     EnumerationBudget,
     RouteSet,
     enumerate_routes,
+    work_budget,
 )
 from milp_uav.routing.lexicographic import (
     MIN_LEVEL_S,
@@ -56,6 +57,7 @@ from milp_uav.routing.lexicographic import (
     time_left,
 )
 from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled, solve_lp_compiled
+from milp_uav.work import active_work
 
 # Share of the time limit the enumeration may use; the levels get the rest.
 ENUMERATION_SHARE = 0.5
@@ -133,10 +135,10 @@ def solve_set_partitioning(
     options = options or SetPartitioningOptions()
     clock = RunClock.start(options.time_limit_s, started)
     if route_set is None:
-        seconds = min(options.enumeration_seconds, ENUMERATION_SHARE * time_left(clock.deadline))
-        route_set = enumerate_routes(
-            instance, EnumerationBudget(options.max_routes, max(seconds, 0.01))
-        )
+        seconds = ENUMERATION_SHARE * time_left(clock.deadline)
+        if active_work() is None:  # a work limit counts labels instead
+            seconds = min(options.enumeration_seconds, seconds)
+        route_set = enumerate_routes(instance, work_budget(options.max_routes, seconds))
     details: dict[str, Any] = {
         "routes": len(route_set),
         "enumeration_complete": route_set.complete,
