@@ -3,7 +3,12 @@ paper's pipeline on the same field, within its budget, and its options' errors."
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -103,3 +108,102 @@ def test_run_without_a_pipeline_is_the_best_plan(
     assert "independent check: valid" in printed
     doc = json.loads(out.read_text())
     assert doc["scenario"]["uav"]["speed_profile"] == "optimal"
+
+
+# A few hundred sensors: each work-limited run takes a few seconds.
+FIELD_200 = {
+    "n_sensors": 200,
+    "width_m": 2000.0,
+    "height_m": 2000.0,
+    "capacity": 30,
+    "range_m": 400.0,
+}
+# The clock runs this many times faster under the slowed run: a 30 s budget is 1.5 s.
+CLOCK_SPEED_UP = 20.0
+
+
+def _plan(result) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    """The plan of a result: CHs (sites, members), routes (order, speeds, energy), totals
+    and the stage lines; everything but the solver records, which hold run times."""
+    doc = result.document.to_dict()
+    return {k: v for k, v in doc.items() if k != "solver"}
+
+
+@contextlib.contextmanager
+def _slowed(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """The process slowed down as a loaded machine would be: a thread burning CPU (it
+    also holds Python's lock against the run's own Python code) and a clock running
+    CLOCK_SPEED_UP times fast, so every wall-time limit the code reads comes that much
+    sooner."""
+    real = time.perf_counter
+    origin = real()
+    monkeypatch.setattr(time, "perf_counter", lambda: origin + CLOCK_SPEED_UP * (real() - origin))
+    stop = threading.Event()
+
+    def burn() -> None:
+        while not stop.is_set():
+            sum(i * i for i in range(2000))
+
+    burner = threading.Thread(target=burn, daemon=True)
+    burner.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        burner.join()
+        monkeypatch.setattr(time, "perf_counter", real)
+
+
+@pytest.mark.solver
+def test_a_work_limited_plan_does_not_depend_on_the_machine_load(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The same scenario, seed and work limit give the same plan, slowed or not; the same
+    slowing stops a wall-time-limited run of the same field early (it has teeth)."""
+    scenario = Scenario().replace(seed=4, deadline_s=60.0, mission_time_s=120.0, **FIELD_200)
+    options = BestPlanOptions(work_limit=2)
+    calm = best_plan(scenario, options)
+    with _slowed(monkeypatch):
+        busy = best_plan(scenario, options)
+        timed = best_plan(scenario, BestPlanOptions(budget_s=30.0))
+    assert _plan(busy) == _plan(calm)
+    assert busy.document.solver["clustering"].termination != "time_limit"
+    assert all(s.line.endswith("work-limited, reproducible") for s in busy.stages)
+    assert check_solution(calm.document) == []
+    # the wall-time-limited run under the same slowing: its P2 MILP stopped on time
+    assert timed.document.solver["clustering"].termination == "time_limit"
+
+
+@pytest.mark.parametrize("units", [0, -3, math.nan, 2.5, "5", True, 10**9])
+def test_a_bad_work_limit_is_one_line(units: object) -> None:
+    with pytest.raises(InputError, match="work_limit: expected a whole number of work units"):
+        BestPlanOptions(work_limit=units)  # type: ignore[arg-type]
+
+
+def test_the_work_limit_refuses_other_processes() -> None:
+    with pytest.raises(InputError, match="work_limit: the dock components must be solved"):
+        BestPlanOptions(work_limit=5, workers=2)
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        ("0", "argument --work-limit: must be between 1 and"),
+        ("-4", "argument --work-limit: must be between 1 and"),
+        ("nan", "argument --work-limit: expected an integer, got 'nan'"),
+        ("ten", "argument --work-limit: expected an integer, got 'ten'"),
+        ("2.5", "argument --work-limit: expected an integer"),
+    ],
+)
+def test_a_bad_work_limit_on_the_command_line_is_one_line(
+    value: str, message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["run", *TINY, "--work-limit", value]) == EXIT_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_the_work_limit_is_the_best_plans_only(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", *TINY, "--work-limit", "5", "--router", "tabu"]) == EXIT_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--work-limit: applies to the best plan only" in err[0]
