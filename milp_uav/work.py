@@ -13,7 +13,7 @@ each HiGHS MILP solve                  N branch-and-bound nodes (``mip_max_nodes
 each HiGHS LP solve                    1000 N simplex iterations
 each route enumeration                 1000 N labels (beyond: branch-price-and-cut)
 branch-price-and-cut, each level       N nodes (its ``node_limit``)
-P2's continuous LP bound (cover)       ceil(N / 20) column-generation iterations
+P2's continuous LP bound (cover)       floor(N / 20) column-generation iterations
 each OR-Tools warm start               N solutions (``solution_limit``)
 =====================================  =============================================
 
@@ -31,7 +31,6 @@ Processes started by the run (several docks with ``workers > 1``) do not inherit
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -54,7 +53,8 @@ WORK_PER_UNIT = {
     "ortools_solutions": 1,
 }
 # Units per column-generation iteration of P2's continuous LP bound: its pricing over
-# every pair circle makes one iteration cost about as much as 20 MILP nodes.
+# every pair circle makes one iteration cost about as much as 20 MILP nodes (and below 20
+# units none runs, which saves building that pricing: 1.3 GB peak on the default field).
 UNITS_PER_BOUND_ITERATION = 20
 # The safety cap of a run with a work limit and no wall budget given: one hour.
 DEFAULT_WORK_CAP_S = 3600.0
@@ -76,7 +76,7 @@ class WorkLimit:
     @property
     def bound_iterations(self) -> int:
         """Column-generation iterations of P2's continuous LP bound."""
-        return math.ceil(self.units / UNITS_PER_BOUND_ITERATION)
+        return self.units // UNITS_PER_BOUND_ITERATION
 
     def describe(self) -> str:
         """The limits in one line, for the run's record."""

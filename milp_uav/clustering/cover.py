@@ -264,6 +264,8 @@ def continuous_lp_bound(
     m = len(sensors)
     deadline = start + time_limit_s
     sites = np.asarray(initial_sites, dtype=float).reshape(-1, 2)
+    if max_iterations == 0:  # no iteration asked for: no pricing to build
+        return ContinuousBound(None, 0.0, 0, False, sites, np.zeros((0, 2)), 0.0)
     every = np.vstack([sensors, pair_circle_centres(sensors, radius)])
     every_cover = coverage_until(every, sensors, radius, deadline)
     if every_cover is None:  # no time to price: no bound but the trivial one
@@ -641,11 +643,16 @@ def _cover_record(
         "level2_rounds": level2.rounds,
         "level2_s": round(level2.seconds, 2),
     }
-    stopped = not count_proven or level2.termination is Termination.TIME_LIMIT
+    # what stopped it: level 2's clock, else the master's limit (time, nodes, work)
+    termination = Termination.COMPLETED
+    if level2.termination is Termination.TIME_LIMIT:
+        termination = Termination.TIME_LIMIT
+    elif not count_proven:
+        termination = count_termination
     count_note = "proven optimal" if count_proven else "not proven optimal"
     record = SolveInfo(
         method="highs-cover",
-        termination=Termination.TIME_LIMIT if stopped else Termination.COMPLETED,
+        termination=termination,
         status=SolutionStatus.FEASIBLE,
         objective=float(k_best),
         best_bound=float(k_bound),
