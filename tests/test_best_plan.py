@@ -118,7 +118,7 @@ FIELD_200 = {
     "capacity": 30,
     "range_m": 400.0,
 }
-# The clock runs this many times faster under the slowed run: a 30 s budget is 1.5 s.
+# The clock runs this many times faster under the slowed run: a 60 s budget is 3 s.
 CLOCK_SPEED_UP = 20.0
 
 
@@ -165,13 +165,16 @@ def test_a_work_limited_plan_does_not_depend_on_the_machine_load(
     calm = best_plan(scenario, options)
     with _slowed(monkeypatch):
         busy = best_plan(scenario, options)
-        timed = best_plan(scenario, BestPlanOptions(budget_s=30.0))
+        try:  # the default wall-time budget under the same slowing
+            timed = best_plan(scenario, BestPlanOptions())
+            stopped_on_time = timed.document.solver["clustering"].termination == "time_limit"
+        except InputError as err:  # so slowed, it found no clustering at all in its time
+            stopped_on_time = "time limit" in str(err)
     assert _plan(busy) == _plan(calm)
     assert busy.document.solver["clustering"].termination != "time_limit"
     assert all(s.line.endswith("work-limited, reproducible") for s in busy.stages)
     assert check_solution(calm.document) == []
-    # the wall-time-limited run under the same slowing: its P2 MILP stopped on time
-    assert timed.document.solver["clustering"].termination == "time_limit"
+    assert stopped_on_time
 
 
 @pytest.mark.parametrize("units", [0, -3, math.nan, 2.5, "5", True, 10**9])
