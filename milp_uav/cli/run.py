@@ -48,8 +48,9 @@ def add_parser(sub: Any) -> None:
         metavar="N",
         help="stop every stage of the best plan on counted work instead of wall time, so "
         "that the same scenario, seed and N give the same plan on any machine load: N "
-        "nodes per MILP, 1000 N simplex iterations per LP and labels per route "
-        "enumeration, N BPC nodes per level, N OR-Tools solutions per start, one thread",
+        "nodes and 2 N HiGHS limit checks per MILP, 1000 N simplex iterations per LP and "
+        "labels per route enumeration, N BPC nodes per level, N OR-Tools solutions per "
+        "start, one thread (see README, 'Reproducible plans')",
     )
     p.add_argument(
         "--speeds",

@@ -18,6 +18,9 @@
   battery as a maximum route "distance" over arc energies;
 - ``vrpsolver``: a peer exact router, VRPSolverEasy's branch-cut-and-price (optional extra
   ``milp-uav[peer]``), on the cost-only instances it expresses exactly (others refused).
+
+Under a work limit (:mod:`milp_uav.work`) the OR-Tools routers (warm starts included) stop
+on a number of solutions and BPC on a number of nodes, their time limits a safety cap.
 """
 
 from __future__ import annotations
