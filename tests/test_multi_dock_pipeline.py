@@ -77,3 +77,24 @@ def test_separate_dock_components_in_two_processes_give_a_valid_plan(
     out = capsys.readouterr().out
     assert "2 depot component(s), 0 coupled" in out
     assert "independent check: valid" in out
+
+
+@pytest.mark.solver
+def test_the_best_plan_hands_its_workers_to_the_dock_routing(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``BestPlanOptions.workers`` reaches the routing from several docks (it was taken and
+    then dropped), and the plan it gives is valid."""
+    import milp_uav.routing.multi_depot as multi_depot
+
+    seen: list[int] = []
+
+    def recorded(*args: object, **kwargs: object) -> object:
+        seen.append(int(kwargs.get("workers", 1)))  # type: ignore[call-overload]
+        return route_from_depots(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(multi_depot, "route_from_depots", recorded)
+    scenario = Scenario().replace(seed=2, deadline_s=60.0, mission_time_s=120.0, **SMALL)
+    best = best_plan(scenario.replace(**TWO_DOCKS), BestPlanOptions(budget_s=15.0, workers=2))
+    assert seen and all(w == 2 for w in seen)
+    assert check_solution(best.document) == []

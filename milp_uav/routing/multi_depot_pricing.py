@@ -45,6 +45,7 @@ from milp_uav.routing.lexicographic import LevelKind, LevelRecord, LevelTargets,
 from milp_uav.routing.route_master import LevelSpec
 from milp_uav.routing.set_partitioning import SetPartitioningOptions
 from milp_uav.solve import LpMaster, SolverOptions
+from milp_uav.work import note_cap_hit
 
 # a level of the pricing is not started with less time than this
 MIN_LEVEL_S = 0.05
@@ -341,6 +342,9 @@ def solve_coupled_by_pricing(
     notes = [note] if note else []
     if not all(lv.proven for lv in levels) or len(levels) < len(kinds):
         notes.append("no branching across docks: the bound is the priced root's")
+    if any(lv.termination is Termination.TIME_LIMIT for lv in levels):
+        # its rounds and shares are timed: under a work limit that is not reproducible
+        note_cap_hit(f"column generation priced per dock ({router}) stopped by its time limit")
     info = _levels_info(
         f"{router}-docks", value, levels, started, time_limit_s, details, "; ".join(notes)
     )
