@@ -382,7 +382,9 @@ def _finish(
     }
     if plan.clustering is start:  # nothing moved: the start's record, and why
         base = start.info or moved_record(start, start.ch_positions, "none", 0.0, field.sensors)
-        record = dataclasses.replace(base, details={**base.details, **loop})
+        # the record says what moved whatever the start's method recorded
+        moved = {"moved_chs": base.details.get("moved_chs", "none")}
+        record = dataclasses.replace(base, details={**moved, **base.details, **loop})
     else:
         record = moved_record(
             start,

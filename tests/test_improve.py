@@ -53,6 +53,19 @@ def test_the_loop_improves_a_clustering_made_without_regard_to_the_routes() -> N
     assert plan.clustering.info.details["moved_chs_count"] > 0
 
 
+def test_a_loop_that_moves_nothing_says_so_in_its_record() -> None:
+    """With no round to run (as when the budget ends before the first), the plan keeps its
+    start's sites and its record still says what moved: nothing (the record once lacked
+    the key when the start's method did not write it)."""
+    sc = _small(1)
+    field = generate_field(sc)
+    start = cluster(sc, field, "algo1-short")
+    assert "moved_chs" not in start.info.details
+    plan = improve_plan(sc, field, start, "exact", max_rounds=0)
+    assert plan.clustering.info.details["moved_chs"] == "none"
+    assert (plan.clustering.ch_positions == start.ch_positions).all()
+
+
 def test_the_loop_stops_cleanly_at_its_budget() -> None:
     sc = Scenario()  # the paper's field: its first exact routing alone takes seconds
     field = generate_field(sc)
