@@ -283,15 +283,13 @@ def _from_docks(
     plans: list[tuple[tuple[int, int, float], str, Clustering, Any, Any]] = []
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
-    candidates = [
-        (placed, clustering)
-        for clustering in clusterings
-        for placed in ("as placed", "moved towards the nearest dock")
-    ]
+    # every clustering as placed, then the moved sites in the time left (_first_routing)
+    candidates = [("as placed", c) for c in clusterings]
+    candidates += [("moved towards the nearest dock", c) for c in clusterings]
     for placed, clustering in candidates:
-        if plans and clock.left() < MIN_STAGE_S:
-            break
         if placed != "as placed":
+            if clock.left() < MIN_STAGE_S:
+                break
             clustering = move_chs_towards_dock(scenario, field, clustering)
         instance = field_multi_depot_instance(scenario, field, clustering)
         label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs"
@@ -375,16 +373,18 @@ def _first_routing(
 
     begun = time.perf_counter()
     plans: list[tuple[str, tuple[Clustering, RoutingSolution]]] = []
-    for clustering in clusterings:
-        for placed in ("as placed", "moved towards the dock"):
-            if plans and clock.left() < MIN_STAGE_S:
+    # every clustering as placed first, even on a spent budget (each routing then gets
+    # the least stage time): a short budget must not leave Algorithm 1's sites unrouted
+    # and the plan worse than the paper's; the moved sites only in the time left
+    candidates = [(c, "as placed") for c in clusterings]
+    candidates += [(c, "moved towards the dock") for c in clusterings]
+    for clustering, placed in candidates:
+        sites = clustering
+        if placed != "as placed":
+            if clock.left() < MIN_STAGE_S:
                 break
-            sites = clustering
-            if placed != "as placed":
-                sites = move_chs_towards_dock(scenario, field, clustering)
-            plans.append(
-                (f"{clustering.method} CHs {placed}", _routed(scenario, field, sites, clock))
-            )
+            sites = move_chs_towards_dock(scenario, field, clustering)
+        plans.append((f"{clustering.method} CHs {placed}", _routed(scenario, field, sites, clock)))
     which, best = min(plans, key=lambda p: _plan_key(*p[1]))
     seconds = time.perf_counter() - begun
     tried = ", ".join(f"{name} {_short(plan[1])}" for name, plan in plans)
