@@ -167,7 +167,12 @@ def test_a_work_limited_plan_does_not_depend_on_the_machine_load(
         busy = best_plan(scenario, options)
         try:  # the default wall-time budget under the same slowing
             timed = best_plan(scenario, BestPlanOptions())
-            stopped_on_time = timed.document.solver["clustering"].termination == "time_limit"
+            # some stage stopped on its time (which one depends on the solvers' speed:
+            # HiGHS 1.8 proves this P2 within its slowed time, 1.16 does not)
+            stages = ("clustering", "routing")
+            stopped_on_time = any(
+                timed.document.solver[k].termination == "time_limit" for k in stages
+            )
         except InputError as err:  # so slowed, it found no clustering at all in its time
             stopped_on_time = "time limit" in str(err)
     assert _plan(busy) == _plan(calm)
