@@ -42,7 +42,7 @@ from milp_uav.result import SolveInfo, Termination
 from milp_uav.routing.column_generation import route_cost
 from milp_uav.routing.labelling import LabellingData, completion_bounds, price_routes
 from milp_uav.routing.lexicographic import LevelKind, LevelRecord, LevelTargets, time_left
-from milp_uav.routing.route_master import LevelSpec
+from milp_uav.routing.route_master import LevelSpec, rows_dual_value
 from milp_uav.routing.set_partitioning import SetPartitioningOptions
 from milp_uav.solve import LpMaster, SolverOptions
 from milp_uav.work import note_cap_hit
@@ -196,15 +196,8 @@ class _PricedMaster:
     def dual_value(self, duals: NDArray[np.float64], z: float) -> float:
         """The rows' dual value: each row's active side times its dual (z, the LP value,
         where a dual has the sign of an infinite side: noise of the LP's tolerances)."""
-        total = 0.0
-        for y, low, up in zip(duals, self.lower, self.upper, strict=True):
-            if abs(y) <= 1e-12:
-                continue
-            side = low if y > 0 else up
-            if not math.isfinite(side):
-                return z
-            total += y * side
-        return total
+        total = rows_dual_value(duals, self.lower, self.upper)
+        return z if total is None else total
 
     def arc_reduced(self, k: int, duals: NDArray[np.float64]) -> NDArray[np.float64]:
         """Dock ``k``'s arc reduced costs in its view [MD.cg.price]: c - A^T y, each visit

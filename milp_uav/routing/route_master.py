@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -241,17 +242,8 @@ class RouteMaster:
         return LpPoint(float(z), np.asarray(x[a:]), float(np.sum(x[:a])), np.asarray(y))
 
     def dual_value(self, duals: NDArray[np.float64]) -> float | None:
-        """The rows' part of the Lagrangian at these duals: each row's active side times
-        its dual (None when a dual has the sign of an infinite side: no bound there)."""
-        total = 0.0
-        for y, low, up in zip(duals, self.row_lower, self.row_upper, strict=True):
-            if abs(y) <= 1e-12:
-                continue
-            side = low if y > 0 else up
-            if not math.isfinite(side):
-                return None
-            total += y * side
-        return total
+        """The rows' part of the Lagrangian at these duals (:func:`rows_dual_value`)."""
+        return rows_dual_value(duals, self.row_lower, self.row_upper)
 
     def reduced_cost(self, route: Route, terms: PricingTerms) -> float:
         """The reduced cost of a route under the duals the terms were made of."""
@@ -301,3 +293,19 @@ def _along(matrix: NDArray[np.float64], route: Route) -> float:
     """The sum of an arc matrix over the route's arcs, depot to depot."""
     nodes = (0, *route, 0)
     return float(sum(matrix[a, b] for a, b in itertools.pairwise(nodes)))
+
+
+def rows_dual_value(
+    duals: NDArray[np.float64], lower: Sequence[float], upper: Sequence[float]
+) -> float | None:
+    """The rows' part of the Lagrangian at these duals: each row's active side times its
+    dual (None when a dual has the sign of an infinite side: no bound there)."""
+    total = 0.0
+    for y, low, up in zip(duals, lower, upper, strict=True):
+        if abs(y) <= 1e-12:
+            continue
+        side = low if y > 0 else up
+        if not math.isfinite(side):
+            return None
+        total += y * side
+    return total
