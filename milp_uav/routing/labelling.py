@@ -196,22 +196,8 @@ def price_routes(
     if bidirectional:
         raise InputError("bidirectional labelling is not implemented; use None or False")
     n = data.n_nodes
-    arc_reduced = _matrix("arc_reduced", arc_reduced, n, np.float64)
-    allowed = _matrix("allowed", allowed, n, np.bool_)
+    network = _network(data, arc_reduced, allowed)
     cuts = _cuts(n, src_sets, src_penalties, src_memory)
-    network = (
-        data.travel_time,
-        data.service,
-        data.ready,
-        data.latest + FEASIBILITY_TOL,
-        data.resource,
-        data.back,
-        arc_reduced,
-        allowed,
-        data.customers,
-        data.capacity + FEASIBILITY_TOL,
-        data.horizon + FEASIBILITY_TOL,
-    )
     memory = (data.ng, data.ng_size, data.ng_position, data.shared)
     bounds = (
         _completion_bounds(network, _BUCKETS)
@@ -229,15 +215,13 @@ def price_routes(
     return PricingResult(routes, best if complete else None, int(n_labels))
 
 
-def completion_bounds(
+def _network(
     data: LabellingData, arc_reduced: NDArray[np.float64], allowed: NDArray[np.bool_]
-) -> tuple[NDArray[np.float64], float, float]:
-    """The completion bounds :func:`price_routes` prunes by: ``(bound, t0, per_bucket)``,
-    ``bound[j, b]`` at most the reduced cost of any way back to the depot from customer
-    j served from the start of time bucket ``b = int((start - t0) * per_bucket)`` (the
-    last bucket beyond); see :func:`_completion_bounds`."""
+) -> _Network:
+    """The kernels' network tuple (checked matrices; windows, capacity and horizon with the
+    tolerance)."""
     n = data.n_nodes
-    network = (
+    return (
         data.travel_time,
         data.service,
         data.ready,
@@ -250,6 +234,16 @@ def completion_bounds(
         data.capacity + FEASIBILITY_TOL,
         data.horizon + FEASIBILITY_TOL,
     )
+
+
+def completion_bounds(
+    data: LabellingData, arc_reduced: NDArray[np.float64], allowed: NDArray[np.bool_]
+) -> tuple[NDArray[np.float64], float, float]:
+    """The completion bounds :func:`price_routes` prunes by: ``(bound, t0, per_bucket)``,
+    ``bound[j, b]`` at most the reduced cost of any way back to the depot from customer
+    j served from the start of time bucket ``b = int((start - t0) * per_bucket)`` (the
+    last bucket beyond); see :func:`_completion_bounds`."""
+    network = _network(data, arc_reduced, allowed)
     bound, t0, per_bucket = _completion_bounds(network, _BUCKETS)
     return bound, float(t0), float(per_bucket)
 
