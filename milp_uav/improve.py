@@ -5,10 +5,12 @@ within its members' range to shorten its route (the cone program of
 :mod:`milp_uav.clustering.route_relocation`; CHs on no route move towards the dock), keeps
 the move only if the same routes, re-evaluated on an instance built afresh, are feasible
 and no worse in P4's order, then re-routes the moved sites (warm-started from those
-routes) and keeps the better of the two route sets. The loop stops at the first round
-that does not improve the plan lexicographically (more CHs served, else fewer UAVs,
-else less energy by more than ``min_gain``), at ``max_rounds``, or when the wall-time
-budget runs out. Every plan is re-evaluated with
+routes) and keeps the better of the two route sets. With ``merge``, a round also tries
+one UAV fewer: two routes flown as one, or else one route's CHs inserted into the
+others, the receiving routes' sites moved to fit (formulations/p2-route-relocation.md).
+The loop stops at the first round that does not improve the plan lexicographically
+(more CHs served, else fewer UAVs, else less energy by more than ``min_gain``), at
+``max_rounds``, or when the wall-time budget runs out. Every plan is re-evaluated with
 :func:`~milp_uav.problems.routing.evaluate_routes`, and the plan returned is never worse
 than the first one.
 """
@@ -53,6 +55,10 @@ DEFAULT_BUDGET_S = 120.0
 DEFAULT_MIN_GAIN = 1e-6
 # No cone program may run beyond this, whatever the budget left.
 MOVE_TIME_LIMIT_S = 30.0
+# Emptying a route: the routes tried (least collection time first) and, per CH, the
+# cheapest insertion places whose cone program is solved (each one takes 0.05-0.2 s).
+ROUTES_EMPTIED = 3
+INSERTIONS_TRIED = 4
 
 
 @dataclass(frozen=True)
@@ -219,6 +225,9 @@ def _one_round(
     improved = along is not None and along.solution.lex.better_than(plan.solution.lex)
     base = along if along is not None and improved else plan
     merged, merge_note = _merged(scenario, field, base, router, options, clock)
+    if merged is None and clock.left() > 0:
+        merged, empty_note = _emptied(scenario, field, base, router, options, clock)
+        merge_note = f"{merge_note}; {empty_note}"
     note = f"{note}; {merge_note}"
     if merged is not None and (
         along is None or merged.solution.lex.better_than(along.solution.lex)
@@ -323,6 +332,92 @@ def _merged(
         return None, "no two routes fit into one"
     solution, note = _rerouted(best[1].instance, best[0], router, options, clock)
     return _Plan(best[1].clustering, best[1].instance, solution), "two routes merged" + note
+
+
+def _emptied(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    router: str,
+    options: dict[str, Any],
+    clock: _Budget,
+) -> tuple[_Plan | None, str]:
+    """One UAV fewer: one route's CHs inserted, one at a time, into the other routes, each
+    receiving route's CHs moved to make it fit (RR.1-RR.6 on it); the routes with the least
+    collection time are tried first, each CH at the :data:`INSERTIONS_TRIED` cheapest
+    places (added length over the current sites). The first such plan that is feasible
+    on the exact model (battery too), re-routed; None if no route can be emptied."""
+    routes = ch_routes(plan.solution)
+    if len(routes) < 2:
+        return None, "one route: nothing to empty"
+    sensors = np.asarray(field.sensors, dtype=float)
+    area = (field.width_m, field.height_m)
+    times = route_times(plan.instance, scenario.uav.speed_mps)
+    service = [float(times.service_s[r].sum()) for r in routes]
+    for emptied in sorted(range(len(routes)), key=lambda k: (service[k], k))[:ROUTES_EMPTIED]:
+        positions = plan.clustering.ch_positions.copy()
+        others = [list(r) for k, r in enumerate(routes) if k != emptied]
+        for c in routes[emptied]:
+            if clock.left() <= 0:
+                return None, "no route emptied in the time left"
+            sites = Clustering(positions, plan.clustering.assignment, plan.clustering.method)
+            region = SiteRegion(sensors, sites, scenario.cluster.range_m, area)
+            placed = _insert(region, others, c, field.dock, times, clock)
+            if placed is None:
+                break
+            q, route_chs, new_sites = placed
+            others[q] = route_chs
+            positions[route_chs] = new_sites
+        else:
+            moved = Clustering(
+                positions, plan.clustering.assignment, plan.clustering.method, plan.clustering.info
+            )
+            instance = field_routing_instance(scenario, field, moved)
+            info = SolveInfo(
+                "route emptied, CHs moved",
+                Termination.COMPLETED,
+                SolutionStatus.FEASIBLE,
+                message=f"route {emptied}'s CHs flown by the other routes, their CHs moved to fit",
+            )
+            found = RoutingSolution.of(instance, [tuple(c + 1 for c in r) for r in others], info)
+            if not found.value.feasible:
+                continue
+            found = dataclasses.replace(
+                found, info=dataclasses.replace(info, objective=found.value.cost)
+            )
+            solution, note = _rerouted(instance, found, router, options, clock)
+            return _Plan(moved, instance, solution), f"route {emptied} emptied" + note
+    return None, "no route's CHs fit into the others"
+
+
+def _insert(
+    region: SiteRegion,
+    routes: list[list[int]],
+    c: int,
+    dock: tuple[float, float],
+    times: RouteTimes,
+    clock: _Budget,
+) -> tuple[int, list[int], Any] | None:
+    """CH ``c`` put into one of ``routes`` at one of its cheapest places with that route's
+    sites moved to fit: (route, its CHs, their sites), or None."""
+    positions = region.clustering.ch_positions
+    lengths = route_lengths(positions, routes, dock)
+    places = []
+    for q, chs in enumerate(routes):
+        if float(times.service_s[chs].sum() + times.service_s[c]) >= times.horizon_s:
+            continue
+        for at in range(len(chs) + 1):
+            longer = [*chs[:at], c, *chs[at:]]
+            added = float(route_lengths(positions, [longer], dock)[0]) - float(lengths[q])
+            places.append((added, q, at, longer))
+    for _added, q, _at, longer in sorted(places, key=lambda p: p[:3])[:INSERTIONS_TRIED]:
+        if clock.left() <= 0:
+            return None
+        limit = min(MOVE_TIME_LIMIT_S, max(clock.left(), 0.1))
+        sites = route_sites(region, longer, dock, times, limit)
+        if sites is not None:
+            return q, longer, sites
+    return None
 
 
 def _merge_pairs(routes: list[list[int]], times: RouteTimes) -> list[tuple[int, int]]:

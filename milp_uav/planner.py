@@ -4,21 +4,25 @@ The plan's objective is P4's, over the sensors: every sensor whose CH can be ser
 then the fewest UAVs, then the least energy; the CH count is a means. The stages:
 
 1. **Clustering**: Algorithm 1, and the exact P2 (fewest CHs, then the tightest
-   clusters; 60 % of the budget) with Algorithm 1 as its start.
+   clusters; 40 % of the budget) with Algorithm 1 as its start.
 2. **Routing**: each clustering's sites, as placed and moved to the point nearest the
    dock within their members' range (an exact cone program), routed by the exact router
    (set partitioning, branch-price-and-cut beyond) with each leg's speed chosen for the
    least energy (``uav.speed_profile = 'optimal'``, formulations/speed.md) unless the
-   scenario rules it out; the best of these plans is kept (fewest sensors left unserved,
+   scenario rules it out; then, with the cover formulation (large fields) and one dock,
+   up to three other covers of the field by the seeded local search of
+   :mod:`~milp_uav.clustering.cover_search`, moved and routed the same way while the time
+   left holds one more. The best of these plans is kept (fewest sensors left unserved,
    then UAVs, then energy).
 3. **Route-aware improvement**: that plan's sites moved along their routes and re-routed
-   while the plan improves (:mod:`milp_uav.improve`), in the time left.
+   while the plan improves (:mod:`milp_uav.improve`); in the time left, the same from
+   each other clustering's best plan, best first; the best result is kept.
 
 Each stage's line says what it proved; the plan's routing record is the exact router's on
 the final sites. With a wall-time budget alone, results are reproducible up to the time
-limits: the P2 MILP and the routers stop at them, so a loaded machine can stop them at
-another incumbent (29 to 31 CHs measured for the default field at 35 s); the seeded parts
-(field, Algorithm 1) are deterministic.
+limits: the P2 MILP, level 2 and the routers stop at them, and how many other covers are
+routed depends on the time left, so a loaded machine can end at another plan; the seeded
+parts (field, Algorithm 1, the cover search's fixed number of steps) are deterministic.
 
 With ``work_limit`` (:mod:`milp_uav.work`) every stage stops on counts instead: MILP
 nodes, simplex iterations, enumeration labels, BPC nodes, column-generation iterations,
@@ -59,14 +63,18 @@ from milp_uav.work import (
 DEFAULT_BUDGET_S = 60.0
 SPEED_CHOICES = ("optimal", "fixed")
 # Shares of the budget: the P2 MILP, then each exact routing (at most); the loop gets the rest.
-CLUSTERING_SHARE = 0.6
+CLUSTERING_SHARE = 0.4
 ROUTING_SHARE = 0.2
+# Other covers routed beside the P2 MILP's (cover scale, one dock) in the routing stage's
+# time left, and the time one takes (3-4 s on the default scenario; its routing 2-12 s).
+OTHER_COVERS = 3
+OTHER_COVER_S = 4.0
 # Share of the P2 MILP's time for the cover decomposition's continuous bound: on the
 # default field at 36 s, 0.05 gave 30 CHs with a bound of 27 in 0.32 GB, the MILP's own
 # 0.375 gave 30 CHs, bound 26, in 1.19 GB (its pricing over every pair circle).
 P2_BOUND_SHARE = 0.05
 # Kept back for the document, the checks and the summary.
-RESERVE_S = 2.0
+RESERVE_S = 4.0
 # Below this many seconds left a stage is skipped (and the record says so).
 MIN_STAGE_S = 1.0
 
@@ -189,10 +197,22 @@ def best_plan(
     limit with a safety cap); ``field`` and
     ``field_notes`` as in :func:`~milp_uav.pipeline.run_pipeline` (a user's own field)."""
     options = options or BestPlanOptions()
+    _compile_kernels()
     if options.work_limit is None:
         return _best_plan(scenario, options, field, field_notes, None)
     with limited_work(WorkLimit(options.work_limit)) as log:
         return _best_plan(scenario, options, field, field_notes, log)
+
+
+def _compile_kernels() -> None:
+    """Compile (or load from numba's cache) the P2 start's search and the route pricing
+    before the budget's clock starts: the first run after an install compiles for tens of
+    seconds, which the budget should not pay for."""
+    from milp_uav.clustering.cover_search import warm_up as warm_up_cover_search
+    from milp_uav.routing.labelling import warm_up as warm_up_pricing
+
+    warm_up_cover_search()
+    warm_up_pricing()
 
 
 def _best_plan(
@@ -233,12 +253,14 @@ def _best_plan(
             speed_note,
         )
     mark = clock.mark()
-    plan, line, seconds = _first_routing(scenario, sensor_field, (clustering, quick), clock)
+    ranked, line, seconds = _first_routing(
+        scenario, sensor_field, (clustering, quick), clock, _other_covers(scenario, clustering)
+    )
     stages.append(clock.noted(Stage("routing", seconds, line + f"; {speed_note}"), mark))
-    clustering, solution = plan
+    clustering, solution = ranked[0]
     if options.improve and clock.left() >= MIN_STAGE_S:
         mark = clock.mark()
-        clustering, solution, stage = _improve(scenario, sensor_field, clustering, solution, clock)
+        clustering, solution, stage = _improve(scenario, sensor_field, ranked, clock)
         stages.append(clock.noted(stage, mark))
     instance = field_routing_instance(scenario, sensor_field, clustering)
     solution = RoutingSolution.of(instance, solution.routes, solution.info)
@@ -342,6 +364,15 @@ def _from_docks(
     )
 
 
+def _other_covers(scenario: Scenario, clustering: Clustering) -> list[int]:
+    """Seeds of the other covers to route beside the P2 MILP's: one dock and cover-scale P2
+    only (covers of one count differ in energy once routed; each costs a few seconds)."""
+    details = clustering.info.details if clustering.info is not None else {}
+    if scenario.field.n_docks > 1 or details.get("formulation") != "cover":
+        return []
+    return [scenario.seed + k for k in range(1, OTHER_COVERS + 1)]
+
+
 def _clustering_stage(clustering: Clustering, quick: Clustering, seconds: float) -> Stage:
     info = clustering.info
     assert info is not None
@@ -365,33 +396,61 @@ def _first_routing(
     field: SensorField,
     clusterings: tuple[Clustering, ...],
     clock: _Clock,
-) -> tuple[tuple[Clustering, RoutingSolution], str, float]:
-    """Each clustering's sites, as placed and moved towards the dock, routed exactly: the
-    best plan of these in P4's order (a CH count is a means: Algorithm 1's more, closer
-    CHs sometimes need fewer UAVs, e.g. with members' own deadlines)."""
+    other_seeds: list[int] | None = None,
+) -> tuple[list[tuple[Clustering, RoutingSolution]], str, float]:
+    """Each clustering's sites, as placed and moved towards the dock, routed exactly; then,
+    while the time left holds another cover and its routing, other covers of the field
+    (one per seed of ``other_seeds``: :func:`~milp_uav.clustering.cover.iter_alternative_covers`)
+    moved towards the dock and routed. The best plan of each clustering, best first in
+    P4's order (a CH count is a means: Algorithm 1's more, closer CHs sometimes need fewer
+    UAVs, e.g. with members' own deadlines; covers of one count differ in energy)."""
+    from milp_uav.clustering.cover import iter_alternative_covers
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
     begun = time.perf_counter()
-    plans: list[tuple[str, tuple[Clustering, RoutingSolution]]] = []
+    plans: list[tuple[str, int, tuple[Clustering, RoutingSolution]]] = []
+    routing_s: list[float] = []
+
+    def routed(name: str, source: int, sites: Clustering) -> None:
+        started = time.perf_counter()
+        plans.append((name, source, _routed(scenario, field, sites, clock)))
+        routing_s.append(time.perf_counter() - started)
+
     # every clustering as placed first, even on a spent budget (each routing then gets
     # the least stage time): a short budget must not leave Algorithm 1's sites unrouted
     # and the plan worse than the paper's; the moved sites only in the time left
-    candidates = [(c, "as placed") for c in clusterings]
-    candidates += [(c, "moved towards the dock") for c in clusterings]
-    for clustering, placed in candidates:
-        sites = clustering
-        if placed != "as placed":
-            if clock.left() < MIN_STAGE_S:
+    for source, clustering in enumerate(clusterings):
+        routed(f"{clustering.method} CHs as placed", source, clustering)
+    for source, clustering in enumerate(clusterings):
+        if clock.left() < MIN_STAGE_S:
+            break
+        moved = move_chs_towards_dock(scenario, field, clustering)
+        routed(f"{clustering.method} CHs moved towards the dock", source, moved)
+    else:
+        deadline = time.perf_counter() + clock.left()
+        covers = iter_alternative_covers(scenario, field, other_seeds or [], deadline)
+        for k in range(1, len(other_seeds or []) + 1):
+            if clock.left() < OTHER_COVER_S + sum(routing_s) / len(routing_s):
                 break
-            sites = move_chs_towards_dock(scenario, field, clustering)
-        plans.append((f"{clustering.method} CHs {placed}", _routed(scenario, field, sites, clock)))
-    which, best = min(plans, key=lambda p: _plan_key(*p[1]))
+            with spinner(f"another cover of the {field.n_sensors} sensors (local search)"):
+                cover = next(covers, None)
+            if cover is None:
+                break
+            moved = move_chs_towards_dock(scenario, field, cover)
+            name = f"other cover {k} (local search, not proven) moved towards the dock"
+            routed(name, len(clusterings) + k, moved)
+    ranked = sorted(plans, key=lambda p: _plan_key(*p[2]))
+    which, _source, best = ranked[0]
     seconds = time.perf_counter() - begun
-    tried = ", ".join(f"{name} {_short(plan[1])}" for name, plan in plans)
+    tried = ", ".join(f"{name} {_short(plan[1])}" for name, _source, plan in plans)
     line = (
         f"exact routing of {len(plans)} site sets ({tried}); best: {which}: {_plan_line(best[1])}"
     )
-    return best, line, seconds
+    # the best plan of each clustering, best first: the starts of the route-aware loop
+    starts: dict[int, tuple[Clustering, RoutingSolution]] = {}
+    for _name, source, plan in ranked:
+        starts.setdefault(source, plan)
+    return list(starts.values()), line, seconds
 
 
 def _plan_key(clustering: Clustering, solution: RoutingSolution) -> tuple[int, int, float]:
@@ -423,30 +482,38 @@ def _plan_line(solution: RoutingSolution) -> str:
 def _improve(
     scenario: Scenario,
     field: SensorField,
-    clustering: Clustering,
-    solution: RoutingSolution,
+    ranked: list[tuple[Clustering, RoutingSolution]],
     clock: _Clock,
 ) -> tuple[Clustering, RoutingSolution, Stage]:
+    """The route-aware loop from the best routed plan, then, in the time left, from the
+    best plans of the other clusterings: a plan behind on energy can be the one whose
+    routes merge into fewer UAVs. The best result in P4's order."""
     from milp_uav.improve import improve_plan
 
     begun = time.perf_counter()
-    before = solution.lex
-    with spinner("moving CHs along their routes and re-routing"):
-        improved = improve_plan(
-            scenario,
-            field,
-            clustering,
-            "exact",
-            routing_time_limit_s=clock.share(ROUTING_SHARE),
-            budget_s=max(clock.left(), MIN_STAGE_S),
-            initial=solution,
-        )
+    before = ranked[0][1].lex
+    results = []
+    for k, (clustering, solution) in enumerate(ranked):
+        if k and clock.left() < MIN_STAGE_S:
+            break
+        with spinner("moving CHs along their routes and re-routing"):
+            improved = improve_plan(
+                scenario,
+                field,
+                clustering,
+                "exact",
+                routing_time_limit_s=clock.share(ROUTING_SHARE),
+                budget_s=max(clock.left(), MIN_STAGE_S),
+                initial=solution,
+            )
+        results.append(improved)
+    best = min(results, key=lambda r: _plan_key(r.clustering, r.solution))
     seconds = time.perf_counter() - begun
-    after = improved.solution.lex
-    rounds = len(improved.history) - 1
-    gain = _gain(before, after)
-    line = f"route-aware moves: {rounds} rounds, {gain}; {_plan_line(improved.solution)}"
-    return improved.clustering, improved.solution, Stage("improvement", seconds, line)
+    rounds = len(best.history) - 1
+    gain = _gain(before, best.solution.lex)
+    starts = "" if len(results) == 1 else f" (best of {len(results)} starts)"
+    line = f"route-aware moves{starts}: {rounds} rounds, {gain}; {_plan_line(best.solution)}"
+    return best.clustering, best.solution, Stage("improvement", seconds, line)
 
 
 def _gain(before: LexValue, after: LexValue) -> str:

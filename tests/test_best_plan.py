@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import re
 import threading
 import time
 from collections.abc import Iterator
@@ -215,3 +216,24 @@ def test_the_work_limit_is_the_best_plans_only(capsys: pytest.CaptureFixture[str
     assert main(["run", *TINY, "--work-limit", "5", "--router", "tabu"]) == EXIT_INPUT
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--work-limit: applies to the best plan only" in err[0]
+
+
+@pytest.mark.solver
+def test_at_cover_scale_other_covers_are_routed_and_the_best_plan_of_all_is_kept() -> None:
+    from milp_uav.planner import OTHER_COVERS
+
+    scenario = Scenario().replace(
+        n_sensors=600, width_m=3000.0, height_m=3000.0, seed=5, deadline_s=100.0
+    )
+    best = best_plan(scenario, BestPlanOptions(budget_s=30.0, improve=False))
+    assert check_solution(best.document) == []
+    routing = best.stages[1].line
+    routed = [n for n in range(1, OTHER_COVERS + 1) if f"other cover {n} (local search" in routing]
+    assert routed and routed == list(range(1, len(routed) + 1))
+    # the kept plan is the best of those listed, in P4's order
+    tried = routing.split("exact routing of ")[1].split("); best: ")[0]
+    values = [
+        (int(uavs), float(kj)) for uavs, kj in re.findall(r"CHs, (\d+) UAVs, ([\d.]+) kJ", tried)
+    ]
+    kept = (best.document.totals.uavs_used, round(best.document.totals.energy_j / 1e3, 2))
+    assert kept == min(values)

@@ -129,3 +129,44 @@ def test_joining_two_routes_saves_a_uav_where_moving_along_them_cannot() -> None
     assert joined.best.uavs < alone.best.uavs
     fresh = evaluate_routes(instance_from_clustering(sc, joined.clustering), joined.solution.routes)
     assert fresh.feasible and fresh.vehicles == joined.best.uavs
+
+
+def test_emptying_a_route_into_the_others_saves_a_uav_and_keeps_every_member_in_range() -> None:
+    from milp_uav.improve import _Budget, _emptied, _Plan
+    from milp_uav.routing.base import RoutingSolution
+
+    sc = _small(2)
+    field = generate_field(sc)
+    clustering = cluster(sc, field, "algo1-short")
+    instance = instance_from_clustering(sc, clustering)
+    joined = improve_plan(sc, field, clustering, "exact", max_rounds=0)
+    # the same CHs with the first multi-CH route split in two: one UAV too many
+    routes = [list(r) for r in joined.solution.routes]
+    k = next(i for i, r in enumerate(routes) if len(r) > 1)
+    split = [*routes[:k], routes[k][:1], routes[k][1:], *routes[k + 1 :]]
+    start = RoutingSolution.of(instance, [tuple(r) for r in split], joined.solution.info)
+    assert start.value.feasible and start.value.vehicles == len(routes) + 1
+    plan = _Plan(clustering, instance, start)
+    found, note = _emptied(sc, field, plan, "exact", {}, _Budget(time.perf_counter(), 60.0, 20.0))
+    assert found is not None, note
+    assert "emptied" in note
+    assert found.solution.value.vehicles <= len(routes)
+    fresh = evaluate_routes(instance_from_clustering(sc, found.clustering), found.solution.routes)
+    assert fresh.feasible and fresh.served == start.value.served
+    from milp_uav.pipeline import plan_result, route_records
+
+    doc = plan_result(
+        sc,
+        field,
+        found.clustering,
+        found.instance,
+        found.solution,
+        route_records(found.instance, found.solution.routes),
+        "exact",
+    ).document
+    assert check_solution(doc) == []  # the members in range of the moved sites, times, energy
+    one = _Plan(clustering, instance, RoutingSolution.of(instance, [(1,)], start.info))
+    assert _emptied(sc, field, one, "exact", {}, _Budget(time.perf_counter(), 60.0, 20.0)) == (
+        None,
+        "one route: nothing to empty",
+    )

@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,6 +56,11 @@ from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 from milp_uav.work import active_work, note_cap_hit
 
+# An other cover for a plan (alternative_covers): one search run of this many steps
+# (1-2 s at the paper's scale, where 29 CHs were found within 30,000) and at most this
+# many rounds of level 2 (each about a second there).
+OTHER_COVER_STEPS = 50_000
+OTHER_COVER_ROUNDS = 4
 # Sensors on the boundary of a pair circle are within d_th up to rounding: count them.
 COVER_REL_TOL = 1e-9
 
@@ -507,6 +513,7 @@ def enriched_sites(
 __all__ = [
     "ContinuousBound",
     "Level2",
+    "alternative_covers",
     "assign_maxflow",
     "continuous_lp_bound",
     "coverage",
@@ -515,6 +522,7 @@ __all__ = [
     "greedy_cover",
     "hall_cut",
     "improve_squared_distances",
+    "iter_alternative_covers",
     "pair_circle_centres",
     "squared_distance_assignment",
 ]
@@ -538,6 +546,9 @@ def cover_clustering(
     The count is proven at best (on the candidate sites); level 2 is a local search, so
     the result is never OPTIMAL: ``details["levels_proven"]`` says which level is.
     """
+    from milp_uav.clustering.cover_search import warm_up
+
+    warm_up()  # the master's start search, compiled before the clock starts
     began = time.perf_counter() if started is None else started
     deadline = began + options.time_limit_s if deadline is None else deadline
     budget = max(deadline - time.perf_counter(), 0.0)
@@ -587,6 +598,84 @@ def cover_clustering(
     return Clustering(level2.centres, level2.assignment, "milp", record)
 
 
+def alternative_covers(
+    scenario: Scenario,
+    field: SensorField,
+    seeds: list[int],
+    deadline: float,
+    grid_step_m: float = 100.0,
+) -> list[Clustering]:
+    """Every cover :func:`iter_alternative_covers` yields before ``deadline``."""
+    return list(iter_alternative_covers(scenario, field, seeds, deadline, grid_step_m))
+
+
+def iter_alternative_covers(
+    scenario: Scenario,
+    field: SensorField,
+    seeds: list[int],
+    deadline: float,
+    grid_step_m: float = 100.0,
+) -> Iterator[Clustering]:
+    """Other clusterings for a plan to route, one at a time (a caller stops asking when
+    its time is spent): per seed, the row-weighting local search
+    (:mod:`~milp_uav.clustering.cover_search`) from the greedy cover over the grid's sites,
+    kept if its sites can take every sensor within capacity (max-flow), then level 2.
+
+    The CH count is only a means for P4: on the default scenario, covers of 29 CHs gave
+    plans 1-7 % apart in energy once moved and routed exactly. None is proven; a cover
+    equal to one already found is skipped, and no cover is begun after ``deadline``.
+    """
+    from milp_uav.clustering.cover_search import weighted_cover_search
+
+    sensors = np.asarray(field.sensors, dtype=float)
+    r, f = scenario.cluster.range_m, scenario.cluster.capacity
+    area = (field.width_m, field.height_m)
+    grid = clip_to_area(grid_sites(field.width_m, field.height_m, grid_step_m), *area)
+    cover = coverage(grid, sensors, r)
+    kept = dominated_site_filter(cover)
+    sites, cover = grid[kept], cover[kept].tocsr()
+    if np.any(np.asarray(cover.sum(axis=0)).ravel() == 0):
+        return  # some sensor is off the grid's discs: the P2 result stands alone
+    greedy = greedy_cover(cover, f)
+    seen: set[tuple[int, ...]] = set()
+    for seed in seeds:
+        began = time.perf_counter()
+        if began >= deadline:
+            break
+        search = weighted_cover_search(
+            cover, greedy, steps=OTHER_COVER_STEPS, runs=1, seed=seed, deadline=deadline
+        )
+        key = tuple(int(j) for j in search.sites)
+        if key in seen or assign_maxflow(cover, search.sites, f)[0] < len(sensors):
+            continue
+        seen.add(key)
+        level2 = improve_squared_distances(
+            sensors,
+            sites[search.sites],
+            r,
+            f,
+            area,
+            max_rounds=OTHER_COVER_ROUNDS,
+            deadline=deadline,
+            cover=cover[search.sites],
+        )
+        record = SolveInfo(
+            method="cover search",
+            termination=level2.termination,
+            status=SolutionStatus.FEASIBLE,
+            objective=float(len(search.sites)),
+            runtime_s=time.perf_counter() - began,
+            message=f"row-weighting local search (seed {seed}) and level 2: not proven",
+            details={
+                "seed": seed,
+                "greedy_chs": len(greedy),
+                "local_search_steps": search.steps,
+                "sum_squared_distances_m2": level2.sum_squared,
+            },
+        )
+        yield Clustering(level2.centres, level2.assignment, "cover-search", record)
+
+
 def _cover_record(
     master: CoverMaster,
     level2: Level2,
@@ -618,6 +707,7 @@ def _cover_record(
         "grid_step_m": options.grid_step_m,
         "hall_cuts": master.cuts,
         "master_rounds": master.rounds,
+        "start": master.start,
         "continuous_bound": max(math.ceil(lp.bound - 1e-6), math.ceil(n_sensors / f)),
         "continuous_lp": lp.lp_value,
         "continuous_lp_converged": lp.converged,
@@ -678,6 +768,7 @@ class CoverMaster:
     info: SolveInfo | None
     rounds: int
     cuts: int
+    start: dict[str, Any]  # the greedy cover and the local search from it (cover_search)
 
 
 def _cover_master(
@@ -690,16 +781,20 @@ def _cover_master(
 ) -> CoverMaster:
     """The master loop: solve the set cover, cut capacity violations (P2.hall), repeat.
 
-    Starts from the best capacity-feasible start (the warm start's sites or a greedy
-    cover); each solve gets the time left before ``deadline``; without time or a
-    capacity-feasible master solution, that start is the answer.
+    Starts from the best capacity-feasible start: the warm start's sites, a greedy cover
+    or the row-weighting local search from it (:mod:`~milp_uav.clustering.cover_search`,
+    seeded by the scenario); each solve gets the time left before ``deadline``; without
+    time or a capacity-feasible master solution, that start is the answer.
     """
+    from milp_uav.clustering.cover_search import weighted_cover_search
     from milp_uav.models.p2_cover import add_hall_cut, build_p2_cover_model
     from milp_uav.solve import solve
 
     f = scenario.cluster.capacity
     n_sensors = cover.shape[1]
-    starts = [greedy_cover(cover, f)]
+    greedy = greedy_cover(cover, f)
+    search = weighted_cover_search(cover, greedy, seed=scenario.seed, deadline=deadline)
+    starts = [greedy, [int(j) for j in search.sites]]
     if warm_start is not None:
         lookup = {tuple(p): j for j, p in enumerate(sites)}
         own = [lookup.get(tuple(p)) for p in warm_start.ch_positions]
@@ -709,6 +804,14 @@ def _cover_master(
         st for st in starts if assign_maxflow(cover, np.array(st), f)[0] == n_sensors
     ]
     incumbent = min(feasible_starts, key=len) if feasible_starts else None
+    start = {
+        "greedy_chs": len(greedy),
+        "local_search_chs": len(search.sites),
+        "local_search_capacity_feasible": any(st is starts[1] for st in feasible_starts),
+        "local_search_steps": search.steps,
+        "local_search_s": round(search.seconds, 2),
+        "master_start_chs": len(incumbent) if incumbent is not None else None,
+    }
     rounds = cuts = 0
     info: SolveInfo | None = None
     chosen: NDArray[np.int64] | None = None
@@ -756,4 +859,4 @@ def _cover_master(
         if info is not None and info.proven_optimal:
             # the last master was cut off by a Hall cut: its bound holds, it is not proven
             info = dataclasses.replace(info, termination=Termination.TIME_LIMIT)
-    return CoverMaster(chosen, info, rounds, cuts)
+    return CoverMaster(chosen, info, rounds, cuts, start)
