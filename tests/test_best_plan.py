@@ -225,11 +225,12 @@ def test_at_cover_scale_other_covers_are_routed_and_the_best_plan_of_all_is_kept
     scenario = Scenario().replace(
         n_sensors=600, width_m=3000.0, height_m=3000.0, seed=5, deadline_s=100.0
     )
-    best = best_plan(scenario, BestPlanOptions(budget_s=30.0, improve=False))
+    # a work limit: every other cover is routed whatever the machine's speed
+    best = best_plan(scenario, BestPlanOptions(work_limit=3, improve=False))
     assert check_solution(best.document) == []
     routing = best.stages[1].line
     routed = [n for n in range(1, OTHER_COVERS + 1) if f"other cover {n} (local search" in routing]
-    assert routed and routed == list(range(1, len(routed) + 1))
+    assert routed == list(range(1, OTHER_COVERS + 1))
     # the kept plan is the best of those listed, in P4's order
     tried = routing.split("exact routing of ")[1].split("); best: ")[0]
     values = [
