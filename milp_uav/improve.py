@@ -300,7 +300,7 @@ def _merged(
         (field.width_m, field.height_m),
     )
     times = route_times(plan.instance, scenario.uav.speed_mps)
-    best: tuple[RoutingSolution, _Plan] | None = None
+    best: _Plan | None = None
     for a, b in _merge_pairs(routes, times):
         if clock.left() <= 0:
             break
@@ -311,27 +311,44 @@ def _merged(
             continue
         positions = plan.clustering.ch_positions.copy()
         positions[joined] = sites
-        moved = Clustering(
-            positions, plan.clustering.assignment, plan.clustering.method, plan.clustering.info
-        )
-        instance = field_routing_instance(scenario, field, moved)
         others = [r for k, r in enumerate(routes) if k not in (a, b)]
-        info = SolveInfo(
+        found = _moved_plan(
+            scenario,
+            field,
+            plan,
+            positions,
+            [*others, joined],
             "routes merged, CHs moved",
-            Termination.COMPLETED,
-            SolutionStatus.FEASIBLE,
-            message=f"routes {a} and {b} flown as one, their CHs moved to fit",
+            f"routes {a} and {b} flown as one, their CHs moved to fit",
         )
-        found = RoutingSolution.of(
-            instance, [tuple(c + 1 for c in r) for r in [*others, joined]], info
-        )
-        if found.value.feasible and (best is None or found.lex.better_than(best[0].lex)):
-            info = dataclasses.replace(info, objective=found.value.cost)
-            best = (dataclasses.replace(found, info=info), _Plan(moved, instance, found))
+        if found.solution.value.feasible and (
+            best is None or found.solution.lex.better_than(best.solution.lex)
+        ):
+            best = found
     if best is None:
         return None, "no two routes fit into one"
-    solution, note = _rerouted(best[1].instance, best[0], router, options, clock)
-    return _Plan(best[1].clustering, best[1].instance, solution), "two routes merged" + note
+    solution, note = _rerouted(best.instance, best.solution, router, options, clock)
+    return _Plan(best.clustering, best.instance, solution), "two routes merged" + note
+
+
+def _moved_plan(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    positions: Any,
+    routes: list[list[int]],
+    method: str,
+    message: str,
+) -> _Plan:
+    """The plan's clustering with its CHs at ``positions``, flown by ``routes`` (CH
+    indices), evaluated on an instance built afresh; its record says what was done."""
+    c = plan.clustering
+    moved = Clustering(positions, c.assignment, c.method, c.info)
+    instance = field_routing_instance(scenario, field, moved)
+    info = SolveInfo(method, Termination.COMPLETED, SolutionStatus.FEASIBLE, message=message)
+    found = RoutingSolution.of(instance, [tuple(j + 1 for j in r) for r in routes], info)
+    info = dataclasses.replace(info, objective=found.value.cost)
+    return _Plan(moved, instance, dataclasses.replace(found, info=info))
 
 
 def _emptied(
@@ -369,24 +386,20 @@ def _emptied(
             others[q] = route_chs
             positions[route_chs] = new_sites
         else:
-            moved = Clustering(
-                positions, plan.clustering.assignment, plan.clustering.method, plan.clustering.info
-            )
-            instance = field_routing_instance(scenario, field, moved)
-            info = SolveInfo(
+            found = _moved_plan(
+                scenario,
+                field,
+                plan,
+                positions,
+                others,
                 "route emptied, CHs moved",
-                Termination.COMPLETED,
-                SolutionStatus.FEASIBLE,
-                message=f"route {emptied}'s CHs flown by the other routes, their CHs moved to fit",
+                f"route {emptied}'s CHs flown by the other routes, their CHs moved to fit",
             )
-            found = RoutingSolution.of(instance, [tuple(c + 1 for c in r) for r in others], info)
-            if not found.value.feasible:
+            if not found.solution.value.feasible:
                 continue
-            found = dataclasses.replace(
-                found, info=dataclasses.replace(info, objective=found.value.cost)
-            )
-            solution, note = _rerouted(instance, found, router, options, clock)
-            return _Plan(moved, instance, solution), f"route {emptied} emptied" + note
+            solution, note = _rerouted(found.instance, found.solution, router, options, clock)
+            kept = _Plan(found.clustering, found.instance, solution)
+            return kept, f"route {emptied} emptied" + note
     return None, "no route's CHs fit into the others"
 
 
