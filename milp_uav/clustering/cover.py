@@ -56,7 +56,7 @@ from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.scenario import Scenario
 from milp_uav.work import active_work, note_cap_hit
 
-# An other cover for a plan (alternative_covers): one search run of this many steps
+# An other cover for a plan (iter_alternative_covers): one search run of this many steps
 # (1-2 s at the paper's scale, where 29 CHs were found within 30,000) and at most this
 # many rounds of level 2 (each about a second there).
 OTHER_COVER_STEPS = 50_000
@@ -513,7 +513,6 @@ def enriched_sites(
 __all__ = [
     "ContinuousBound",
     "Level2",
-    "alternative_covers",
     "assign_maxflow",
     "continuous_lp_bound",
     "coverage",
@@ -596,17 +595,6 @@ def cover_clustering(
         },
     )
     return Clustering(level2.centres, level2.assignment, "milp", record)
-
-
-def alternative_covers(
-    scenario: Scenario,
-    field: SensorField,
-    seeds: list[int],
-    deadline: float,
-    grid_step_m: float = 100.0,
-) -> list[Clustering]:
-    """Every cover :func:`iter_alternative_covers` yields before ``deadline``."""
-    return list(iter_alternative_covers(scenario, field, seeds, deadline, grid_step_m))
 
 
 def iter_alternative_covers(

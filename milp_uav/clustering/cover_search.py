@@ -109,6 +109,41 @@ def _move(
 
 
 @numba.njit(cache=True)
+def _close(
+    p: int,
+    step: int,
+    open_list: NDArray[np.int64],
+    open_at: NDArray[np.int64],
+    n_open: int,
+    stamp: NDArray[np.int64],
+    col_ptr: NDArray[np.int64],
+    col_rows: NDArray[np.int64],
+    row_ptr: NDArray[np.int64],
+    row_cols: NDArray[np.int64],
+    weight: NDArray[np.int64],
+    times_covered: NDArray[np.int64],
+    score: NDArray[np.int64],
+    free_to_open: NDArray[np.bool_],
+    is_open: NDArray[np.bool_],
+    uncovered: NDArray[np.int64],
+    uncovered_at: NDArray[np.int64],
+    n_uncovered: int,
+) -> tuple[int, int]:
+    """Close the open site at position ``p`` of ``open_list`` at ``step``; not to be
+    reopened before a neighbour changes. Returns the new numbers of uncovered sensors and
+    of open sites."""
+    j = open_list[p]
+    n_uncovered = _move(j, False, col_ptr, col_rows, row_ptr, row_cols, weight, times_covered,
+                        score, free_to_open, is_open, uncovered, uncovered_at,
+                        n_uncovered)  # fmt: skip
+    open_list[p] = open_list[n_open - 1]
+    open_at[open_list[p]] = p
+    free_to_open[j] = False
+    stamp[j] = step
+    return n_uncovered, n_open - 1
+
+
+@numba.njit(cache=True)
 def _best_open(
     open_list: NDArray[np.int64],
     n_open: int,
@@ -179,26 +214,16 @@ def _rwls(
                 best[:] = is_open
                 best_size = n_open
             p = _best_open(open_list, n_open, score, stamp, -1)
-            j = open_list[p]
-            n_uncovered = _move(j, False, col_ptr, col_rows, row_ptr, row_cols, weight,
-                                times_covered, score, free_to_open, is_open, uncovered,
-                                uncovered_at, n_uncovered)  # fmt: skip
-            open_list[p] = open_list[n_open - 1]
-            open_at[open_list[p]] = p
-            n_open -= 1
-            free_to_open[j] = False
-            stamp[j] = step
+            n_uncovered, n_open = _close(p, step, open_list, open_at, n_open, stamp, col_ptr,
+                                         col_rows, row_ptr, row_cols, weight, times_covered,
+                                         score, free_to_open, is_open, uncovered, uncovered_at,
+                                         n_uncovered)  # fmt: skip
         p = _best_open(open_list, n_open, score, stamp, last_opened)
         if p >= 0:
-            j = open_list[p]
-            n_uncovered = _move(j, False, col_ptr, col_rows, row_ptr, row_cols, weight,
-                                times_covered, score, free_to_open, is_open, uncovered,
-                                uncovered_at, n_uncovered)  # fmt: skip
-            open_list[p] = open_list[n_open - 1]
-            open_at[open_list[p]] = p
-            n_open -= 1
-            free_to_open[j] = False
-            stamp[j] = step
+            n_uncovered, n_open = _close(p, step, open_list, open_at, n_open, stamp, col_ptr,
+                                         col_rows, row_ptr, row_cols, weight, times_covered,
+                                         score, free_to_open, is_open, uncovered, uncovered_at,
+                                         n_uncovered)  # fmt: skip
         r = uncovered[np.random.randint(n_uncovered)]  # noqa: NPY002 - as above
         j = -1
         for q in range(row_ptr[r], row_ptr[r + 1]):

@@ -97,7 +97,7 @@ def test_the_master_starts_from_the_search_and_records_it() -> None:
 
 @pytest.mark.solver
 def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> None:
-    from milp_uav.clustering.cover import alternative_covers
+    from milp_uav.clustering.cover import iter_alternative_covers
     from milp_uav.field import generate_field
     from milp_uav.scenario import Scenario
 
@@ -106,7 +106,7 @@ def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> N
     )
     field = generate_field(scenario)
     sensors = np.asarray(field.sensors, dtype=float)
-    found = alternative_covers(scenario, field, [1, 2, 3], time.perf_counter() + 60.0)
+    found = list(iter_alternative_covers(scenario, field, [1, 2, 3], time.perf_counter() + 60.0))
     assert found
     sites = {tuple(np.round(c.ch_positions, 6).ravel()) for c in found}
     assert len(sites) == len(found)
@@ -118,4 +118,4 @@ def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> N
         far = np.hypot(*(sensors - clustering.ch_positions[assigned]).T)
         assert far.max() <= scenario.cluster.range_m * (1 + 1e-9)
         assert np.bincount(assigned).max() <= scenario.cluster.capacity
-    assert alternative_covers(scenario, field, [1], time.perf_counter() - 1.0) == []
+    assert list(iter_alternative_covers(scenario, field, [1], time.perf_counter() - 1.0)) == []
