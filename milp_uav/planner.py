@@ -69,10 +69,12 @@ ROUTING_SHARE = 0.2
 # time left, and the time one takes (3-4 s on the default scenario; its routing 2-12 s).
 OTHER_COVERS = 3
 OTHER_COVER_S = 4.0
-# Share of the P2 MILP's time for the cover decomposition's continuous bound: on the
-# default field at 36 s, 0.05 gave 30 CHs with a bound of 27 in 0.32 GB, the MILP's own
-# 0.375 gave 30 CHs, bound 26, in 1.19 GB (its pricing over every pair circle).
-P2_BOUND_SHARE = 0.05
+# Share of the P2 MILP's time for the cover decomposition's continuous LP, whose duals
+# choose the candidate discs beside the grid. On the default field (24 s for P2, 1.4 s per
+# LP iteration): 0.05 ran one iteration (29 CHs, 9 UAVs once routed), 0.15 two (28 CHs,
+# 9 UAVs), 0.3 three (28 CHs, bound 26, 8 UAVs), 0.5 four (28 CHs, 8 UAVs, but no time
+# left for the master: bound 17); benchmarks/best_plan/README.md.
+P2_BOUND_SHARE = 0.3
 # Kept back for the document, the checks and the summary.
 RESERVE_S = 4.0
 # Below this many seconds left a stage is skipped (and the record says so).
@@ -205,13 +207,15 @@ def best_plan(
 
 
 def _compile_kernels() -> None:
-    """Compile (or load from numba's cache) the P2 start's search and the route pricing
-    before the budget's clock starts: the first run after an install compiles for tens of
-    seconds, which the budget should not pay for."""
+    """Compile (or load from numba's cache) the P2 start's search, P2's disc pricing and
+    the route pricing before the budget's clock starts: the first run after an install
+    compiles for tens of seconds, which the budget should not pay for."""
     from milp_uav.clustering.cover_search import warm_up as warm_up_cover_search
+    from milp_uav.clustering.disc_pricing import warm_up as warm_up_disc_pricing
     from milp_uav.routing.labelling import warm_up as warm_up_pricing
 
     warm_up_cover_search()
+    warm_up_disc_pricing()
     warm_up_pricing()
 
 

@@ -52,10 +52,10 @@ WORK_PER_UNIT = {
     "bpc_nodes": 1,
     "ortools_solutions": 1,
 }
-# Units per column-generation iteration of P2's continuous LP bound: its pricing over
-# every pair circle makes one iteration cost about as much as 20 MILP nodes (and below 20
-# units none runs, which saves building that pricing: 1.3 GB peak on the default field).
-UNITS_PER_BOUND_ITERATION = 20
+# Units per column-generation iteration of P2's continuous LP bound: one iteration (an LP
+# over the candidate discs, then pricing over every pair circle) takes about 2 s on the
+# default field, as long as a few MILP nodes there; 10 units run three.
+UNITS_PER_BOUND_ITERATION = 3
 # The safety cap of a run with a work limit and no wall budget given: one hour.
 DEFAULT_WORK_CAP_S = 3600.0
 

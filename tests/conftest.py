@@ -36,6 +36,20 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
             pytest.skip(f"MILP solver {', '.join(missing)} not installed here")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """Compile the numba kernels (or load them from numba's cache) once, before any test:
+    after a fresh install the first call compiles for seconds, which a test that times a
+    time limit must not count."""
+    from milp_uav.clustering.cover_search import warm_up as cover_search
+    from milp_uav.clustering.disc_pricing import warm_up as disc_pricing
+    from milp_uav.routing.labelling import warm_up as route_pricing
+
+    cover_search()
+    disc_pricing()
+    route_pricing()
+
+
 @pytest.fixture(params=[pytest.param(n, marks=pytest.mark.solver(n)) for n in MILP_SOLVERS])
 def milp_solver(request: pytest.FixtureRequest) -> str:
     """Each MILP solver name in turn; the ones not installed here are skipped, by name."""

@@ -13,10 +13,6 @@ from milp_uav.errors import InputError
 
 
 def add_parser(sub: Any) -> None:
-    from milp_uav.clustering.exact import ExactClusteringOptions
-    from milp_uav.planner import DEFAULT_BUDGET_S, SPEED_CHOICES
-    from milp_uav.work import DEFAULT_WORK_CAP_S
-
     p = sub.add_parser(
         "run",
         help="plan a mission: the best plan within a budget (default), or a chosen pipeline",
@@ -28,6 +24,24 @@ def add_parser(sub: Any) -> None:
         "(Algorithm 1, then Tabu search at v_u).",
     )
     opt.add_scenario_options(p)
+    _add_best_plan_options(p)
+    opt.add_sensor_options(p)
+    _add_pipeline_options(p)
+    _add_outputs(p)
+    opt.add_verbose(p, "HiGHS, OR-Tools or PyVRP")
+    # None: not given, so that the best plan runs unless a pipeline is chosen
+    p.set_defaults(
+        handler=run,
+        outputs=file_outputs("json", "plot", "geojson"),
+        clustering=None,
+        router=None,
+    )
+
+
+def _add_best_plan_options(p: argparse.ArgumentParser) -> None:
+    from milp_uav.planner import DEFAULT_BUDGET_S, SPEED_CHOICES
+    from milp_uav.work import DEFAULT_WORK_CAP_S
+
     p.add_argument(
         "--paper",
         action="store_true",
@@ -59,7 +73,11 @@ def add_parser(sub: Any) -> None:
         help="the best plan's speeds: 'optimal' (default; each leg's least-energy speed) "
         "or 'fixed' (the scenario's uav.speed_profile)",
     )
-    opt.add_sensor_options(p)
+
+
+def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
+    from milp_uav.clustering.exact import ExactClusteringOptions
+
     opt.add_clustering_option(
         p, "clustering method of a chosen pipeline (default {default}, the paper's Algorithm 1)"
     )
@@ -78,6 +96,10 @@ def add_parser(sub: Any) -> None:
     opt.add_solver_options(
         p, time_limit_help="time limit of the router in seconds (default: the router's own)"
     )
+
+
+def _add_outputs(p: argparse.ArgumentParser) -> None:
+    """The files written, the check, and where several docks' components are solved."""
     opt.add_output_options(
         p,
         "write the solution document (JSON) here",
@@ -107,14 +129,6 @@ def add_parser(sub: Any) -> None:
         default=None,
         metavar="ADDRESS",
         help="with several docks: solve the independent dock components on this Dask cluster",
-    )
-    opt.add_verbose(p, "HiGHS, OR-Tools or PyVRP")
-    # None: not given, so that the best plan runs unless a pipeline is chosen
-    p.set_defaults(
-        handler=run,
-        outputs=file_outputs("json", "plot", "geojson"),
-        clustering=None,
-        router=None,
     )
 
 

@@ -11,7 +11,8 @@ P2 is in effect a geometric set cover, and the decomposition below is exact:
 2. **A bound for CHs anywhere in the plane** (``continuous_lp_bound``): the set-cover LP
    over *all* disc positions by column generation. Any sensor set a d_th-disc can cover
    is covered by a disc centred on a sensor or on a circle of radius d_th through two
-   sensors, so pricing over those centres is exact; for any duals pi >= 0, Farley's
+   sensors, so pricing over those centres is exact (computed without storing their
+   coverage: :mod:`~milp_uav.clustering.disc_pricing`); for any duals pi >= 0, Farley's
    bound sum(pi) / max(1, max_disc pi(disc)) is valid at every iteration.
 3. **The master MILP** (``models/p2_cover.py``): min sum y_c over the candidates, every
    sensor covered (P2.cover), plus capacity cuts (P2.hall). Its optimal open set is
@@ -42,6 +43,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from milp_uav.clustering.disc_pricing import DiscPricing
 from milp_uav.clustering.options import (
     LEVEL2_SHARE,
     MIN_SOLVE_S,
@@ -80,24 +82,6 @@ def coverage(
     )
     a.sort_indices()
     return a
-
-
-def coverage_until(
-    sites: NDArray[np.float64],
-    sensors: NDArray[np.float64],
-    radius: float,
-    deadline: float,
-    block: int = 20_000,
-) -> sp.csr_matrix | None:
-    """:func:`coverage` by blocks of sites, or None once ``deadline`` has passed."""
-    parts = []
-    for first in range(0, len(sites), block):
-        if time.perf_counter() > deadline:
-            return None
-        parts.append(coverage(sites[first : first + block], sensors, radius))
-    if not parts:
-        return coverage(sites, sensors, radius)
-    return sp.vstack(parts, format="csr")
 
 
 def pair_circle_centres(points: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
@@ -268,20 +252,12 @@ def continuous_lp_bound(
 
     start = time.perf_counter()
     m = len(sensors)
-    deadline = start + time_limit_s
     sites = np.asarray(initial_sites, dtype=float).reshape(-1, 2)
-    if max_iterations == 0:  # no iteration asked for: no pricing to build
+    if max_iterations == 0:  # no iteration asked for: nothing to price
         return ContinuousBound(None, 0.0, 0, False, sites, np.zeros((0, 2)), 0.0)
-    every = np.vstack([sensors, pair_circle_centres(sensors, radius)])
-    every_cover = coverage_until(every, sensors, radius, deadline)
-    if every_cover is None:  # no time to price: no bound but the trivial one
-        note_cap_hit("P2 continuous bound (pricing matrix)")
-        return ContinuousBound(
-            None, 0.0, 0, False, sites, np.zeros((0, 2)), time.perf_counter() - start
-        )
-    unique = dominated_site_filter(every_cover, duplicates_only=True)
-    every = every[unique]
-    pricing = every_cover[unique].tocsr().astype(np.float32)
+    pricing = DiscPricing(
+        np.vstack([sensors, pair_circle_centres(sensors, radius)]), sensors, radius
+    )
     cov = coverage(sites, sensors, radius)
     keep = dominated_site_filter(cov)
     sites, cov = sites[keep], cov[keep].tocsr()
@@ -313,14 +289,16 @@ def continuous_lp_bound(
                 if centre is None or attempt == 1
                 else smoothing * centre + (1 - smoothing) * duals
             )
-            value = pricing @ pi.astype(np.float32)
-            vmax = max(1.0, float(value.max()) * (1 + 1e-5))  # margin for the float32 product
+            value = pricing.values(pi)
+            vmax = max(1.0, float(value.max()) * (1 + 1e-9))  # margin for the summation order
             farley = float(pi.sum()) / vmax
             if farley > bound:
                 bound, centre = farley, pi.copy()
             top = np.argsort(-value)[: 20 * columns_per_iteration]
             top = top[value[top] > 1 + 1e-6]
-            candidate = pricing[top].astype(float)
+            candidate = coverage(pricing.centres[top], sensors, radius)
+            distinct = dominated_site_filter(candidate, duplicates_only=True)
+            top, candidate = top[distinct], candidate[distinct].astype(float).tocsr()
             weights = pi.copy()
             for _ in range(columns_per_iteration):
                 if len(top) == 0:
@@ -329,7 +307,7 @@ def continuous_lp_bound(
                 i = int(np.argmax(gains))
                 if gains[i] <= 1 + 1e-6:
                     break
-                new.append(every[top[i]])
+                new.append(pricing.centres[top[i]])
                 weights[candidate.indices[candidate.indptr[i] : candidate.indptr[i + 1]]] = 0.0
             if new:
                 break
@@ -342,11 +320,29 @@ def continuous_lp_bound(
             idx = added_cover.indices[added_cover.indptr[j] : added_cover.indptr[j + 1]]
             master.add_column(1.0, idx.tolist(), [1.0] * len(idx))
         columns.append(added)
-    value = pricing @ duals.astype(np.float32)
-    best = every[np.argsort(-value)[:promising]]
+    best = _most_promising(pricing, duals, sensors, radius, promising)
     return ContinuousBound(
         z, bound, iterations, converged, np.vstack(columns), best, time.perf_counter() - start
     )
+
+
+def _most_promising(
+    pricing: DiscPricing,
+    duals: NDArray[np.float64],
+    sensors: NDArray[np.float64],
+    radius: float,
+    count: int,
+) -> NDArray[np.float64]:
+    """The ``count`` discs of highest dual weight, one per covered sensor set (many pair
+    circles cover the same sensors), best first."""
+    if count <= 0:
+        return np.zeros((0, 2))
+    value = pricing.values(duals)
+    order = np.argsort(-value, kind="stable")[: 3 * count]
+    distinct = dominated_site_filter(
+        coverage(pricing.centres[order], sensors, radius), duplicates_only=True
+    )
+    return pricing.centres[order[distinct[:count]]]
 
 
 def hall_cut(
@@ -546,8 +542,10 @@ def cover_clustering(
     the result is never OPTIMAL: ``details["levels_proven"]`` says which level is.
     """
     from milp_uav.clustering.cover_search import warm_up
+    from milp_uav.clustering.disc_pricing import warm_up as warm_up_pricing
 
-    warm_up()  # the master's start search, compiled before the clock starts
+    warm_up()  # the master's start search and the bound's pricing, compiled before the clock
+    warm_up_pricing()
     began = time.perf_counter() if started is None else started
     deadline = began + options.time_limit_s if deadline is None else deadline
     budget = max(deadline - time.perf_counter(), 0.0)

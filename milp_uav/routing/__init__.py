@@ -87,78 +87,114 @@ def route(
         from milp_uav.routing.labelling import warm_up
 
         warm_up()
+    if time_limit_s is not None:
+        options["time_limit_s"] = time_limit_s
     what = f"router {router!r}"
+    if router in PEER_ROUTERS + OTHER_HEURISTICS:
+        return _route_other(instance, router, what, options)
+    if router in ORTOOLS_ROUTERS:
+        return _route_ortools(instance, router, what, options)
+    return _route_exact(instance, router, what, warm_start, options)
+
+
+def _route_other(
+    instance: RoutingInstance, router: str, what: str, options: dict[str, Any]
+) -> RoutingSolution:
+    """PyVRP and the peer exact router: their own options, no warm start."""
     if router == "pyvrp":
         from milp_uav.routing.pyvrp_router import PyvrpOptions, solve_pyvrp
 
-        if time_limit_s is not None:
-            options["time_limit_s"] = time_limit_s
         options.pop("solution_limit", None)  # PyVRP's deterministic budget is max_iterations
         return solve_pyvrp(instance, options_object(PyvrpOptions, what, options))
-    if router == "vrpsolver":
-        from milp_uav.routing.vrpsolver_router import VrpSolverOptions, solve_vrpsolver
+    from milp_uav.routing.vrpsolver_router import VrpSolverOptions, solve_vrpsolver
 
-        if time_limit_s is not None:
-            options["time_limit_s"] = time_limit_s
-        return solve_vrpsolver(instance, options_object(VrpSolverOptions, what, options))
+    return solve_vrpsolver(instance, options_object(VrpSolverOptions, what, options))
+
+
+def _route_ortools(
+    instance: RoutingInstance, router: str, what: str, options: dict[str, Any]
+) -> RoutingSolution:
+    """An OR-Tools metaheuristic; under a work limit it stops on a number of solutions."""
+    from milp_uav.routing.ortools_router import OrToolsOptions, solve_ortools
     from milp_uav.work import active_work, note_cap_hit
 
     work = active_work()
-    if router in ORTOOLS_ROUTERS:
-        from milp_uav.routing.ortools_router import OrToolsOptions, solve_ortools
+    if work is not None:  # a number of solutions, the time a safety cap
+        options.setdefault("solution_limit", work.of("ortools_solutions"))
+    found = solve_ortools(instance, router, options_object(OrToolsOptions, what, options))
+    if found.info.termination is Termination.TIME_LIMIT:
+        note_cap_hit(f"OR-Tools {router}")
+    return found
 
-        if time_limit_s is not None:
-            options["time_limit_s"] = time_limit_s
-        if work is not None:  # a number of solutions, the time a safety cap
-            options.setdefault("solution_limit", work.of("ortools_solutions"))
-        found = solve_ortools(instance, router, options_object(OrToolsOptions, what, options))
-        if found.info.termination is Termination.TIME_LIMIT:
-            note_cap_hit(f"OR-Tools {router}")
-        return found
-    import time
 
-    from milp_uav.routing.exact import ArcMilpOptions, solve_arc_milp
-    from milp_uav.routing.set_partitioning import SetPartitioningOptions, solve_set_partitioning
-
-    # the time limit bounds the whole run, the warm start included
-    started = time.perf_counter()
-    if time_limit_s is not None:
-        options["time_limit_s"] = time_limit_s
-    if work is not None and router in ("bpc", "exact"):
-        options.setdefault("node_limit", work.of("bpc_nodes"))
+def _exact_options_class(router: str) -> type:
     if router == "sp":
-        exact_options: Any = options_object(SetPartitioningOptions, what, options)
-    elif router == "cg":
+        from milp_uav.routing.set_partitioning import SetPartitioningOptions
+
+        return SetPartitioningOptions
+    if router == "cg":
         from milp_uav.routing.column_generation import ColumnGenerationOptions
 
-        exact_options = options_object(ColumnGenerationOptions, what, options)
-    elif router == "bpc":
+        return ColumnGenerationOptions
+    if router == "bpc":
         from milp_uav.routing.branch_price_cut import BranchPriceCutOptions
 
-        exact_options = options_object(BranchPriceCutOptions, what, options)
-    elif router == "exact":
+        return BranchPriceCutOptions
+    if router == "exact":
         from milp_uav.routing.auto_exact import ExactOptions
 
-        exact_options = options_object(ExactOptions, what, options)
-    else:
-        exact_options = options_object(ArcMilpOptions, what, options)
+        return ExactOptions
+    from milp_uav.routing.exact import ArcMilpOptions
+
+    return ArcMilpOptions
+
+
+def _exact_solver(router: str) -> Any:
+    if router == "sp":
+        from milp_uav.routing.set_partitioning import solve_set_partitioning
+
+        return solve_set_partitioning
+    if router == "cg":
+        from milp_uav.routing.column_generation import solve_column_generation
+
+        return solve_column_generation
+    if router == "bpc":
+        from milp_uav.routing.branch_price_cut import solve_branch_price_cut
+
+        return solve_branch_price_cut
+    if router == "exact":
+        from milp_uav.routing.auto_exact import solve_exact
+
+        return solve_exact
+    from milp_uav.routing.exact import solve_arc_milp
+
+    return solve_arc_milp
+
+
+def _route_exact(
+    instance: RoutingInstance,
+    router: str,
+    what: str,
+    warm_start: RoutingSolution | None,
+    options: dict[str, Any],
+) -> RoutingSolution:
+    """An exact router, warm-started by a short GLS run unless given a start; the time
+    limit bounds the whole run, the warm start included."""
+    import time
+
+    from milp_uav.work import active_work
+
+    started = time.perf_counter()
+    work = active_work()
+    if work is not None and router in ("bpc", "exact"):
+        options.setdefault("node_limit", work.of("bpc_nodes"))
+    exact_options: Any = options_object(_exact_options_class(router), what, options)
     if warm_start is None and instance.n_nodes > 1:
         most = SHORT_WARM_START_S if router in ("bpc", "exact") else WARM_START_TIME_S
         budget = WARM_START_SHARE * exact_options.time_limit_s
         # under a work limit the start stops on its solutions, the time is a safety cap
         warm_start = route(instance, "gls", time_limit_s=budget if work else min(most, budget))
-    if router == "sp":
-        return solve_set_partitioning(instance, exact_options, warm_start, started=started)
-    if router == "bpc":
-        from milp_uav.routing.branch_price_cut import solve_branch_price_cut
-
-        return solve_branch_price_cut(instance, exact_options, warm_start, started=started)
-    if router == "exact":
-        from milp_uav.routing.auto_exact import solve_exact
-
-        return solve_exact(instance, exact_options, warm_start, started=started)
-    if router == "cg":
-        from milp_uav.routing.column_generation import solve_column_generation
-
-        return solve_column_generation(instance, exact_options, warm_start, started=started)
-    return solve_arc_milp(instance, exact_options, warm_start, started=started)
+    solution: RoutingSolution = _exact_solver(router)(
+        instance, exact_options, warm_start, started=started
+    )
+    return solution
