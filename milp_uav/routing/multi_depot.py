@@ -30,31 +30,32 @@ Independent components can run in parallel processes (``workers``) or on a Dask 
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
-from scipy import sparse
 
 from milp_uav.errors import InputError
-from milp_uav.objective import LexValue, relative_gap
+from milp_uav.objective import LexValue
 from milp_uav.parallel import check_jobs, completed
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance, evaluate_depot_routes
 from milp_uav.problems.routing import RouteSetValue
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import DepotComponent, MultiDepotSolution
-from milp_uav.routing.enumerate import enumerate_routes, work_budget
-from milp_uav.routing.lexicographic import LevelKind, LevelRecord, levels_of, time_left
-from milp_uav.routing.set_partitioning import (
-    SetPartitioningOptions,
-    solve_with_column_elimination,
+from milp_uav.routing.lexicographic import LevelKind, LevelRecord, levels_of
+from milp_uav.routing.multi_depot_master import (
+    DEFAULT_COUPLED_TIME_S,
+    CoupledMaster,
+    depot_columns,
+    levels_info,
+    lex_text,
+    since,
+    sp_cost_level,
+    sp_fleet_level,
+    sp_served_level,
 )
-from milp_uav.solve import CompiledModel, solve_compiled
-from milp_uav.work import active_work
+from milp_uav.routing.set_partitioning import SetPartitioningOptions
 
 COUPLED_EXACT_ROUTERS = ("exact", "sp")
 # routers whose coupled components are solved by column generation priced per dock
@@ -67,9 +68,6 @@ NATIVE_MAX_CUSTOMERS = 400
 # the coupled set partitioning starts from assign-then-route with this router and share
 WARM_START_ROUTER = "gls"
 WARM_START_SHARE = 0.1
-# a level of the coupled master is not started with less time than this
-MIN_LEVEL_S = 0.05
-DEFAULT_COUPLED_TIME_S = 60.0
 
 
 def depot_components(instance: MultiDepotInstance) -> tuple[DepotComponent, ...]:
@@ -141,7 +139,7 @@ def route_from_depots(
             tuple(d for c in components for d in c.depots),
             tuple(sorted(j for c in components for j in c.customers)),
         )
-        left = None if time_limit_s is None else max(time_limit_s - _since(started), 1.0)
+        left = None if time_limit_s is None else max(time_limit_s - since(started), 1.0)
         components = (whole,)
         outcomes = [_solve_component(instance, whole, router, left, options)]
         routes = [r for rs, _ in outcomes for r in rs]
@@ -149,10 +147,6 @@ def route_from_depots(
     value = evaluate_depot_routes(instance, routes)
     info = _joined_info(instance, router, components, infos, value, started, time_limit_s)
     return MultiDepotSolution(tuple(routes), value, info, components, infos)
-
-
-def _since(started: float) -> float:
-    return time.perf_counter() - started
 
 
 def _solve_components(
@@ -189,7 +183,7 @@ def _solve_components(
     for c in components:
         share = None
         if time_limit_s is not None:
-            remaining = max(time_limit_s - _since(started), 0.0)
+            remaining = max(time_limit_s - since(started), 0.0)
             share = max(remaining * len(c.customers) / left_customers, 0.1)
         outcomes.append(_solve_component(instance, c, router, share, options))
         left_customers -= len(c.customers)
@@ -244,8 +238,16 @@ def _solve_component(
     if router == "milp":  # the depot-indexed arc MILP [MD.arc.once]
         from milp_uav.routing.multi_depot_arc import solve_coupled_arc_milp
 
+        def assigned_then_routed(router: str, seconds: float) -> list[DepotRoute]:
+            return _assigned_then_routed(instance, component, router, seconds, {})[0]
+
         return solve_coupled_arc_milp(
-            instance, component.depots, component.customers, time_limit_s, options
+            instance,
+            component.depots,
+            component.customers,
+            time_limit_s,
+            options,
+            assigned_then_routed,
         )
     from milp_uav.routing import ORTOOLS_ROUTERS
 
@@ -281,7 +283,7 @@ def _native(
     warm = [(depot_index[d], tuple(local[j] for j in r)) for d, r in start_routes if r]
     given = dict(options)
     if time_limit_s is not None:
-        given["time_limit_s"] = max(time_limit_s - _since(started), 0.1)
+        given["time_limit_s"] = max(time_limit_s - since(started), 0.1)
     what = f"router {router!r}"
     if router in ORTOOLS_ROUTERS:
         from milp_uav.routing.ortools_multi_depot import solve_ortools_multi_depot
@@ -313,12 +315,12 @@ def _native(
         method=f"{found.info.method}-docks",
         objective=float(value.cost) if value.feasible else None,
         status=SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
-        runtime_s=_since(started),
+        runtime_s=since(started),
         time_limit_s=time_limit_s,
         message="; ".join(m for m in (found.info.message, f"kept {kept}") if m),
         details={
             **found.info.details,
-            "start": _lex_text(start_value),
+            "start": lex_text(start_value),
             "start_method": start_info.method,
             "served": value.served,
             "vehicles": value.vehicles,
@@ -328,130 +330,6 @@ def _native(
 
 
 # -- the coupled exact model [MD.sp] ----------------------------------------------------------
-
-
-@dataclass
-class _DepotColumns:
-    """Routes enumerated from each depot of a coupled component, in the whole instance's nodes."""
-
-    routes: list[tuple[int, ...]]
-    depots: list[int]
-    costs: list[float]
-    complete: bool
-    index: dict[tuple[int, frozenset[int]], int] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        self.index = {
-            (d, frozenset(r)): k
-            for k, (d, r) in enumerate(zip(self.depots, self.routes, strict=True))
-        }
-
-    def add(self, instance: MultiDepotInstance, routes: Sequence[DepotRoute]) -> None:
-        """List feasible routes of (depot, customer set)s not listed, or cheaper orders."""
-        for d, r in routes:
-            if not r:
-                continue
-            value = evaluate_depot_routes(instance, [(d, r)])
-            if not value.feasible:
-                continue
-            k = self.index.get((d, frozenset(r)))
-            if k is None:
-                self.index[(d, frozenset(r))] = len(self.routes)
-                self.routes.append(tuple(r))
-                self.depots.append(d)
-                self.costs.append(float(value.cost))
-            elif value.cost < self.costs[k] - 1e-9 * max(1.0, abs(self.costs[k])):
-                self.routes[k], self.costs[k] = tuple(r), float(value.cost)
-
-    def vector(self, routes: Sequence[DepotRoute]) -> NDArray[np.float64] | None:
-        x = np.zeros(len(self.routes))
-        for d, r in routes:
-            k = self.index.get((d, frozenset(r)))
-            if k is None:
-                return None
-            x[k] = 1.0
-        return x
-
-
-def _depot_columns(
-    instance: MultiDepotInstance,
-    component: DepotComponent,
-    options: SetPartitioningOptions,
-    deadline: float,
-) -> _DepotColumns:
-    routes: list[tuple[int, ...]] = []
-    depots: list[int] = []
-    costs: list[float] = []
-    complete = True
-    in_component = set(component.customers)
-    for k, depot in enumerate(component.depots):
-        customers = np.array(
-            [j for j in instance.reachable_from(depot).tolist() if j in in_component],
-            dtype=np.intp,
-        )
-        view = instance.view(depot, customers)
-        seconds = time_left(deadline) / (2 * (len(component.depots) - k))
-        if active_work() is None:  # a work limit counts labels instead
-            seconds = min(options.enumeration_seconds, seconds)
-        budget = work_budget(max(options.max_routes - len(routes), 1), seconds)
-        found = enumerate_routes(view, budget)
-        complete &= found.complete
-        for r, c in zip(found.routes, found.costs, strict=True):
-            routes.append(tuple(int(customers[j - 1]) for j in r))
-            depots.append(depot)
-            costs.append(float(c))
-        if len(routes) >= options.max_routes:
-            complete = complete and k == len(component.depots) - 1 and found.complete
-    return _DepotColumns(routes, depots, costs, complete)
-
-
-def _master(
-    instance: MultiDepotInstance,
-    columns: _DepotColumns,
-    objective: str,
-    *,
-    partition: bool = False,
-    min_served: int | None = None,
-    max_vehicles: int | None = None,
-) -> CompiledModel:
-    """The set-partitioning master over the depots' routes [MD.sp]: each customer at most
-    (or exactly) once, the fleet limits (whole fleet, per depot) [MD.fleet], the earlier
-    levels."""
-    from milp_uav.models.p4_set_partitioning import sp_matrices
-
-    base = sp_matrices(
-        columns.routes,
-        columns.costs,
-        partition=partition,
-        objective=objective,
-        min_served=min_served,
-        max_vehicles=max_vehicles,
-        fleet_limit=instance.max_vehicles,
-    )
-    limit = instance.max_vehicles_per_depot
-    if limit is None:
-        return base
-    present = sorted(set(columns.depots))
-    depot_row = {d: k for k, d in enumerate(present)}
-    rows = np.array([depot_row[d] for d in columns.depots])
-    per_depot = sparse.csc_array(
-        (np.ones(len(rows)), (rows, np.arange(len(rows)))), shape=(len(present), len(rows))
-    )
-    matrix = sparse.vstack([base.matrix, per_depot], format="csc")
-    matrix.sort_indices()
-    return CompiledModel(
-        columns=base.columns,
-        rows=base.rows + [f"depot_fleet[{d}]" for d in present],
-        cost=base.cost,
-        offset=base.offset,
-        maximise=base.maximise,
-        col_lower=base.col_lower,
-        col_upper=base.col_upper,
-        integer=base.integer,
-        row_lower=np.concatenate([base.row_lower, np.full(len(present), -math.inf)]),
-        row_upper=np.concatenate([base.row_upper, np.full(len(present), float(limit))]),
-        matrix=sparse.csc_array(matrix),
-    )
 
 
 def _coupled_set_partitioning(
@@ -482,7 +360,7 @@ def _coupled_set_partitioning(
     start_routes, _ = _assigned_then_routed(
         instance, component, WARM_START_ROUTER, WARM_START_SHARE * limit, {}
     )
-    columns = _depot_columns(instance, component, sp_options, deadline)
+    columns = depot_columns(instance, component, sp_options, deadline)
     if not columns.complete and router == "exact" and instance.speeds is None:
         from milp_uav.routing.multi_depot_pricing import solve_coupled_by_pricing
 
@@ -499,7 +377,7 @@ def _coupled_set_partitioning(
             note=f"route enumeration incomplete ({len(columns.routes)} routes): priced per dock",
         )
     columns.add(instance, start_routes)
-    run = _CoupledMaster(
+    run = CoupledMaster(
         instance,
         columns,
         sp_options,
@@ -509,147 +387,19 @@ def _coupled_set_partitioning(
             "routes": len(columns.routes),
             "enumeration_complete": columns.complete,
             "depots": list(component.depots),
-            "start": _lex_text(evaluate_depot_routes(instance, start_routes)),
+            "start": lex_text(evaluate_depot_routes(instance, start_routes)),
         },
     )
-    served = _sp_served_level(run)
-    fleet = None if served is None else _sp_fleet_level(run, served)
+    served = sp_served_level(run)
+    fleet = None if served is None else sp_fleet_level(run, served)
     if served is not None and fleet is not None:
-        _sp_cost_level(run, served, fleet)
+        sp_cost_level(run, served, fleet)
     if not columns.routes and columns.complete:
         run.levels = [LevelRecord(k, 0.0, 0.0, None, 0.0, True) for k in LevelKind]
     message = "" if columns.complete else "route enumeration incomplete: no bound"
     value = evaluate_depot_routes(instance, run.incumbent)
-    info = _levels_info("sp-depots", value, run.levels, started, limit, run.details, message)
+    info = levels_info("sp-depots", value, run.levels, started, limit, run.details, message)
     return run.incumbent, info
-
-
-@dataclass
-class _CoupledMaster:
-    """The set-partitioning master of a coupled component over known columns, its levels
-    recorded as they are solved, and the incumbent (routes of the whole instance's nodes).
-
-    ``complete``: the columns hold every route that can be in a better solution, so the
-    masters' bounds are the component's."""
-
-    instance: MultiDepotInstance
-    columns: _DepotColumns
-    options: SetPartitioningOptions
-    deadline: float
-    incumbent: list[DepotRoute]
-    details: dict[str, Any]
-    levels: list[LevelRecord] = field(default_factory=list)
-
-    @property
-    def complete(self) -> bool:
-        return self.columns.complete
-
-    @property
-    def reachable(self) -> list[int]:
-        return sorted({j for r in self.columns.routes for j in r})
-
-    def has_time(self) -> bool:
-        return time_left(self.deadline) > MIN_LEVEL_S
-
-    def record(self, kind: LevelKind, info: SolveInfo, value: float | None) -> None:
-        bound = info.best_bound if self.complete else None
-        proven = self.complete and info.proven_optimal and all(lv.proven for lv in self.levels)
-        self.levels.append(
-            LevelRecord(
-                kind,
-                value,
-                kind.integral_bound(bound),
-                info.termination,
-                info.runtime_s,
-                bool(proven),
-            )
-        )
-
-    def solve(
-        self, compiled: CompiledModel, method: str
-    ) -> tuple[SolveInfo, list[DepotRoute] | None]:
-        """One level's master from the incumbent (eliminating by reduced cost when the
-        incumbent is a feasible point of a minimisation)."""
-        columns = self.columns
-        x = columns.vector(self.incumbent) if self.incumbent else None
-        level_options = dataclasses.replace(
-            self.options, time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S)
-        )
-        if x is not None and not compiled.maximise and compiled.is_feasible_point(x):
-            info, values = solve_with_column_elimination(
-                compiled, x, level_options, method, self.details
-            )
-        else:
-            start = None if x is None else (np.arange(len(x)), x)
-            info, values = solve_compiled(compiled, level_options, warm_start=start, method=method)
-        if values is None:
-            return info, None
-        chosen = np.flatnonzero(values > 0.5)
-        return info, [(columns.depots[k], columns.routes[k]) for k in chosen]
-
-    def level_rows(self, served: int) -> dict[str, Any]:
-        """The rows that fix the served level: a partition once every customer is served."""
-        everyone = served == len(self.reachable)
-        return {"partition": everyone, "min_served": None if everyone else served}
-
-
-def _sp_served_level(run: _CoupledMaster) -> int | None:
-    """The most customers served: every reachable one without a fleet limit when each has
-    a route of its own, else the served master."""
-    instance, columns, reachable = run.instance, run.columns, run.reachable
-    if not columns.routes or not run.has_time():
-        return None
-    singles = all(d >= 0 for d, _ in _single_depots(columns, reachable))
-    unlimited = instance.max_vehicles is None and instance.max_vehicles_per_depot is None
-    if singles and unlimited:
-        served_target = len(reachable)
-        if sum(len(r) for _, r in run.incumbent) < served_target:
-            run.incumbent = [_single_depots_route(columns, j) for j in reachable]
-        run.levels.append(
-            LevelRecord(
-                LevelKind.SERVED,
-                float(served_target),
-                float(served_target),
-                None,
-                0.0,
-                columns.complete,
-            )
-        )
-        return served_target
-    info, chosen = run.solve(_master(instance, columns, "served"), "highs-md-served")
-    target = None
-    if chosen is not None:
-        run.incumbent = chosen
-        target = sum(len(r) for _, r in chosen)
-    run.record(LevelKind.SERVED, info, None if target is None else float(target))
-    return target
-
-
-def _sp_fleet_level(run: _CoupledMaster, served: int) -> int | None:
-    """The fewest vehicles serving ``served`` customers."""
-    if not run.has_time():
-        return None
-    compiled = _master(run.instance, run.columns, "fleet", **run.level_rows(served))
-    info, chosen = run.solve(compiled, "highs-md-fleet")
-    fleet = None
-    if chosen is not None:
-        fleet = len(chosen)
-        run.incumbent = _cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
-    run.record(LevelKind.VEHICLES, info, None if fleet is None else float(fleet))
-    return fleet
-
-
-def _sp_cost_level(run: _CoupledMaster, served: int, fleet: int) -> None:
-    """The least cost serving ``served`` customers with at most ``fleet`` vehicles."""
-    if not run.has_time():
-        return
-    compiled = _master(
-        run.instance, run.columns, "total_cost", max_vehicles=fleet, **run.level_rows(served)
-    )
-    info, chosen = run.solve(compiled, "highs-md-cost")
-    if chosen is not None:
-        run.incumbent = _cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
-    run.record(LevelKind.COST, info, evaluate_depot_routes(run.instance, run.incumbent).cost)
 
 
 def _coupled_by_pricing(
@@ -676,97 +426,6 @@ def _coupled_by_pricing(
         options,
         start_routes,
         started=started,
-    )
-
-
-def _single_depots(columns: _DepotColumns, reachable: list[int]) -> list[tuple[int, int]]:
-    """For each customer, a depot with its single-customer route listed (-1: none)."""
-    first: dict[int, int] = {}
-    for d, r in zip(columns.depots, columns.routes, strict=True):
-        if len(r) == 1:
-            first.setdefault(r[0], d)
-    return [(first.get(j, -1), j) for j in reachable]
-
-
-def _single_depots_route(columns: _DepotColumns, j: int) -> DepotRoute:
-    """Customer ``j``'s own route from the first depot that lists it (callers checked)."""
-    for d, r in zip(columns.depots, columns.routes, strict=True):
-        if r == (j,):
-            return (d, r)
-    raise AssertionError(f"customer {j} has no route of its own")
-
-
-def _lex_text(value: RouteSetValue) -> str:
-    return f"{value.served} served, {value.vehicles} vehicles, cost {value.cost:.6g}"
-
-
-def _cheapest_of(
-    instance: MultiDepotInstance, candidates: list[list[DepotRoute]], served: int, fleet: int
-) -> list[DepotRoute]:
-    """The cheapest feasible candidate serving ``served`` with at most ``fleet`` vehicles."""
-    best: tuple[float, list[DepotRoute]] | None = None
-    for routes in candidates:
-        value = evaluate_depot_routes(instance, routes)
-        fits = value.feasible and value.served >= served and value.vehicles <= fleet
-        if fits and (best is None or value.cost < best[0]):
-            best = (value.cost, routes)
-    return best[1] if best is not None else candidates[0]
-
-
-def _levels_info(
-    method: str,
-    value: RouteSetValue,
-    levels: list[LevelRecord],
-    started: float,
-    time_limit_s: float | None,
-    details: dict[str, Any],
-    message: str,
-) -> SolveInfo:
-    by_kind = {lv.kind: lv for lv in levels}
-    open_kind = next((k for k in LevelKind if k not in by_kind or not by_kind[k].proven), None)
-    stops = [lv.termination for lv in levels if lv.termination is not None]
-    if open_kind is None:
-        termination = Termination.OPTIMAL
-    elif Termination.INTERRUPTED in stops:
-        termination = Termination.INTERRUPTED
-    elif Termination.TIME_LIMIT in stops or (
-        time_limit_s is not None and _since(started) >= time_limit_s
-    ):
-        termination = Termination.TIME_LIMIT
-    else:
-        termination = Termination.COMPLETED
-    cost_level = by_kind.get(LevelKind.COST)
-    bound = (
-        cost_level.bound if cost_level is not None and open_kind in (None, LevelKind.COST) else None
-    )
-    objective = float(value.cost) if value.feasible else None
-    gap = (
-        relative_gap(objective, bound)
-        if open_kind is None
-        else (by_kind[open_kind].gap if open_kind in by_kind else None)
-    )
-    notes = [message] if message else []
-    if open_kind is not None:
-        notes.append(f"not proven: the '{open_kind}' level is open")
-    return SolveInfo(
-        method=method,
-        termination=termination,
-        status=SolutionStatus.OPTIMAL
-        if termination is Termination.OPTIMAL
-        else (SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE),
-        objective=objective,
-        best_bound=bound,
-        gap=gap,
-        runtime_s=_since(started),
-        time_limit_s=time_limit_s,
-        message="; ".join(notes),
-        details={
-            **details,
-            "levels": {lv.name: lv.to_dict() for lv in levels},
-            "gap_level": open_kind.value if open_kind else None,
-            "served": value.served,
-            "vehicles": value.vehicles,
-        },
     )
 
 
@@ -840,7 +499,7 @@ def _assigned_then_routed(
         Termination.COMPLETED,
         SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
         objective=float(value.cost),
-        runtime_s=_since(started),
+        runtime_s=since(started),
         time_limit_s=time_limit_s,
         message="customers assigned to their nearest reaching dock, then routed per dock "
         "(a heuristic: no bound)",
@@ -935,11 +594,9 @@ def _joined_info(
             worst,
             SolutionStatus.FEASIBLE if value.feasible else SolutionStatus.NONE,
             objective=float(value.cost),
-            runtime_s=_since(started),
+            runtime_s=since(started),
             time_limit_s=time_limit_s,
             message=message,
             details={**details, "served": value.served, "vehicles": value.vehicles},
         )
-    return _levels_info(
-        f"{router} by depot", value, levels, started, time_limit_s, details, message
-    )
+    return levels_info(f"{router} by depot", value, levels, started, time_limit_s, details, message)

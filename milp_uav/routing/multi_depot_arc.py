@@ -19,6 +19,7 @@ each arc at one speed, and its proof would be about the fixed-speed restriction 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 from milp_uav.errors import InputError
@@ -34,6 +35,7 @@ from milp_uav.result import SolveInfo
 from milp_uav.routing.base import DepotComponent
 from milp_uav.routing.exact import ArcMilpOptions
 from milp_uav.routing.lexicographic import MIN_LEVEL_S, LevelKind, LevelRecord, time_left
+from milp_uav.routing.multi_depot_master import DEFAULT_COUPLED_TIME_S, levels_info
 from milp_uav.solve import solve
 
 # the warm start's share of the time limit, and its most (as route() gives 'milp')
@@ -52,18 +54,15 @@ def solve_coupled_arc_milp(
     component_customers: tuple[int, ...],
     time_limit_s: float | None,
     options: dict[str, Any],
+    assigned_then_routed: Callable[[str, float], list[DepotRoute]],
 ) -> tuple[list[DepotRoute], SolveInfo]:
     """The component's routes (nodes of ``instance``) and the record of its levels.
 
     ``options``: the fields of :class:`~milp_uav.routing.exact.ArcMilpOptions`;
-    ``time_limit_s`` (None: the coupled default) bounds the warm start and every level.
+    ``time_limit_s`` (None: the coupled default) bounds the warm start and every level;
+    ``assigned_then_routed(router, seconds)``: the component's assign-then-route plan
+    [MD.assign] (the caller's, :mod:`milp_uav.routing.multi_depot`), the warm start.
     """
-    from milp_uav.routing.multi_depot import (
-        DEFAULT_COUPLED_TIME_S,
-        _assigned_then_routed,
-        _levels_info,
-    )
-
     if instance.speeds is not None:
         raise InputError(
             "router 'milp' with docks sharing CHs: least-energy speeds are not modelled; "
@@ -83,9 +82,7 @@ def solve_coupled_arc_milp(
         "arcs": sum(len(dock.data.arcs) for dock in docks),
         "reachable": len(reachable),
     }
-    warm, _ = _assigned_then_routed(
-        instance, component, "greedy", min(WARM_START_TIME_S, WARM_START_SHARE * limit), {}
-    )
+    warm = assigned_then_routed("greedy", min(WARM_START_TIME_S, WARM_START_SHARE * limit))
     incumbent = warm if evaluate_depot_routes(instance, warm).feasible else []
     levels: list[LevelRecord] = []
     if not reachable:  # no route from any dock: nothing to serve, proven
@@ -131,7 +128,7 @@ def solve_coupled_arc_milp(
         elif kind is LevelKind.VEHICLES:
             vehicles = round(value)
     result = evaluate_depot_routes(instance, incumbent)
-    info = _levels_info(
+    info = levels_info(
         arc_options.method_name("arc-depots"), result, levels, started, limit, details, ""
     )
     return incumbent, info

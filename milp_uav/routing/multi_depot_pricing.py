@@ -41,14 +41,25 @@ from milp_uav.problems.routing import FEASIBILITY_TOL, RoutingInstance
 from milp_uav.result import SolveInfo, Termination
 from milp_uav.routing.column_generation import route_cost
 from milp_uav.routing.labelling import LabellingData, completion_bounds, price_routes
-from milp_uav.routing.lexicographic import LevelKind, LevelRecord, LevelTargets, time_left
+from milp_uav.routing.lexicographic import (
+    MIN_LEVEL_S,
+    LevelKind,
+    LevelRecord,
+    LevelTargets,
+    time_left,
+)
+from milp_uav.routing.multi_depot_master import (
+    CoupledMaster,
+    DepotColumns,
+    coupled_master,
+    levels_info,
+    lex_text,
+)
 from milp_uav.routing.route_master import LevelSpec, rows_dual_value
 from milp_uav.routing.set_partitioning import SetPartitioningOptions
 from milp_uav.solve import LpMaster, SolverOptions
 from milp_uav.work import note_cap_hit
 
-# a level of the pricing is not started with less time than this
-MIN_LEVEL_S = 0.05
 # the enumeration looks at the clock every this many labels
 _CLOCK_EVERY = 1000
 _TOL = 1e-7  # slack on reduced costs compared with a threshold
@@ -286,8 +297,6 @@ def solve_coupled_by_pricing(
     """The coupled component (``depots``, ``customers``) by column generation priced per
     dock, level by level (module docstring), from ``start_routes``; ``time_limit_s``
     counts from ``started`` (default: now)."""
-    from milp_uav.routing.multi_depot import _levels_info, _lex_text
-
     started = time.perf_counter() if started is None else started
     known = set(DockPricingOptions.__dataclass_fields__) - {"time_limit_s"}
     unknown = sorted(set(options) - known)
@@ -300,7 +309,7 @@ def solve_coupled_by_pricing(
     docks = _docks(instance, depots, customers, settings.ng_size)
     details: dict[str, Any] = {
         "depots": list(depots),
-        "start": _lex_text(evaluate_depot_routes(instance, start_routes)),
+        "start": lex_text(evaluate_depot_routes(instance, start_routes)),
     }
     run = _Run(instance, customers, docks, settings, details)
     incumbent = [r for r in start_routes if r[1]]
@@ -338,7 +347,7 @@ def solve_coupled_by_pricing(
     if any(lv.termination is Termination.TIME_LIMIT for lv in levels):
         # its rounds and shares are timed: under a work limit that is not reproducible
         note_cap_hit(f"column generation priced per dock ({router}) stopped by its time limit")
-    info = _levels_info(
+    info = levels_info(
         f"{router}-docks", value, levels, started, time_limit_s, details, "; ".join(notes)
     )
     return incumbent, info
@@ -525,11 +534,9 @@ def _solve_sp(
 ) -> tuple[list[DepotRoute] | None, SolveInfo | None]:
     """The level's set-partitioning master [MD.sp] over (dock index, route) columns and
     the incumbent, solved by the coupled set partitioning's own solve."""
-    from milp_uav.routing.multi_depot import _CoupledMaster, _DepotColumns, _master
-
     if time_left(deadline) <= MIN_LEVEL_S:
         return None, None
-    depot_columns = _DepotColumns(
+    depot_columns = DepotColumns(
         [r for _, r in columns],
         [run.docks[k].depot for k, _ in columns],
         [run.pool[c] for c in columns],
@@ -543,12 +550,12 @@ def _solve_sp(
         mip_rel_gap=run.options.mip_rel_gap,
         threads=run.options.threads,
     )
-    sp = _CoupledMaster(run.instance, depot_columns, options, deadline, incumbent, run.details)
+    sp = CoupledMaster(run.instance, depot_columns, options, deadline, incumbent, run.details)
     objective = {"served": "served", "fleet": "fleet", "cost": "total_cost"}[spec.name]
     rows: dict[str, Any] = {"partition": spec.partition, "min_served": spec.min_served}
     if spec.name == "cost":
         rows["max_vehicles"] = spec.vehicle_cap
-    compiled = _master(run.instance, depot_columns, objective, **rows)
+    compiled = coupled_master(run.instance, depot_columns, objective, **rows)
     info, chosen = sp.solve(compiled, f"highs-md-{name}-{spec.name}")
     return chosen, info
 
