@@ -11,9 +11,9 @@ then the fewest UAVs, then the least energy; the CH count is a means. The stages
    least energy (``uav.speed_profile = 'optimal'``, formulations/speed.md) unless the
    scenario rules it out; then, with the cover formulation (large fields) and one dock,
    up to three other covers of the field by the seeded local search of
-   :mod:`~milp_uav.clustering.cover_search`, moved and routed the same way while the time
-   left holds one more. The best of these plans is kept (fewest sensors left unserved,
-   then UAVs, then energy).
+   :mod:`~milp_uav.clustering.cover_search` over the P2 MILP's candidate sites (grid and
+   LP discs), moved and routed the same way while the time left holds one more. The best
+   of these plans is kept (fewest sensors left unserved, then UAVs, then energy).
 3. **Route-aware improvement**: that plan's sites moved along their routes and re-routed
    while the plan improves (:mod:`milp_uav.improve`); in the time left, the same from
    each other clustering's best plan, best first; the best result is kept.
@@ -404,10 +404,11 @@ def _first_routing(
 ) -> tuple[list[tuple[Clustering, RoutingSolution]], str, float]:
     """Each clustering's sites, as placed and moved towards the dock, routed exactly; then,
     while the time left holds another cover and its routing, other covers of the field
-    (one per seed of ``other_seeds``: :func:`~milp_uav.clustering.cover.iter_alternative_covers`)
-    moved towards the dock and routed. The best plan of each clustering, best first in
-    P4's order (a CH count is a means: Algorithm 1's more, closer CHs sometimes need fewer
-    UAVs, e.g. with members' own deadlines; covers of one count differ in energy)."""
+    (one per seed of ``other_seeds``: :func:`~milp_uav.clustering.cover.iter_alternative_covers`
+    over the P2 MILP's candidate sites) moved towards the dock and routed. The best plan
+    of each clustering, best first in P4's order (a CH count is a means: Algorithm 1's
+    more, closer CHs sometimes need fewer UAVs, e.g. with members' own deadlines; covers
+    of one count differ in energy)."""
     from milp_uav.clustering.cover import iter_alternative_covers
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
@@ -432,7 +433,13 @@ def _first_routing(
         routed(f"{clustering.method} CHs moved towards the dock", source, moved)
     else:
         deadline = time.perf_counter() + clock.left()
-        covers = iter_alternative_covers(scenario, field, other_seeds or [], deadline)
+        # over the P2 MILP's candidates (grid and LP discs) where it has them
+        candidates = next(
+            (c.candidate_sites for c in clusterings if c.candidate_sites is not None), None
+        )
+        covers = iter_alternative_covers(
+            scenario, field, other_seeds or [], deadline, candidates=candidates
+        )
         for k in range(1, len(other_seeds or []) + 1):
             if clock.left() < OTHER_COVER_S + sum(routing_s) / len(routing_s):
                 break

@@ -592,7 +592,7 @@ def cover_clustering(
             "warm_start_chs": warm_start.n_chs if warm_start is not None else None,
         },
     )
-    return Clustering(level2.centres, level2.assignment, "milp", record)
+    return Clustering(level2.centres, level2.assignment, "milp", record, candidate_sites=sites)
 
 
 def iter_alternative_covers(
@@ -601,11 +601,14 @@ def iter_alternative_covers(
     seeds: list[int],
     deadline: float,
     grid_step_m: float = 100.0,
+    candidates: NDArray[np.float64] | None = None,
 ) -> Iterator[Clustering]:
     """Other clusterings for a plan to route, one at a time (a caller stops asking when
     its time is spent): per seed, the row-weighting local search
-    (:mod:`~milp_uav.clustering.cover_search`) from the greedy cover over the grid's sites,
-    kept if its sites can take every sensor within capacity (max-flow), then level 2.
+    (:mod:`~milp_uav.clustering.cover_search`) from the greedy cover over the sites
+    ``candidates`` (e.g. the P2 MILP's ``Clustering.candidate_sites``; default: the grid
+    of ``grid_step_m``), kept if its sites can take every sensor within capacity
+    (max-flow), then level 2.
 
     The CH count is only a means for P4: on the default scenario, covers of 29 CHs gave
     plans 1-7 % apart in energy once moved and routed exactly. None is proven; a cover
@@ -616,12 +619,15 @@ def iter_alternative_covers(
     sensors = np.asarray(field.sensors, dtype=float)
     r, f = scenario.cluster.range_m, scenario.cluster.capacity
     area = (field.width_m, field.height_m)
-    grid = clip_to_area(grid_sites(field.width_m, field.height_m, grid_step_m), *area)
-    cover = coverage(grid, sensors, r)
+    origin = "grid" if candidates is None else "given"
+    if candidates is None:
+        candidates = grid_sites(field.width_m, field.height_m, grid_step_m)
+    candidates = clip_to_area(np.asarray(candidates, dtype=float).reshape(-1, 2), *area)
+    cover = coverage(candidates, sensors, r)
     kept = dominated_site_filter(cover)
-    sites, cover = grid[kept], cover[kept].tocsr()
+    sites, cover = candidates[kept], cover[kept].tocsr()
     if np.any(np.asarray(cover.sum(axis=0)).ravel() == 0):
-        return  # some sensor is off the grid's discs: the P2 result stands alone
+        return  # some sensor is off the candidates' discs: the P2 result stands alone
     greedy = greedy_cover(cover, f)
     seen: set[tuple[int, ...]] = set()
     for seed in seeds:
@@ -654,6 +660,8 @@ def iter_alternative_covers(
             message=f"row-weighting local search (seed {seed}) and level 2: not proven",
             details={
                 "seed": seed,
+                "candidates": origin,
+                "candidate_sites": len(sites),
                 "greedy_chs": len(greedy),
                 "local_search_steps": search.steps,
                 "sum_squared_distances_m2": level2.sum_squared,

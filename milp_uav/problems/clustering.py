@@ -17,12 +17,16 @@ class Clustering:
     """CH positions (K x 2, m) and, per sensor, the index of its CH (``UNASSIGNED`` = -1).
 
     ``info`` is the method's solve record (termination, objective, bound, gap, time).
+    ``candidate_sites`` (P x 2, m), where the method chose among finitely many sites (the
+    cover decomposition's grid and LP discs), are those sites: other covers of the same
+    field can be searched over them. They are not part of the solution document.
     """
 
     ch_positions: NDArray[np.float64]
     assignment: NDArray[np.int64]
     method: str
     info: SolveInfo | None = None
+    candidate_sites: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         pos = np.asarray(self.ch_positions, dtype=float).reshape(-1, 2)

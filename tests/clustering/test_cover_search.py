@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 import time
 
 import numpy as np
@@ -119,3 +120,44 @@ def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> N
         assert far.max() <= scenario.cluster.range_m * (1 + 1e-9)
         assert np.bincount(assigned).max() <= scenario.cluster.capacity
     assert list(iter_alternative_covers(scenario, field, [1], time.perf_counter() - 1.0)) == []
+
+
+@pytest.mark.solver
+def test_other_covers_search_the_p2_candidates_when_given() -> None:
+    from milp_uav.clustering import cluster
+    from milp_uav.clustering.cover import iter_alternative_covers
+    from milp_uav.field import generate_field
+    from milp_uav.scenario import Scenario
+
+    scenario = Scenario.default().replace(
+        n_sensors=400, width_m=2500.0, height_m=2500.0, range_m=300.0, capacity=30
+    )
+    field = generate_field(scenario)
+    sensors = np.asarray(field.sensors, dtype=float)
+    p2 = cluster(scenario, field, "milp", time_limit_s=20, formulation="cover")
+    candidates = p2.candidate_sites
+    assert candidates is not None and p2.info is not None
+    assert len(candidates) == p2.info.details["candidate_sites"]
+    assert np.all((candidates >= 0) & (candidates <= [field.width_m, field.height_m]))
+    nearest = np.hypot(*(sensors[:, None, :] - candidates[None, :, :]).transpose(2, 0, 1))
+    assert nearest.min(axis=1).max() <= scenario.cluster.range_m * (1 + 1e-9)
+    found = list(
+        iter_alternative_covers(
+            scenario, field, [1, 2], time.perf_counter() + 60.0, candidates=candidates
+        )
+    )
+    assert found
+    for other in found:
+        assert other.info is not None
+        assert other.info.details["candidates"] == "given"
+        assert other.info.details["candidate_sites"] <= len(candidates)
+        assert other.n_chs >= math.ceil(p2.info.best_bound - 1e-9)
+        far = np.hypot(*(sensors - other.ch_positions[other.assignment]).T)
+        assert far.max() <= scenario.cluster.range_m * (1 + 1e-9)
+        assert np.bincount(other.assignment).max() <= scenario.cluster.capacity
+    # candidates that leave a sensor out of every disc give no cover at all
+    corner = candidates[np.hypot(*(candidates - [0.0, 0.0]).T) > 1500.0]
+    lonely = list(
+        iter_alternative_covers(scenario, field, [1], time.perf_counter() + 60.0, candidates=corner)
+    )
+    assert lonely == []
