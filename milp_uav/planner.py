@@ -199,17 +199,18 @@ def best_plan(
     limit with a safety cap); ``field`` and
     ``field_notes`` as in :func:`~milp_uav.pipeline.run_pipeline` (a user's own field)."""
     options = options or BestPlanOptions()
-    _compile_kernels()
+    compile_kernels()
     if options.work_limit is None:
         return _best_plan(scenario, options, field, field_notes, None)
     with limited_work(WorkLimit(options.work_limit)) as log:
         return _best_plan(scenario, options, field, field_notes, log)
 
 
-def _compile_kernels() -> None:
-    """Compile (or load from numba's cache) the P2 start's search, P2's disc pricing and
-    the route pricing before the budget's clock starts: the first run after an install
-    compiles for tens of seconds, which the budget should not pay for."""
+def compile_kernels() -> None:
+    """Compile (or load from numba's cache) the package's numba kernels: the P2 start's
+    search, P2's disc pricing and the route pricing. The best plan calls it before its
+    budget's clock starts (the first run after an install compiles for tens of seconds,
+    which the budget should not pay for), the test session before its first test."""
     from milp_uav.clustering.cover_search import warm_up as warm_up_cover_search
     from milp_uav.clustering.disc_pricing import warm_up as warm_up_disc_pricing
     from milp_uav.routing.labelling import warm_up as warm_up_pricing

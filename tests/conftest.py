@@ -41,13 +41,9 @@ def compiled_kernels() -> None:
     """Compile the numba kernels (or load them from numba's cache) once, before any test:
     after a fresh install the first call compiles for seconds, which a test that times a
     time limit must not count."""
-    from milp_uav.clustering.cover_search import warm_up as cover_search
-    from milp_uav.clustering.disc_pricing import warm_up as disc_pricing
-    from milp_uav.routing.labelling import warm_up as route_pricing
+    from milp_uav.planner import compile_kernels
 
-    cover_search()
-    disc_pricing()
-    route_pricing()
+    compile_kernels()
 
 
 @pytest.fixture(params=[pytest.param(n, marks=pytest.mark.solver(n)) for n in MILP_SOLVERS])

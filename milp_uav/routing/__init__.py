@@ -127,48 +127,36 @@ def _route_ortools(
     return found
 
 
-def _exact_options_class(router: str) -> type:
+def _exact_router(router: str) -> tuple[type, Any]:
+    """The options class and the solve function of an exact router (imported on use)."""
     if router == "sp":
-        from milp_uav.routing.set_partitioning import SetPartitioningOptions
+        from milp_uav.routing.set_partitioning import (
+            SetPartitioningOptions,
+            solve_set_partitioning,
+        )
 
-        return SetPartitioningOptions
+        return SetPartitioningOptions, solve_set_partitioning
     if router == "cg":
-        from milp_uav.routing.column_generation import ColumnGenerationOptions
+        from milp_uav.routing.column_generation import (
+            ColumnGenerationOptions,
+            solve_column_generation,
+        )
 
-        return ColumnGenerationOptions
+        return ColumnGenerationOptions, solve_column_generation
     if router == "bpc":
-        from milp_uav.routing.branch_price_cut import BranchPriceCutOptions
+        from milp_uav.routing.branch_price_cut import (
+            BranchPriceCutOptions,
+            solve_branch_price_cut,
+        )
 
-        return BranchPriceCutOptions
+        return BranchPriceCutOptions, solve_branch_price_cut
     if router == "exact":
-        from milp_uav.routing.auto_exact import ExactOptions
+        from milp_uav.routing.auto_exact import ExactOptions, solve_exact
 
-        return ExactOptions
-    from milp_uav.routing.exact import ArcMilpOptions
+        return ExactOptions, solve_exact
+    from milp_uav.routing.exact import ArcMilpOptions, solve_arc_milp
 
-    return ArcMilpOptions
-
-
-def _exact_solver(router: str) -> Any:
-    if router == "sp":
-        from milp_uav.routing.set_partitioning import solve_set_partitioning
-
-        return solve_set_partitioning
-    if router == "cg":
-        from milp_uav.routing.column_generation import solve_column_generation
-
-        return solve_column_generation
-    if router == "bpc":
-        from milp_uav.routing.branch_price_cut import solve_branch_price_cut
-
-        return solve_branch_price_cut
-    if router == "exact":
-        from milp_uav.routing.auto_exact import solve_exact
-
-        return solve_exact
-    from milp_uav.routing.exact import solve_arc_milp
-
-    return solve_arc_milp
+    return ArcMilpOptions, solve_arc_milp
 
 
 def _route_exact(
@@ -188,13 +176,14 @@ def _route_exact(
     work = active_work()
     if work is not None and router in ("bpc", "exact"):
         options.setdefault("node_limit", work.of("bpc_nodes"))
-    exact_options: Any = options_object(_exact_options_class(router), what, options)
+    options_class, solve_exact_router = _exact_router(router)
+    exact_options: Any = options_object(options_class, what, options)
     if warm_start is None and instance.n_nodes > 1:
         most = SHORT_WARM_START_S if router in ("bpc", "exact") else WARM_START_TIME_S
         budget = WARM_START_SHARE * exact_options.time_limit_s
         # under a work limit the start stops on its solutions, the time is a safety cap
         warm_start = route(instance, "gls", time_limit_s=budget if work else min(most, budget))
-    solution: RoutingSolution = _exact_solver(router)(
+    solution: RoutingSolution = solve_exact_router(
         instance, exact_options, warm_start, started=started
     )
     return solution

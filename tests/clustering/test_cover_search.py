@@ -96,9 +96,8 @@ def test_the_master_starts_from_the_search_and_records_it() -> None:
     assert clustering.n_chs <= start["master_start_chs"]
 
 
-@pytest.mark.solver
-def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> None:
-    from milp_uav.clustering.cover import iter_alternative_covers
+def _other_covers_field():
+    """A 400-sensor cover-scale field for the other covers' tests, and its sensors."""
     from milp_uav.field import generate_field
     from milp_uav.scenario import Scenario
 
@@ -106,7 +105,23 @@ def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> N
         n_sensors=400, width_m=2500.0, height_m=2500.0, range_m=300.0, capacity=30
     )
     field = generate_field(scenario)
-    sensors = np.asarray(field.sensors, dtype=float)
+    return scenario, field, np.asarray(field.sensors, dtype=float)
+
+
+def _assert_in_range_and_capacity(clustering, scenario, sensors: np.ndarray) -> None:
+    """Every sensor assigned, within d_th of its CH, no CH beyond F."""
+    assigned = clustering.assignment
+    assert np.all(assigned >= 0)
+    far = np.hypot(*(sensors - clustering.ch_positions[assigned]).T)
+    assert far.max() <= scenario.cluster.range_m * (1 + 1e-9)
+    assert np.bincount(assigned).max() <= scenario.cluster.capacity
+
+
+@pytest.mark.solver
+def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> None:
+    from milp_uav.clustering.cover import iter_alternative_covers
+
+    scenario, field, sensors = _other_covers_field()
     found = list(iter_alternative_covers(scenario, field, [1, 2, 3], time.perf_counter() + 60.0))
     assert found
     sites = {tuple(np.round(c.ch_positions, 6).ravel()) for c in found}
@@ -114,11 +129,7 @@ def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> N
     for clustering in found:
         assert clustering.method == "cover-search"
         assert clustering.info is not None and not clustering.info.proven_optimal
-        assigned = clustering.assignment
-        assert np.all(assigned >= 0)
-        far = np.hypot(*(sensors - clustering.ch_positions[assigned]).T)
-        assert far.max() <= scenario.cluster.range_m * (1 + 1e-9)
-        assert np.bincount(assigned).max() <= scenario.cluster.capacity
+        _assert_in_range_and_capacity(clustering, scenario, sensors)
     assert list(iter_alternative_covers(scenario, field, [1], time.perf_counter() - 1.0)) == []
 
 
@@ -126,14 +137,8 @@ def test_other_covers_are_distinct_capacity_feasible_clusterings_in_range() -> N
 def test_other_covers_search_the_p2_candidates_when_given() -> None:
     from milp_uav.clustering import cluster
     from milp_uav.clustering.cover import iter_alternative_covers
-    from milp_uav.field import generate_field
-    from milp_uav.scenario import Scenario
 
-    scenario = Scenario.default().replace(
-        n_sensors=400, width_m=2500.0, height_m=2500.0, range_m=300.0, capacity=30
-    )
-    field = generate_field(scenario)
-    sensors = np.asarray(field.sensors, dtype=float)
+    scenario, field, sensors = _other_covers_field()
     p2 = cluster(scenario, field, "milp", time_limit_s=20, formulation="cover")
     candidates = p2.candidate_sites
     assert candidates is not None and p2.info is not None
@@ -152,9 +157,7 @@ def test_other_covers_search_the_p2_candidates_when_given() -> None:
         assert other.info.details["candidates"] == "given"
         assert other.info.details["candidate_sites"] <= len(candidates)
         assert other.n_chs >= math.ceil(p2.info.best_bound - 1e-9)
-        far = np.hypot(*(sensors - other.ch_positions[other.assignment]).T)
-        assert far.max() <= scenario.cluster.range_m * (1 + 1e-9)
-        assert np.bincount(other.assignment).max() <= scenario.cluster.capacity
+        _assert_in_range_and_capacity(other, scenario, sensors)
     # candidates that leave a sensor out of every disc give no cover at all
     corner = candidates[np.hypot(*(candidates - [0.0, 0.0]).T) > 1500.0]
     lonely = list(
