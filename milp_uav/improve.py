@@ -8,8 +8,12 @@ and no worse in P4's order, then re-routes the moved sites (warm-started from th
 routes) and keeps the better of the two route sets. With ``merge``, a round also tries
 one UAV fewer: two routes flown as one, or else one route's CHs inserted into the
 others, the receiving routes' sites moved to fit (formulations/p2-route-relocation.md).
+With ``regroup``, a round in which none of that improved the plan solves the joint model
+of :mod:`milp_uav.joint` over the sensors of two routes, or else three (their CH sites,
+members and routes chosen afresh, fewest UAVs then least energy), for the groups holding
+at most :data:`REGROUP_MAX_SENSORS` sensors: the members and the number of CHs can change.
 The loop stops at the first round that does not improve the plan lexicographically
-(more CHs served, else fewer UAVs, else less energy by more than ``min_gain``), at
+(more sensors served, else fewer UAVs, else less energy by more than ``min_gain``), at
 ``max_rounds``, or when the wall-time budget runs out. Every plan is re-evaluated with
 :func:`~milp_uav.problems.routing.evaluate_routes`, and the plan returned is never worse
 than the first one.
@@ -18,6 +22,7 @@ than the first one.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -40,7 +45,7 @@ from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.objective import LexValue
 from milp_uav.problems.clustering import Clustering
-from milp_uav.problems.routing import RoutingInstance
+from milp_uav.problems.routing import RoutingInstance, evaluate_routes
 from milp_uav.problems.uav import field_routing_instance
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import route
@@ -59,14 +64,21 @@ MOVE_TIME_LIMIT_S = 30.0
 # cheapest insertion places whose cone program is solved (each one takes 0.05-0.2 s).
 ROUTES_EMPTIED = 3
 INSERTIONS_TRIED = 4
+# Regrouping two routes, or else three: the joint model is exact but grows fast with the
+# sensors (15 sensors and 104-128 sites took 1.6-17.6 s, benchmarks/route_aware); groups
+# holding more are not tried.
+REGROUP_SIZES = (2, 3)
+REGROUP_MAX_SENSORS = 24
+REGROUP_TIME_LIMIT_S = 20.0
 
 
 @dataclass(frozen=True)
 class Round:
-    """One round of the loop: the plan kept after it (served, UAVs, energy), its time.
+    """One round of the loop: the plan kept after it (CHs served, UAVs, energy), its time.
 
     ``candidate`` is what the round found (None if it found nothing), ``improved`` whether
-    that became the plan, ``note`` what happened.
+    that became the plan, ``note`` what happened; ``sensors_served`` is what the loop
+    ranks by (regrouping changes the number of CHs).
     """
 
     round: int
@@ -77,10 +89,16 @@ class Round:
     improved: bool
     note: str
     candidate: LexValue | None = None
+    sensors_served: int = 0
 
     @property
     def value(self) -> LexValue:
         return LexValue.of(self.served, self.uavs, self.energy_j)
+
+    @property
+    def ranked(self) -> LexValue:
+        """The value the loop ranks plans by: sensors served, UAVs, energy."""
+        return LexValue.of(self.sensors_served, self.uavs, self.energy_j)
 
     def to_dict(self) -> dict[str, Any]:
         out = {k: v for k, v in dataclasses.asdict(self).items() if k != "candidate"}
@@ -132,6 +150,18 @@ class _Budget:
         return left if limit is None else min(limit, left)
 
 
+def plan_value(clustering: Clustering, solution: RoutingSolution) -> LexValue:
+    """Plans of different CHs in P4's order: sensors served (not CHs: their number is the
+    clustering's, which regrouping changes), then UAVs, then energy."""
+    served = {j - 1 for r in solution.routes for j in r}
+    sensors = sum(len(clustering.members(c)) for c in served)
+    return LexValue.of(sensors, solution.value.vehicles, float(solution.value.cost))
+
+
+def _value(plan: _Plan) -> LexValue:
+    return plan_value(plan.clustering, plan.solution)
+
+
 def ch_routes(solution: RoutingSolution) -> list[list[int]]:
     """A UAV solution's routes as CH indices (node j is CH j - 1)."""
     return [[int(j) - 1 for j in r] for r in solution.routes]
@@ -149,6 +179,7 @@ def improve_plan(
     budget_s: float = DEFAULT_BUDGET_S,
     min_gain: float = DEFAULT_MIN_GAIN,
     merge: bool = True,
+    regroup: bool = True,
     initial: RoutingSolution | None = None,
 ) -> ImprovedPlan:
     """Route the clustering with ``router``, then move and re-route while the plan improves.
@@ -156,8 +187,9 @@ def improve_plan(
     ``routing_time_limit_s`` bounds each routing (within what the budget leaves);
     ``budget_s`` bounds the whole loop, the first routing included (a routing under way
     stops at it, the plan so far is kept); ``merge`` also tries, each round, to fly two
-    routes as one with their CHs moved to fit (one UAV fewer); ``initial`` replaces the
-    first routing.
+    routes as one with their CHs moved to fit (one UAV fewer); ``regroup`` lets a round
+    that found nothing else re-plan two routes' sensors jointly (see the module);
+    ``initial`` replaces the first routing.
     """
     _validate(max_rounds, budget_s, min_gain)
     if scenario.uav.hover_radius_m > 0:
@@ -186,9 +218,18 @@ def improve_plan(
             note_cap_hit("route-aware loop")
             break
         found, note = _one_round(scenario, field, plan, router, options, clock, merge)
-        improved = found is not None and found.solution.lex.better_than(
-            plan.solution.lex, energy_rel_tol=min_gain
+        improved = found is not None and _value(found).better_than(
+            _value(plan), energy_rel_tol=min_gain
         )
+        if regroup and not improved and clock.left() > 0:
+            grouped, group_note = _regrouped(
+                scenario, field, plan, router, options, clock, min_gain
+            )
+            note = f"{note}; {group_note}"
+            if grouped is not None and _value(grouped).better_than(
+                _value(plan), energy_rel_tol=min_gain
+            ):
+                found, improved = grouped, True
         if improved and found is not None:
             plan = found
         candidate = found.solution.lex if found is not None else None
@@ -222,16 +263,14 @@ def _one_round(
     along, note = _moved_along(scenario, field, plan, router, options, clock)
     if not merge or clock.left() <= 0:
         return along, note
-    improved = along is not None and along.solution.lex.better_than(plan.solution.lex)
+    improved = along is not None and _value(along).better_than(_value(plan))
     base = along if along is not None and improved else plan
     merged, merge_note = _merged(scenario, field, base, router, options, clock)
     if merged is None and clock.left() > 0:
         merged, empty_note = _emptied(scenario, field, base, router, options, clock)
         merge_note = f"{merge_note}; {empty_note}"
     note = f"{note}; {merge_note}"
-    if merged is not None and (
-        along is None or merged.solution.lex.better_than(along.solution.lex)
-    ):
+    if merged is not None and (along is None or _value(merged).better_than(_value(along))):
         return merged, note
     return along, note
 
@@ -322,7 +361,7 @@ def _merged(
             f"routes {a} and {b} flown as one, their CHs moved to fit",
         )
         if found.solution.value.feasible and (
-            best is None or found.solution.lex.better_than(best.solution.lex)
+            best is None or _value(found).better_than(_value(best))
         ):
             best = found
     if best is None:
@@ -446,6 +485,128 @@ def _merge_pairs(routes: list[list[int]], times: RouteTimes) -> list[tuple[int, 
     return sorted(pairs, key=lambda p: service[p[0]] + service[p[1]])
 
 
+def _regrouped(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    router: str,
+    options: dict[str, Any],
+    clock: _Budget,
+    min_gain: float,
+) -> tuple[_Plan | None, str]:
+    """The sensors of two routes, or else three, re-planned by the joint model (sites,
+    members and routes at once, over a grid of step d_th / 2, the sensors and the routes'
+    own sites); within a size, the groups with the least collection time first (those
+    likeliest to fit fewer UAVs). The first group that flies fewer UAVs or saves more
+    than ``min_gain`` of its energy, re-routed; None if no group of at most
+    :data:`REGROUP_MAX_SENSORS` sensors gains."""
+    from milp_uav.joint import candidate_sites, find_joint_plan
+
+    if field.packets is not None or field.deadlines_s is not None:
+        return None, "not regrouped: the field's per-sensor packets or deadlines"
+    routes = ch_routes(plan.solution)
+    if len(routes) < 2:
+        return None, "one route: nothing to regroup"
+    members = [plan.clustering.members(c) for c in range(plan.clustering.n_chs)]
+    held = [np.concatenate([members[c] for c in r]) for r in routes]
+    energy = [float(evaluate_routes(plan.instance, [tuple(c + 1 for c in r)]).cost) for r in routes]
+    times = route_times(plan.instance, scenario.uav.speed_mps)
+    service = [float(times.service_s[r].sum()) for r in routes]
+    groups = [
+        sorted(
+            (
+                g
+                for g in itertools.combinations(range(len(routes)), size)
+                if sum(len(held[k]) for k in g) <= REGROUP_MAX_SENSORS
+            ),
+            key=lambda g: (sum(service[k] for k in g), g),
+        )
+        for size in REGROUP_SIZES
+    ]
+    listed = sum(len(g) for g in groups)
+    if not listed:
+        return None, f"no two routes hold at most {REGROUP_MAX_SENSORS} sensors: not regrouped"
+    step = scenario.cluster.range_m / 2
+    tried = 0
+    for group in itertools.chain.from_iterable(groups):
+        if clock.left() <= 0:
+            break
+        tried += 1
+        chs = [routes[k] for k in group]
+        sensors = np.sort(np.concatenate([held[k] for k in group]))
+        part = SensorField(field.sensors[sensors], field.width_m, field.height_m, field.docks)
+        own = plan.clustering.ch_positions[[c for r in chs for c in r]]
+        sites = candidate_sites(scenario, part, step, own)
+        start = _joint_start(plan.clustering, chs, sensors, sites)
+        limit = min(REGROUP_TIME_LIMIT_S, max(clock.left(), 0.1))
+        joint, _why = find_joint_plan(scenario, part, sites, time_limit_s=limit, start=start)
+        before = LexValue.of(0, len(group), sum(energy[k] for k in group))
+        if joint is None or not LexValue.of(0, joint.uavs, joint.energy_j).better_than(
+            before, energy_rel_tol=min_gain
+        ):
+            continue
+        found = _replaced(scenario, field, plan, routes, group, sensors, joint)
+        if not found.solution.value.feasible:
+            continue
+        solution, note = _rerouted(found.instance, found.solution, router, options, clock)
+        regrouped = f"routes {_listed(group)} regrouped ({tried} of {listed} groups tried)"
+        return _Plan(found.clustering, found.instance, solution), regrouped + note
+    return None, f"no group of routes regrouped better ({tried} of {listed} tried)"
+
+
+def _listed(group: tuple[int, ...]) -> str:
+    """0 and 1; 0, 1 and 3."""
+    names = [str(k) for k in group]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def _joint_start(clustering: Clustering, routes: list[list[int]], sensors: Any, sites: Any) -> Any:
+    """The routes' own plan as a start of the joint model over ``sites`` (which hold their
+    CH sites), or None if a site is not among them."""
+    from milp_uav.joint import JointStart
+
+    chs = [c for r in routes for c in r]
+    gaps = np.linalg.norm(sites[None, :, :] - clustering.ch_positions[chs][:, None, :], axis=2)
+    if not np.all(gaps.min(axis=1) <= 1e-6):
+        return None
+    site = dict(zip(chs, (int(j) for j in gaps.argmin(axis=1)), strict=True))
+    return JointStart(
+        tuple(tuple(site[c] for c in r) for r in routes),
+        tuple(site[int(clustering.assignment[i])] for i in sensors),
+    )
+
+
+def _replaced(
+    scenario: Scenario,
+    field: SensorField,
+    plan: _Plan,
+    routes: list[list[int]],
+    group: tuple[int, ...],
+    sensors: Any,
+    joint: Any,
+) -> _Plan:
+    """The plan with the CHs of the routes ``group`` replaced by the joint plan's over
+    ``sensors`` (its sites, members and routes), evaluated on an instance built afresh."""
+    c = plan.clustering
+    dropped = {ch for k in group for ch in routes[k]}
+    kept = [ch for ch in range(c.n_chs) if ch not in dropped]
+    index = {ch: k for k, ch in enumerate(kept)}
+    assignment = np.array([index.get(int(ch), -1) for ch in c.assignment], dtype=np.int64)
+    assignment[sensors] = len(kept) + joint.clustering.assignment
+    positions = np.vstack([c.ch_positions[kept], joint.clustering.ch_positions])
+    moved = Clustering(positions, assignment, c.method, c.info)
+    others = [[index[ch] for ch in r] for k, r in enumerate(routes) if k not in group]
+    new = [[len(kept) + ch for ch in r] for r in joint.routes]
+    instance = field_routing_instance(scenario, field, moved)
+    message = f"the sensors of routes {_listed(group)} re-planned by the joint model"
+    info = SolveInfo(
+        "routes regrouped", Termination.COMPLETED, SolutionStatus.FEASIBLE, message=message
+    )
+    found = RoutingSolution.of(instance, [tuple(j + 1 for j in r) for r in others + new], info)
+    info = dataclasses.replace(info, objective=found.value.cost)
+    return _Plan(moved, instance, dataclasses.replace(found, info=info))
+
+
 def _round(
     k: int,
     plan: _Plan,
@@ -456,8 +617,17 @@ def _round(
 ) -> Round:
     value = plan.solution.value
     elapsed = time.perf_counter() - clock.started
+    sensors = _value(plan).served
     return Round(
-        k, value.served, value.vehicles, float(value.cost), elapsed, bool(improved), note, candidate
+        k,
+        value.served,
+        value.vehicles,
+        float(value.cost),
+        elapsed,
+        bool(improved),
+        note,
+        candidate,
+        sensors,
     )
 
 
@@ -493,7 +663,7 @@ def _finish(
         # the record says what moved whatever the start's method recorded
         moved = {"moved_chs": base.details.get("moved_chs", "none")}
         record = dataclasses.replace(base, details={**moved, **base.details, **loop})
-    else:
+    elif _same_members(start, plan.clustering):
         record = moved_record(
             start,
             plan.clustering.ch_positions,
@@ -502,7 +672,11 @@ def _finish(
             np.asarray(field.sensors, dtype=float),
             **loop,
         )
-    clustering = Clustering(plan.clustering.ch_positions, start.assignment, start.method, record)
+    else:
+        record = _regrouped_record(start, plan.clustering, seconds, field, **loop)
+    clustering = Clustering(
+        plan.clustering.ch_positions, plan.clustering.assignment, start.method, record
+    )
     info = plan.solution.info
     info = dataclasses.replace(
         info,
@@ -510,3 +684,37 @@ def _finish(
     )
     solution = dataclasses.replace(plan.solution, info=info)
     return ImprovedPlan(clustering, plan.instance, solution, tuple(history), stopped)
+
+
+def _same_members(start: Clustering, now: Clustering) -> bool:
+    return start.n_chs == now.n_chs and bool(np.array_equal(start.assignment, now.assignment))
+
+
+def _regrouped_record(
+    start: Clustering, now: Clustering, seconds: float, field: SensorField, **loop: object
+) -> SolveInfo:
+    """The record of a plan whose members were regrouped: the start method's claims (its
+    CH count, proof and bound) no longer describe these CHs, so none is kept."""
+    details: dict[str, object] = {
+        "start_method": start.method,
+        "start_chs": start.n_chs,
+        "start_termination": start.info.termination.value if start.info else "none",
+        "moved_chs": "regrouped",
+        "sum_squared_distances_m2": now.sum_squared_distances(
+            np.asarray(field.sensors, dtype=float)
+        ),
+        **loop,
+    }
+    runtime = (start.info.runtime_s if start.info else 0.0) + seconds
+    return SolveInfo(
+        start.method,
+        Termination.COMPLETED,
+        SolutionStatus.FEASIBLE,
+        objective=float(now.n_chs),
+        runtime_s=runtime,
+        message=(
+            f"{start.n_chs} CHs by {start.method}, then moved along the routes and "
+            f"regrouped with them: {now.n_chs} CHs, members changed (no bound kept)"
+        ),
+        details=details,
+    )

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,10 +23,10 @@ from numpy.typing import NDArray
 from milp_uav.errors import InputError
 from milp_uav.field import SensorField
 from milp_uav.models.p1_joint import assignment_of, build_p1_joint_model, flown_routes
-from milp_uav.pipeline import cluster_heads_of, route_records
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.routing import evaluate_routes
 from milp_uav.problems.uav import instance_from_clustering, uav_routing_instance
+from milp_uav.records import cluster_heads_of, route_records
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.enumerate import EnumerationBudget, enumerate_routes
 from milp_uav.scenario import Scenario
@@ -34,6 +35,9 @@ from milp_uav.solve import SolverOptions, solve
 
 DEFAULT_GRID_STEP_M = 100.0
 DEFAULT_MAX_ROUTES = 200_000
+# HiGHS's presolve took 8 of 9.6 s on 8 sensors and 6,300 routes (1.8 s without it), and
+# 1.6-2 times as long on 15 sensors and 4,000 routes, for the same optima.
+JOINT_HIGHS_OPTIONS = {"presolve": "off"}
 # Beyond this many candidate sites the enumeration is hopeless: refused with advice.
 MAX_SITES = 2_000
 
@@ -94,6 +98,29 @@ def joint_optimum(
     max_routes: int = DEFAULT_MAX_ROUTES,
 ) -> JointPlan:
     """The least-UAV, then least-energy plan over the candidate ``sites`` (see the module)."""
+    plan, reason = find_joint_plan(
+        scenario, field, sites, time_limit_s=time_limit_s, max_routes=max_routes
+    )
+    if plan is None:
+        raise InputError(f"joint model: {reason}")
+    return plan
+
+
+def find_joint_plan(
+    scenario: Scenario,
+    field: SensorField,
+    sites: NDArray[np.float64],
+    *,
+    time_limit_s: float = 120.0,
+    max_routes: int = DEFAULT_MAX_ROUTES,
+    start: JointStart | None = None,
+) -> tuple[JointPlan | None, str]:
+    """:func:`joint_optimum`, or (None, why) when no plan was found within the limits.
+
+    ``start``, a known plan over the sites, is given to the first level as its MIP start
+    (a time-limited solve then always has a plan); the second level starts from the
+    first's plan."""
+    refuse_unfixed_collections(field)
     began = time.perf_counter()
     sensors = np.asarray(field.sensors, dtype=float).reshape(-1, 2)
     pairs = _pairs(sensors, sites, scenario.cluster.range_m)
@@ -102,23 +129,75 @@ def joint_optimum(
     listed = enumerate_routes(instance, budget)
     routes = [tuple(j - 1 for j in r) for r in listed.routes]
     if not routes:
-        raise InputError("joint model: no candidate site can be reached by any route")
+        return None, "no candidate site can be reached by any route"
     capacity = scenario.cluster.capacity
     costs = [float(c) for c in listed.costs]
     fleet_model = build_p1_joint_model(routes, costs, pairs, len(sensors), capacity)
     left = time_limit_s - (time.perf_counter() - began)
-    fleet = solve(fleet_model, SolverOptions(time_limit_s=max(left / 2, 1.0)))
+    known = _start_values(fleet_model, routes, start) if start is not None else None
+    fleet = solve(fleet_model, _options(left / 2), warm_start=known)
     if not fleet.has_solution or fleet.objective is None:
-        raise InputError(f"joint model: no plan serves every sensor ({fleet.termination.value})")
+        return None, f"no plan serves every sensor ({fleet.termination.value})"
     uavs = round(fleet.objective)
     energy_model = build_p1_joint_model(
         routes, costs, pairs, len(sensors), capacity, objective="energy", max_vehicles=uavs
     )
     left = time_limit_s - (time.perf_counter() - began)
-    info = solve(energy_model, SolverOptions(time_limit_s=max(left, 1.0)))
+    first = _solved_values(fleet_model, energy_model)
+    info = solve(energy_model, _options(left), warm_start=first)
     if not info.has_solution:  # the fleet level's plan is a plan of the energy level
         energy_model, info = fleet_model, fleet
-    return _plan(scenario, sensors, sites, energy_model, listed.complete, fleet, info, began)
+    plan = _plan(scenario, sensors, sites, energy_model, listed.complete, fleet, info, began)
+    return plan, plan.message
+
+
+def _options(seconds: float) -> SolverOptions:
+    return SolverOptions(time_limit_s=max(seconds, 1.0), highs_options=JOINT_HIGHS_OPTIONS)
+
+
+@dataclass(frozen=True)
+class JointStart:
+    """A known plan over the candidate sites: its routes (tuples of site indices) and each
+    sensor's site."""
+
+    routes: tuple[tuple[int, ...], ...]
+    site_of: tuple[int, ...]
+
+
+def _start_values(
+    model: Any, routes: list[tuple[int, ...]], start: JointStart
+) -> list[tuple[Any, float]]:
+    """The start as values of the model's variables; its routes are matched to the
+    enumerated ones by their sets of sites (one cheapest order is enumerated per set)."""
+    by_sites = {frozenset(r): k for k, r in enumerate(routes)}
+    flown = {by_sites.get(frozenset(r)) for r in start.routes}
+    values = [(model.fly[k], 1.0 if k in flown else 0.0) for k in model.ROUTES]
+    values += [(model.assign[i, j], float(start.site_of[i] == j)) for i, j in model.PAIRS]
+    visited = {j for r in start.routes for j in r}
+    values += [(model.visit[j], float(j in visited)) for j in model.SITES]
+    return values
+
+
+def _solved_values(solved: Any, model: Any) -> list[tuple[Any, float]]:
+    """The first level's plan as a start of the second (the same variables)."""
+    values = [(model.fly[k], float(round(solved.fly[k].value or 0.0))) for k in model.ROUTES]
+    values += [
+        (model.assign[i, j], float(round(solved.assign[i, j].value or 0.0))) for i, j in model.PAIRS
+    ]
+    values += [(model.visit[j], float(round(solved.visit[j].value or 0.0))) for j in model.SITES]
+    return values
+
+
+def refuse_unfixed_collections(field: SensorField) -> None:
+    """The joint model fixes each site's collection (time, hover energy) before its members
+    are chosen: it cannot model per-sensor packets or deadlines, nor several docks."""
+    if field.packets is not None or field.deadlines_s is not None:
+        raise InputError(
+            "joint model: the field has per-sensor packets or deadlines; a site's "
+            "collection would depend on its members, which the model does not express"
+        )
+    if field.n_docks > 1:
+        raise InputError(f"joint model: plans from one dock only; the field has {field.n_docks}")
 
 
 def _plan(

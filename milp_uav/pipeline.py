@@ -16,16 +16,17 @@ from milp_uav.field import SensorField, generate_field
 from milp_uav.improve import improve_plan
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.depots import DepotRoute, MultiDepotInstance
-from milp_uav.problems.routing import RoutingInstance, evaluate_route, unreachable_customers
+from milp_uav.problems.routing import RoutingInstance, unreachable_customers
 from milp_uav.problems.uav import field_multi_depot_instance, field_routing_instance
 from milp_uav.progress import spinner
+from milp_uav.records import cluster_heads_of, route_records
 from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing import DEFAULT_ROUTER, route
 from milp_uav.routing.base import MultiDepotSolution, RoutingSolution
 from milp_uav.routing.hover import RangeResult, route_with_hover_range
 from milp_uav.routing.multi_depot import route_from_depots
 from milp_uav.scenario import Scenario
-from milp_uav.solution import ClusterHead, RouteRecord, SolutionDocument, Unvisited
+from milp_uav.solution import RouteRecord, SolutionDocument, Unvisited
 
 
 @dataclass(frozen=True)
@@ -41,38 +42,6 @@ class PipelineResult:
     # several docks: the multi-depot instance and routes (instance and routing are None)
     depot_instance: MultiDepotInstance | None = None
     depot_routing: MultiDepotSolution | None = None
-
-
-def cluster_heads_of(clustering: Clustering) -> tuple[ClusterHead, ...]:
-    """The document's cluster-head records of a clustering (ids = positions in the clustering)."""
-    return tuple(
-        ClusterHead(c, float(x), float(y), tuple(int(s) for s in clustering.members(c)))
-        for c, (x, y) in enumerate(clustering.ch_positions)
-    )
-
-
-def route_records(
-    instance: RoutingInstance, routes: list[tuple[int, ...]] | tuple[tuple[int, ...], ...]
-) -> list[RouteRecord]:
-    """Route records for the solution document (CH ids, hover points, times, energy)."""
-    hover = instance.details["hover_points"]
-    records = []
-    for uav, nodes in enumerate(r for r in routes if r):
-        ev = evaluate_route(instance, nodes)
-        records.append(
-            RouteRecord(
-                uav=uav,
-                chs=tuple(int(instance.labels[j]) for j in nodes),
-                hover_points=tuple((float(hover[j - 1, 0]), float(hover[j - 1, 1])) for j in nodes),
-                completion_times_s=tuple(
-                    float(s + instance.service[j]) for s, j in zip(ev.starts, nodes, strict=True)
-                ),
-                return_time_s=float(ev.return_time),
-                energy_j=float(ev.resource_used),
-                leg_speeds_mps=ev.leg_speeds,
-            )
-        )
-    return records
 
 
 def depot_route_records(

@@ -465,12 +465,11 @@ def _first_routing(
     return list(starts.values()), line, seconds
 
 
-def _plan_key(clustering: Clustering, solution: RoutingSolution) -> tuple[int, int, float]:
-    """Plans of different CHs in P4's order: sensors left unserved (not CHs: their number
-    is the clustering's), then UAVs, then energy."""
-    served = {j - 1 for r in solution.routes for j in r}
-    left = sum(len(clustering.members(c)) for c in range(clustering.n_chs) if c not in served)
-    return (left, solution.value.vehicles, float(solution.value.cost))
+def _plan_key(clustering: Clustering, solution: RoutingSolution) -> LexValue:
+    """Plans of different CHs in P4's order (sensors served, UAVs, energy)."""
+    from milp_uav.improve import plan_value
+
+    return plan_value(clustering, solution)
 
 
 def _short(solution: RoutingSolution) -> str:

@@ -33,22 +33,22 @@ def test_the_loop_never_gets_worse_and_its_plan_is_valid(seed: int, router: str)
     result = run_pipeline(sc, "algo1-short", router, move_chs="routes", **options)
     assert check_solution(result.document) == []
     history = result.routing.info.details["improvement_history"]
-    values = [(-r["served"], r["uavs"], r["energy_j"]) for r in history]
+    values = [(-r["sensors_served"], r["uavs"], r["energy_j"]) for r in history]
     assert all(later <= earlier for earlier, later in itertools.pairwise(values))
     # the plan is the last round's, re-evaluated on an instance built afresh
     fresh = evaluate_routes(instance_from_clustering(sc, result.clustering), result.routing.routes)
     assert fresh.feasible
-    assert (-fresh.served, fresh.vehicles) == values[-1][:2]
+    assert (fresh.served, fresh.vehicles) == (history[-1]["served"], values[-1][1])
     assert fresh.cost == pytest.approx(values[-1][2], rel=1e-9)
     assert result.document.totals.uavs_used <= history[0]["uavs"]
-    assert result.clustering.info.details["moved_chs"] in ("routes", "none")
+    assert result.clustering.info.details["moved_chs"] in ("routes", "none", "regrouped")
 
 
 def test_the_loop_improves_a_clustering_made_without_regard_to_the_routes() -> None:
     sc = _small(3)
     field = generate_field(sc)
-    plan = improve_plan(sc, field, cluster(sc, field, "algo1-short"), "exact")
-    assert plan.best.better_than(plan.start)
+    plan = improve_plan(sc, field, cluster(sc, field, "algo1-short"), "exact", regroup=False)
+    assert plan.history[-1].ranked.better_than(plan.history[0].ranked)
     assert any(r.improved for r in plan.history[1:])
     assert plan.clustering.info.details["moved_chs_count"] > 0
 
@@ -122,8 +122,8 @@ def test_joining_two_routes_saves_a_uav_where_moving_along_them_cannot() -> None
     sc = _small(2)
     field = generate_field(sc)
     clustering = cluster(sc, field, "algo1-short")
-    joined = improve_plan(sc, field, clustering, "exact")
-    alone = improve_plan(sc, field, clustering, "exact", merge=False)
+    joined = improve_plan(sc, field, clustering, "exact", regroup=False)
+    alone = improve_plan(sc, field, clustering, "exact", merge=False, regroup=False)
     assert not any("merged" in r.note for r in alone.history)
     assert any(r.improved and "two routes merged" in r.note for r in joined.history)
     assert joined.best.uavs < alone.best.uavs

@@ -120,7 +120,9 @@ def test_the_loop_is_never_better_than_the_joint_optimum_over_its_own_sites(seed
     field = generate_field(sc)
     start = cluster(sc, field, "algo1-short")
     loop = improve_plan(sc, field, start, "exact")
-    assert loop.best.served == start.n_chs  # the loop serves every sensor here
+    # the loop serves every sensor here (regrouping can change the number of CHs)
+    assert loop.best.served == loop.clustering.n_chs
+    assert np.all(loop.clustering.assignment >= 0)
     extra = np.vstack([start.ch_positions, loop.clustering.ch_positions])
     plan = joint_optimum(sc, field, candidate_sites(sc, field, 200.0, extra))
     assert plan.proven

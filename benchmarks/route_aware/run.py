@@ -12,11 +12,14 @@ each case finishes (``cases.csv``); the loop's rounds go to
     python benchmarks/route_aware/run.py                  # every case
     python benchmarks/route_aware/run.py --cases milp     # some of them
     python benchmarks/route_aware/run.py --part fields    # the loop against the joint model
+    python benchmarks/route_aware/run.py --part fields --seeds 7-12 --out fields-7-12.csv
+    python benchmarks/route_aware/run.py --part fields --regroup-sizes 2   # pairs only
 
 ``--part fields``: small fields (15 sensors in 1 km square, d_th = 200 m, F = 4,
-T_d = 30 s, seeds 1-6), the loop from Algorithm 1 (Short) and from the P2 MILP against
-one joint model per field (``milp_uav.joint``) over a 100 m grid, the sensors and the
-sites of both starts and both loops (so each loop's plan is a point of it): ``fields.csv``.
+T_d = 30 s, seeds 1-6 unless ``--seeds``), the loop from Algorithm 1 (Short) and from
+the P2 MILP against one joint model per field (``milp_uav.joint``) over a 100 m grid,
+the sensors and the sites of both starts and both loops (so each loop's plan is a point
+of it): ``fields.csv`` (or ``--out``), its run facts beside it (``fields_run.json``).
 """
 
 from __future__ import annotations
@@ -129,6 +132,7 @@ JOINT_FIELDS = [
     "seed",
     "start",
     "chs",
+    "loop_chs",
     "loop_uavs",
     "loop_energy_j",
     "loop_s",
@@ -140,11 +144,12 @@ JOINT_FIELDS = [
     "candidate_sites",
     "routes",
     "energy_gap_pct",
+    "loop_check_violations",
     "joint_check_violations",
 ]
 
 
-def fields_part() -> None:
+def fields_part(seeds: list[int], out: Path) -> None:
     """The loop against the joint model on small fields (see the module docstring)."""
     import numpy as np
 
@@ -153,10 +158,12 @@ def fields_part() -> None:
     from milp_uav.field import generate_field
     from milp_uav.improve import improve_plan
     from milp_uav.joint import candidate_sites, joint_document, joint_optimum
+    from milp_uav.pipeline import cluster_heads_of, route_records
     from milp_uav.scenario import Scenario
+    from milp_uav.solution import SolutionDocument
 
-    log = CsvLog(HERE / "fields.csv", JOINT_FIELDS)
-    for seed in range(1, 7):
+    log = CsvLog(out, JOINT_FIELDS)
+    for seed in seeds:
         sc = Scenario().replace(
             n_sensors=15,
             width_m=1000.0,
@@ -183,10 +190,19 @@ def fields_part() -> None:
         violations = len(check_solution(joint_document(sc, field, joint)))
         for start_name, (start, loop, loop_s) in loops.items():
             gap = (loop.best.energy_j - joint.energy_j) / loop.best.energy_j
+            loop_doc = SolutionDocument.build(
+                sc,
+                field.sensors,
+                cluster_heads=cluster_heads_of(loop.clustering),
+                routes=route_records(loop.instance, loop.solution.routes),
+                solver={"clustering": loop.clustering.info, "routing": loop.solution.info},
+                field_source="generated",
+            )
             row = {
                 "seed": seed,
                 "start": start_name,
                 "chs": start.n_chs,
+                "loop_chs": loop.clustering.n_chs,
                 "loop_uavs": loop.best.uavs,
                 "loop_energy_j": round(float(loop.best.energy_j), 1),
                 "loop_s": round(loop_s, 2),
@@ -198,10 +214,18 @@ def fields_part() -> None:
                 "candidate_sites": joint.candidate_sites,
                 "routes": joint.routes_enumerated,
                 "energy_gap_pct": round(100 * float(gap), 2),
+                "loop_check_violations": len(check_solution(loop_doc)),
                 "joint_check_violations": violations,
             }
             log.write(row)
             print(row, flush=True)
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        first, last = (int(t) for t in text.split("-", 1))
+        return list(range(first, last + 1))
+    return [int(t) for t in text.split(",")]
 
 
 def main() -> None:
@@ -209,14 +233,33 @@ def main() -> None:
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated case names")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # run one case here, print JSON
     parser.add_argument("--part", choices=("default", "fields"), default="default")
+    parser.add_argument(
+        "--seeds", default="1-6", help="--part fields: seeds, as 1-6 or 1,3,5 (default 1-6)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=HERE / "fields.csv", help="--part fields: the CSV written"
+    )
+    parser.add_argument(
+        "--regroup-sizes",
+        default=None,
+        help="--part fields: the loop regroups groups of these many routes, e.g. 2 "
+        "(default milp_uav.improve.REGROUP_SIZES; 0 for none)",
+    )
     args = parser.parse_args()
     if args.part == "fields":
         began = time.perf_counter()
-        fields_part()
+        if args.regroup_sizes is not None:
+            import milp_uav.improve
+
+            sizes = tuple(int(k) for k in args.regroup_sizes.split(",") if int(k) > 0)
+            milp_uav.improve.REGROUP_SIZES = sizes
+        fields_part(_seeds(args.seeds), args.out)
         meta = {"command": command_line(), "machine": machine_info()}
         meta["total_s"] = round(time.perf_counter() - began, 1)
         meta["peak_mb"] = peak_memory_mb()
-        (HERE / "fields_run.json").write_text(json.dumps(meta, indent=2) + "\n")
+        args.out.with_name(args.out.stem + "_run.json").write_text(
+            json.dumps(meta, indent=2) + "\n"
+        )
         return
     if args.one:
         print(json.dumps(one_case(args.one)))

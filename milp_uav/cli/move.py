@@ -29,9 +29,9 @@ def add_move_options(p: argparse.ArgumentParser, *, with_router: bool) -> None:
         default=DEFAULT_MOVE_CHS,
         help="move the CH sites within their members' range: towards the dock (dock), or "
         "along the routes by the route-aware loop (routes: route, move the sites to shorten "
-        "the routes, join two routes into one where the moved sites let it, re-route, while "
-        "the plan improves), or the loop from the sites moved towards the dock "
-        f"(dock+routes); default {DEFAULT_MOVE_CHS}",
+        "the routes, join two routes into one where the moved sites let it, re-plan two "
+        "small routes' sensors jointly, re-route, while the plan improves), or the loop "
+        f"from the sites moved towards the dock (dock+routes); default {DEFAULT_MOVE_CHS}",
     )
     if with_router:
         from milp_uav.routing import ROUTERS
@@ -88,7 +88,12 @@ def print_history(details: dict[str, Any]) -> None:
 
 def print_moved(details: dict[str, Any]) -> None:
     """What moved, from a clustering record's details."""
-    if details.get("moved_chs", "none") != "none":
+    if details.get("moved_chs") == "regrouped":
+        print(
+            f"  CH sites moved (regrouped): members re-planned with the routes, "
+            f"{details['start_chs']} CHs by {details['start_method']} before"
+        )
+    elif details.get("moved_chs", "none") != "none":
         print(
             f"  CH sites moved ({details['moved_chs']}): {details['moved_chs_count']} CHs, "
             f"{details['total_move_m']:.1f} m in all, at most {details['max_move_m']:.1f} m"

@@ -56,10 +56,17 @@ def build_p1_joint_model(
         sites_of[i].append(j)
     m._routes, m._visits, m._members = list(routes), visits, members
 
+    # v_j as a variable of its own: written out in every P1J.link row, the sum over the
+    # routes through j made HiGHS's presolve take 15 s on 8 sensors and 9,600 routes
+    m.visit = pyo.Var(m.SITES, bounds=(0.0, 1.0), doc="v_j: site j visited")
+
     def visited(m: Any, j: int) -> Any:
-        return sum(m.fly[k] for k in m._visits[j])
+        return m.visit[j]
 
     # [snippet p1j-rows]
+    def visit(m: Any, j: int) -> Any:
+        return m.visit[j] == sum(m.fly[k] for k in m._visits[j])
+
     def once(m: Any, j: int) -> Any:
         return visited(m, j) <= 1 if m._visits[j] else pyo.Constraint.Skip
 
@@ -78,6 +85,7 @@ def build_p1_joint_model(
             return pyo.Constraint.Skip
         return visited(m, j) <= sum(m.assign[i, j] for i in m._members[j])
 
+    m.visit_def = pyo.Constraint(m.SITES, rule=visit, doc="P1J.visit")
     m.visit_once = pyo.Constraint(m.SITES, rule=once, doc="P1J.once")
     m.assign_once = pyo.Constraint(m.SENSORS, rule=assign, doc="P1J.assign")
     m.capacity = pyo.Constraint(m.SITES, rule=capacity_row, doc="P1J.capacity")

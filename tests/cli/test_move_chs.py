@@ -39,7 +39,7 @@ def test_cluster_moves_the_sites_of_every_method(
         assert record["moved_chs"] == "dock"
     else:  # the loop keeps its start's sites when no round improves the plan
         kept = "dock" if move == "dock+routes" else "none"
-        assert record["moved_chs"] in (move, kept)
+        assert record["moved_chs"] in (move, kept, "regrouped")
         assert "routes (exact) before the move:" in out
     shown = f"CH sites moved ({record['moved_chs']})" in out
     assert shown == (record["moved_chs"] != "none")
