@@ -37,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -298,26 +299,21 @@ def _from_docks(
     speed_note: str,
 ) -> PipelineResult:
     """The routing stage with several docks: each clustering's sites as placed and moved
-    towards their nearest dock, routed from every dock by the exact router
-    (:mod:`milp_uav.routing.multi_depot`), the best kept. The route-aware loop plans from
-    one dock only."""
+    towards their nearest dock, then other covers in the time left, routed from every
+    dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept. The
+    route-aware loop plans from one dock only."""
     from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
     from milp_uav.problems.uav import field_multi_depot_instance
     from milp_uav.routing.multi_depot import route_from_depots
 
     begun = time.perf_counter()
     mark = clock.mark()
-    plans: list[tuple[tuple[int, int, float], str, Clustering, Any, Any]] = []
+    plans: list[tuple[LexValue, str, Clustering, Any, Any]] = []
+    routing_s: list[float] = []
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
-    # every clustering as placed, then the moved sites in the time left (_first_routing)
-    candidates = [("as placed", c) for c in clusterings]
-    candidates += [("moved towards the nearest dock", c) for c in clusterings]
-    for placed, clustering in candidates:
-        if placed != "as placed":
-            if clock.left() < MIN_STAGE_S:
-                break
-            clustering = move_chs_towards_dock(scenario, field, clustering)
+    def routed(name: str, clustering: Clustering) -> None:
+        started = time.perf_counter()
         instance = field_multi_depot_instance(scenario, field, clustering)
         label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs"
         with spinner(label + " (exact)"):
@@ -329,10 +325,25 @@ def _from_docks(
                 scheduler=options.scheduler,
             )
         served = {int(instance.labels[j]) for _, r in solution.routes for j in r}
-        left = sum(len(clustering.members(c)) for c in range(clustering.n_chs) if c not in served)
-        key = (left, solution.value.vehicles, float(solution.value.cost))
-        plans.append((key, f"{clustering.method} CHs {placed}", clustering, instance, solution))
-    key, which, clustering, instance, solution = min(plans, key=lambda p: p[0])
+        sensors = sum(len(clustering.members(c)) for c in served)
+        key = LexValue.of(sensors, solution.value.vehicles, float(solution.value.cost))
+        plans.append((key, name, clustering, instance, solution))
+        routing_s.append(time.perf_counter() - started)
+
+    # every clustering as placed, then the moved sites and other covers in the time left
+    # (as _first_routing does from one dock)
+    for clustering in clusterings:
+        routed(f"{clustering.method} CHs as placed", clustering)
+    for clustering in clusterings:
+        if clock.left() < MIN_STAGE_S:
+            break
+        moved = move_chs_towards_dock(scenario, field, clustering)
+        routed(f"{clustering.method} CHs moved towards the nearest dock", moved)
+    else:
+        seeds = _other_covers(scenario, clusterings[0])
+        for _k, name, moved in _more_covers(scenario, field, clusterings, clock, seeds, routing_s):
+            routed(name, moved)
+    _key, which, clustering, instance, solution = min(plans, key=lambda p: p[0])
     tried = ", ".join(
         f"{name} {s.value.served} CHs, {s.value.vehicles} UAVs, "
         f"{s.value.cost / 1e3:.2f} kJ {'proven' if s.info.proven_optimal else 'not proven'}"
@@ -370,10 +381,10 @@ def _from_docks(
 
 
 def _other_covers(scenario: Scenario, clustering: Clustering) -> list[int]:
-    """Seeds of the other covers to route beside the P2 MILP's: one dock and cover-scale P2
-    only (covers of one count differ in energy once routed; each costs a few seconds)."""
+    """Seeds of the other covers to route beside the P2 MILP's: cover-scale P2 only (covers
+    of one count differ in energy once routed; each costs a few seconds)."""
     details = clustering.info.details if clustering.info is not None else {}
-    if scenario.field.n_docks > 1 or details.get("formulation") != "cover":
+    if details.get("formulation") != "cover":
         return []
     return [scenario.seed + k for k in range(1, OTHER_COVERS + 1)]
 
@@ -410,7 +421,6 @@ def _first_routing(
     of each clustering, best first in P4's order (a CH count is a means: Algorithm 1's
     more, closer CHs sometimes need fewer UAVs, e.g. with members' own deadlines; covers
     of one count differ in energy)."""
-    from milp_uav.clustering.cover import iter_alternative_covers
     from milp_uav.clustering.relocation import move_chs_towards_dock
 
     begun = time.perf_counter()
@@ -433,23 +443,8 @@ def _first_routing(
         moved = move_chs_towards_dock(scenario, field, clustering)
         routed(f"{clustering.method} CHs moved towards the dock", source, moved)
     else:
-        deadline = time.perf_counter() + clock.left()
-        # over the P2 MILP's candidates (grid and LP discs) where it has them
-        candidates = next(
-            (c.candidate_sites for c in clusterings if c.candidate_sites is not None), None
-        )
-        covers = iter_alternative_covers(
-            scenario, field, other_seeds or [], deadline, candidates=candidates
-        )
-        for k in range(1, len(other_seeds or []) + 1):
-            if clock.left() < OTHER_COVER_S + sum(routing_s) / len(routing_s):
-                break
-            with spinner(f"another cover of the {field.n_sensors} sensors (local search)"):
-                cover = next(covers, None)
-            if cover is None:
-                break
-            moved = move_chs_towards_dock(scenario, field, cover)
-            name = f"other cover {k} (local search, not proven) moved towards the dock"
+        more = _more_covers(scenario, field, clusterings, clock, other_seeds, routing_s)
+        for k, name, moved in more:
             routed(name, len(clusterings) + k, moved)
     ranked = sorted(plans, key=lambda p: _plan_key(*p[2]))
     which, _source, best = ranked[0]
@@ -463,6 +458,38 @@ def _first_routing(
     for _name, source, plan in ranked:
         starts.setdefault(source, plan)
     return list(starts.values()), line, seconds
+
+
+def _more_covers(
+    scenario: Scenario,
+    field: SensorField,
+    clusterings: tuple[Clustering, ...],
+    clock: _Clock,
+    seeds: list[int] | None,
+    routing_s: Sequence[float],
+) -> Iterator[tuple[int, str, Clustering]]:
+    """Other covers of the field (one per seed: :func:`iter_alternative_covers` over the
+    P2 MILP's candidate sites where it has them) moved towards their (nearest) dock, while
+    the time left holds another cover and a routing as long as the mean of ``routing_s``
+    (the times of the routings so far, which the caller appends to)."""
+    from milp_uav.clustering.cover import iter_alternative_covers
+    from milp_uav.clustering.relocation import move_chs_towards_dock
+
+    deadline = time.perf_counter() + clock.left()
+    candidates = next(
+        (c.candidate_sites for c in clusterings if c.candidate_sites is not None), None
+    )
+    covers = iter_alternative_covers(scenario, field, seeds or [], deadline, candidates=candidates)
+    for k in range(1, len(seeds or []) + 1):
+        if clock.left() < OTHER_COVER_S + sum(routing_s) / max(len(routing_s), 1):
+            return
+        with spinner(f"another cover of the {field.n_sensors} sensors (local search)"):
+            cover = next(covers, None)
+        if cover is None:
+            return
+        moved = move_chs_towards_dock(scenario, field, cover)
+        dock = "the nearest dock" if field.n_docks > 1 else "the dock"
+        yield k, f"other cover {k} (local search, not proven) moved towards {dock}", moved
 
 
 def _plan_key(clustering: Clustering, solution: RoutingSolution) -> LexValue:

@@ -3,6 +3,8 @@ never makes the exact plan worse."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -29,6 +31,37 @@ def test_a_two_dock_plan_is_valid_and_flies_from_both(router: str) -> None:
     assert {r.dock for r in doc.routes} == {0, 1}
     assert result.depot_routing is not None
     assert doc.totals.chs_visited == result.depot_routing.value.served
+
+
+@pytest.mark.solver
+def test_at_cover_scale_the_best_plan_from_two_docks_routes_other_covers_too() -> None:
+    from milp_uav.planner import OTHER_COVERS
+
+    scenario = Scenario().replace(
+        n_sensors=600,
+        width_m=3000.0,
+        height_m=3000.0,
+        seed=5,
+        deadline_s=100.0,
+        **{"field.docks": [[750.0, 1500.0], [2250.0, 1500.0]]},
+    )
+    # a work limit: every other cover is routed whatever the machine's speed
+    best = best_plan(scenario, BestPlanOptions(work_limit=3, improve=False))
+    assert check_solution(best.document) == []
+    routing = best.stages[1].line
+    assert "exact routing from 2 docks" in routing
+    routed = [
+        n
+        for n in range(1, OTHER_COVERS + 1)
+        if f"other cover {n} (local search, not proven) moved towards the nearest dock" in routing
+    ]
+    assert routed == list(range(1, OTHER_COVERS + 1))
+    tried = routing.split(" site sets (")[1].split("); best: ")[0]
+    values = [
+        (int(uavs), float(kj)) for uavs, kj in re.findall(r"CHs, (\d+) UAVs, ([\d.]+) kJ", tried)
+    ]
+    kept = (best.document.totals.uavs_used, round(best.document.totals.energy_j / 1e3, 2))
+    assert kept == min(values)  # every site set serves every CH here: UAVs, then energy
 
 
 @pytest.mark.solver
