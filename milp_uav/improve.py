@@ -631,7 +631,7 @@ def _round(
     )
 
 
-def _mode(start: Clustering) -> str:
+def loop_mode(start: Clustering) -> str:
     """'routes', or 'dock+routes' when the start had moved towards the dock (the distances
     in the record are then from there)."""
     before = start.info.details.get("moved_chs", "none") if start.info else "none"
@@ -667,13 +667,13 @@ def _finish(
         record = moved_record(
             start,
             plan.clustering.ch_positions,
-            _mode(start),
+            loop_mode(start),
             seconds,
             np.asarray(field.sensors, dtype=float),
             **loop,
         )
     else:
-        record = _regrouped_record(start, plan.clustering, seconds, field, **loop)
+        record = regrouped_record(start, plan.clustering, seconds, field, **loop)
     clustering = Clustering(
         plan.clustering.ch_positions, plan.clustering.assignment, start.method, record
     )
@@ -690,7 +690,7 @@ def _same_members(start: Clustering, now: Clustering) -> bool:
     return start.n_chs == now.n_chs and bool(np.array_equal(start.assignment, now.assignment))
 
 
-def _regrouped_record(
+def regrouped_record(
     start: Clustering, now: Clustering, seconds: float, field: SensorField, **loop: object
 ) -> SolveInfo:
     """The record of a plan whose members were regrouped: the start method's claims (its

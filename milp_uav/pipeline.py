@@ -142,7 +142,7 @@ def run_pipeline(
     of their deadlines); default the scenario's generated field. ``field_notes`` go to the
     document's notes first.
     """
-    check_move_chs(move_chs, scenario, improve_options)
+    check_move_chs(move_chs, scenario, improve_options, several_docks=True)
     if scenario.field.n_docks > 1 and scenario.uav.hover_radius_m > 0:
         raise InputError(
             "uav.hover_radius_m > 0: hover points are optimised from one dock only; the "
@@ -171,6 +171,7 @@ def run_pipeline(
             routing_options,
             list(field_notes),
             timings["field"],
+            (improve_options or {}) if move_chs in LOOP_MOVES else None,
         )
     else:
         notes = list(field_notes)
@@ -252,14 +253,34 @@ def _routed_from_docks(
     routing_options: dict[str, Any] | None,
     notes: list[str],
     field_s: float,
+    loop: dict[str, Any] | None = None,
 ) -> PipelineResult:
-    """The routing stage with several docks (:mod:`milp_uav.routing.multi_depot`)."""
+    """The routing stage with several docks (:mod:`milp_uav.routing.multi_depot`); with
+    ``loop`` (the options of :func:`improve_plan`), then the route-aware loop dock by dock
+    (:mod:`milp_uav.improve_docks`)."""
     instance = field_multi_depot_instance(scenario, sensor_field, clustering)
     label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs ({router})"
     with spinner(label):
         solution = route_from_depots(
             instance, router, time_limit_s=time_limit_s, **(routing_options or {})
         )
+    if loop is not None:
+        from milp_uav.improve_docks import improve_from_docks
+
+        with spinner("moving CHs along their routes and re-routing, dock by dock"):
+            better = improve_from_docks(
+                scenario,
+                sensor_field,
+                clustering,
+                instance,
+                solution,
+                router,
+                routing_time_limit_s=time_limit_s,
+                routing_options=routing_options,
+                **loop,
+            )
+        clustering, instance, solution = better.clustering, better.instance, better.solution
+        notes.append(f"CH sites moved along the routes: {better.message}")
     records = depot_route_records(instance, solution.routes)
     result = documented_plan(
         scenario,

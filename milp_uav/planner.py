@@ -300,8 +300,8 @@ def _from_docks(
 ) -> PipelineResult:
     """The routing stage with several docks: each clustering's sites as placed and moved
     towards their nearest dock, then other covers in the time left, routed from every
-    dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept. The
-    route-aware loop plans from one dock only."""
+    dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept; then
+    the route-aware loop dock by dock (:mod:`milp_uav.improve_docks`)."""
     from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
     from milp_uav.problems.uav import field_multi_depot_instance
     from milp_uav.routing.multi_depot import route_from_depots
@@ -354,8 +354,27 @@ def _from_docks(
         f"best: {which}; {speed_note}"
     )
     stages.append(clock.noted(Stage("routing", time.perf_counter() - begun, line), mark))
-    if options.improve:
-        stages.append(Stage("improvement", 0.0, "route-aware moves: skipped (one dock only)"))
+    if options.improve and clock.left() >= MIN_STAGE_S:
+        from milp_uav.improve_docks import improve_from_docks
+
+        mark = clock.mark()
+        begun = time.perf_counter()
+        with spinner("moving CHs along their routes and re-routing, dock by dock"):
+            better = improve_from_docks(
+                scenario,
+                field,
+                clustering,
+                instance,
+                solution,
+                "exact",
+                routing_time_limit_s=clock.share(ROUTING_SHARE),
+                budget_s=max(clock.left(), MIN_STAGE_S),
+            )
+        clustering, instance, solution = better.clustering, better.instance, better.solution
+        line = (
+            f"{better.message}; {solution.value.vehicles} UAVs, {solution.value.cost / 1e3:.2f} kJ"
+        )
+        stages.append(clock.noted(Stage("improvement", time.perf_counter() - begun, line), mark))
     result = documented_plan(
         scenario,
         field,

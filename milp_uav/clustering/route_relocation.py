@@ -62,9 +62,14 @@ ChRoutes = Sequence[Sequence[int]]
 
 
 def check_move_chs(
-    move_chs: str, scenario: Scenario, improve_options: dict[str, object] | None = None
+    move_chs: str,
+    scenario: Scenario,
+    improve_options: dict[str, object] | None = None,
+    *,
+    several_docks: bool = False,
 ) -> None:
-    """Refuse, in one line, a mode not in ``MOVE_CHS`` or one the scenario cannot take."""
+    """Refuse, in one line, a mode not in ``MOVE_CHS`` or one the scenario cannot take;
+    ``several_docks``: the caller runs the loop dock by dock (milp_uav.improve_docks)."""
     if move_chs not in MOVE_CHS:
         raise InputError(f"move CHs: {move_chs!r} not understood; use one of {', '.join(MOVE_CHS)}")
     if improve_options and move_chs not in LOOP_MOVES:
@@ -77,7 +82,7 @@ def check_move_chs(
             "move CHs along the routes: needs hover points directly above the CHs "
             f"(uav.hover_radius_m = 0, not {scenario.uav.hover_radius_m:g})"
         )
-    if move_chs in LOOP_MOVES:
+    if move_chs in LOOP_MOVES and not several_docks:
         refuse_several_docks("move CHs along the routes", scenario.field.n_docks)
 
 

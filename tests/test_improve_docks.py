@@ -1,0 +1,91 @@
+"""The route-aware loop from several docks, dock by dock: valid, never worse, docks kept."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from milp_uav.check import check_solution
+from milp_uav.clustering.route_relocation import check_move_chs
+from milp_uav.errors import InputError
+from milp_uav.pipeline import PipelineResult, run_pipeline
+from milp_uav.scenario import Scenario
+
+pytestmark = pytest.mark.solver
+
+TWO_DOCKS = {"field.docks": [[500.0, 750.0], [2500.0, 750.0]]}
+
+
+def _ranked(result: PipelineResult) -> tuple[int, int, float]:
+    doc = result.document
+    served = sum(len(ch.members) for ch in doc.cluster_heads if ch.id in _visited(result))
+    return (-served, doc.totals.uavs_used, doc.totals.energy_j)
+
+
+def _visited(result: PipelineResult) -> set[int]:
+    return {c for r in result.document.routes for c in r.chs}
+
+
+def _per_dock(result: PipelineResult) -> Counter[int]:
+    return Counter(r.dock for r in result.document.routes)
+
+
+@pytest.mark.parametrize("seed", [1, 3])
+def test_the_loop_dock_by_dock_is_valid_never_worse_and_flies_no_more_uavs_per_dock(
+    seed: int,
+) -> None:
+    scenario = Scenario().replace(
+        n_sensors=160,
+        width_m=3000.0,
+        height_m=1500.0,
+        capacity=20,
+        range_m=300.0,
+        deadline_s=60.0,
+        mission_time_s=120.0,
+        seed=seed,
+        **TWO_DOCKS,
+    )
+    before = run_pipeline(scenario, "algo1", "exact")
+    after = run_pipeline(scenario, "algo1", "exact", move_chs="routes")
+    assert check_solution(after.document) == []
+    assert _ranked(after) <= _ranked(before)
+    assert all(n <= _per_dock(before)[d] for d, n in _per_dock(after).items())
+    assert any("route-aware loop per dock" in note for note in after.document.notes)
+    info = after.clustering.info
+    assert info is not None and info.details["moved_chs"] in ("routes", "regrouped")
+    if info.details["moved_chs"] == "routes":  # members kept: the CH ids are the start's
+        np.testing.assert_array_equal(after.clustering.assignment, before.clustering.assignment)
+
+
+def test_regrouping_from_two_docks_renumbers_the_chs_and_the_plan_checks() -> None:
+    scenario = Scenario().replace(
+        n_sensors=30,
+        width_m=2000.0,
+        height_m=1000.0,
+        seed=2,
+        capacity=4,
+        **{
+            "cluster.range_m": 200.0,
+            "mission.deadline_s": 30.0,
+            "field.docks": [[500.0, 500.0], [1500.0, 500.0]],
+        },
+    )
+    before = run_pipeline(scenario, "algo1-short", "exact")
+    after = run_pipeline(scenario, "algo1-short", "exact", move_chs="routes")
+    assert check_solution(after.document) == []  # members in range, capacity, times, energy
+    info = after.clustering.info
+    assert info is not None and info.details["moved_chs"] == "regrouped"
+    assert info.best_bound is None and info.details["start_chs"] == before.clustering.n_chs
+    assert np.all(after.clustering.assignment >= 0)
+    assert _visited(after) == set(range(after.clustering.n_chs))  # every sensor served
+    assert after.document.totals.uavs_used < before.document.totals.uavs_used
+
+
+def test_only_the_loop_dock_by_dock_takes_several_docks() -> None:
+    scenario = Scenario().replace(**TWO_DOCKS)
+    with pytest.raises(InputError, match="plans from one dock only; the scenario has 2 docks"):
+        check_move_chs("routes", scenario)  # as `milp-uav cluster --move-chs routes` asks
+    check_move_chs("routes", scenario, several_docks=True)
+    check_move_chs("dock+routes", scenario, several_docks=True)
