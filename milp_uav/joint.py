@@ -35,8 +35,8 @@ from milp_uav.solve import SolverOptions, solve
 
 DEFAULT_GRID_STEP_M = 100.0
 DEFAULT_MAX_ROUTES = 200_000
-# HiGHS's presolve took 8 of 9.6 s on 8 sensors and 6,300 routes (1.8 s without it), and
-# 1.6-2 times as long on 15 sensors and 4,000 routes, for the same optima.
+# HiGHS's presolve took 8 of 9.6 s on 8 sensors and about 11,800 routes (1.8 s in all
+# without it), and 1.6-2 times as long on 15 sensors and 4,000 routes, for the same optima.
 JOINT_HIGHS_OPTIONS = {"presolve": "off"}
 # Beyond this many candidate sites the enumeration is hopeless: refused with advice.
 MAX_SITES = 2_000

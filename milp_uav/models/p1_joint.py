@@ -57,7 +57,8 @@ def build_p1_joint_model(
     m._routes, m._visits, m._members = list(routes), visits, members
 
     # v_j as a variable of its own: written out in every P1J.link row, the sum over the
-    # routes through j made HiGHS's presolve take 15 s on 8 sensors and 9,600 routes
+    # routes through j made HiGHS's presolve take 17 of 23 s on 8 sensors and about
+    # 11,800 routes (9.6 s in all with v_j)
     m.visit = pyo.Var(m.SITES, bounds=(0.0, 1.0), doc="v_j: site j visited")
 
     def visited(m: Any, j: int) -> Any:
