@@ -9,14 +9,17 @@ then the fewest UAVs, then the least energy; the CH count is a means. The stages
    dock within their members' range (an exact cone program), routed by the exact router
    (set partitioning, branch-price-and-cut beyond) with each leg's speed chosen for the
    least energy (``uav.speed_profile = 'optimal'``, formulations/speed.md) unless the
-   scenario rules it out; then, with the cover formulation (large fields) and one dock,
-   up to three other covers of the field by the seeded local search of
-   :mod:`~milp_uav.clustering.cover_search` over the P2 MILP's candidate sites (grid and
-   LP discs), moved and routed the same way while the time left holds one more. The best
-   of these plans is kept (fewest sensors left unserved, then UAVs, then energy).
+   scenario rules it out (with several docks, from every dock, moved towards the nearest
+   one); then, with the cover formulation (large fields), up to three other covers of
+   the field by the seeded local search of :mod:`~milp_uav.clustering.cover_search`
+   over the P2 MILP's candidate sites (grid and LP discs), moved and routed the same way
+   while the time left holds one more. The best of these plans is kept (fewest sensors
+   left unserved, then UAVs, then energy).
 3. **Route-aware improvement**: that plan's sites moved along their routes and re-routed
-   while the plan improves (:mod:`milp_uav.improve`); in the time left, the same from
-   each other clustering's best plan, best first; the best result is kept.
+   while the plan improves (:mod:`milp_uav.improve`; on small fields small groups of
+   routes also regrouped); in the time left, the same from each other clustering's best
+   plan, best first; the best result is kept. With several docks, that plan's loop runs
+   dock by dock (:mod:`milp_uav.improve_docks`).
 
 Each stage's line says what it proved; the plan's routing record is the exact router's on
 the final sites. With a wall-time budget alone, results are reproducible up to the time
@@ -66,7 +69,7 @@ SPEED_CHOICES = ("optimal", "fixed")
 # Shares of the budget: the P2 MILP, then each exact routing (at most); the loop gets the rest.
 CLUSTERING_SHARE = 0.4
 ROUTING_SHARE = 0.2
-# Other covers routed beside the P2 MILP's (cover scale, one dock) in the routing stage's
+# Other covers routed beside the P2 MILP's (cover scale) in the routing stage's
 # time left, and the time one takes (3-4 s on the default scenario; its routing 2-12 s).
 OTHER_COVERS = 3
 OTHER_COVER_S = 4.0
