@@ -266,7 +266,8 @@ def weighted_cover_search(
     """The smallest cover of every sensor (column of ``cover``, sites x sensors) that
     ``runs`` RWLS runs of ``steps`` steps find; each run starts from the best cover so
     far with its own seed (``seed``, ``seed + 1``, ...). ``start`` must be a cover. A run
-    is not begun after ``deadline`` (``time.perf_counter()`` seconds)."""
+    is not begun after ``deadline`` (``time.perf_counter()`` seconds), nor when the last
+    run's time would take it past ``deadline`` (a run of fixed steps cannot stop early)."""
     began = time.perf_counter()
     by_site = sp.csr_matrix(cover, dtype=np.int8)
     by_site.sort_indices()
@@ -281,11 +282,14 @@ def weighted_cover_search(
     row_ptr, row_cols = (a.astype(np.int64) for a in (by_sensor.indptr, by_sensor.indices))
     done = 0
     stopped = False
+    last_s = 0.0  # the last run's time: a run cannot stop halfway, so none that cannot end
     for run in range(runs):
-        if deadline is not None and time.perf_counter() >= deadline:
+        if deadline is not None and time.perf_counter() + last_s >= deadline:
             stopped = True
             break
+        run_began = time.perf_counter()
         chosen = _rwls(col_ptr, col_rows, row_ptr, row_cols, best, steps, seed + run)
+        last_s = time.perf_counter() - run_began
         found = np.flatnonzero(chosen).astype(np.int64)
         done += 1
         if len(found) < len(best):

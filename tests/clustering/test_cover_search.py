@@ -69,6 +69,29 @@ def test_a_deadline_in_the_past_returns_the_start_and_says_so() -> None:
     assert np.array_equal(found.sites, start)
 
 
+def test_no_run_is_begun_that_the_last_runs_time_would_take_past_the_deadline(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A clock that ticks 1 s per reading: the first run "takes" 1 s and ends at 3 s; at
+    4 s a second run would end at 5 s, past the deadline of 4.5 s, so it is not begun
+    (it was, when only a deadline already passed stopped the runs)."""
+    import milp_uav.clustering.cover_search as search
+
+    class TickingClock:
+        now = -1.0
+
+        def perf_counter(self) -> float:
+            self.now += 1.0
+            return self.now
+
+    monkeypatch.setattr(search, "time", TickingClock())
+    cover = _random_cover(3)
+    found = search.weighted_cover_search(
+        cover, np.arange(cover.shape[0]), steps=50, runs=3, deadline=4.5
+    )
+    assert found.runs == 1 and found.stopped_by_time
+
+
 def test_an_uncoverable_sensor_or_a_start_that_is_no_cover_is_refused() -> None:
     cover = sp.csr_matrix(np.array([[1, 0, 0], [0, 1, 0]], dtype=np.int8))
     with pytest.raises(ValueError, match="covered by no candidate site"):
