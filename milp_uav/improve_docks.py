@@ -180,8 +180,8 @@ def _joined(
         details={"per_dock": [[d, loop.stopped] for d, loop in loops]},
     )
     better = MultiDepotSolution.of(fresh, routes, info)
-    before = _value(clustering, solution, n_docks)
-    after = _value(joined, better, n_docks)
+    before = depot_plan_value(clustering, solution, n_docks)
+    after = depot_plan_value(joined, better, n_docks)
     if not (better.value.feasible and after.better_than(before)):
         message = "the route-aware loop per dock found no better plan"
         return DockImprovement(clustering, instance, solution, tuple(loops), False, message)
@@ -224,8 +224,11 @@ def _renumbered(
     return Clustering(np.vstack(positions), assignment, clustering.method), routes
 
 
-def _value(clustering: Clustering, solution: MultiDepotSolution, n_docks: int) -> LexValue:
-    """:func:`~milp_uav.improve.plan_value` of routes from several docks."""
+def depot_plan_value(
+    clustering: Clustering, solution: MultiDepotSolution, n_docks: int
+) -> LexValue:
+    """:func:`~milp_uav.improve.plan_value` of routes from several docks (sensors served,
+    UAVs, energy; node ``n_docks + c`` is CH ``c``)."""
     flat = RoutingSolution(
         tuple(tuple(j - n_docks + 1 for j in r) for _, r in solution.routes),
         solution.value,

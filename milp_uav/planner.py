@@ -305,6 +305,7 @@ def _from_docks(
     towards their nearest dock, then other covers in the time left, routed from every
     dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept; then
     the route-aware loop dock by dock (:mod:`milp_uav.improve_docks`)."""
+    from milp_uav.improve_docks import depot_plan_value
     from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
     from milp_uav.problems.uav import field_multi_depot_instance
     from milp_uav.routing.multi_depot import route_from_depots
@@ -327,9 +328,7 @@ def _from_docks(
                 workers=options.workers,
                 scheduler=options.scheduler,
             )
-        served = {int(instance.labels[j]) for _, r in solution.routes for j in r}
-        sensors = sum(len(clustering.members(c)) for c in served)
-        key = LexValue.of(sensors, solution.value.vehicles, float(solution.value.cost))
+        key = depot_plan_value(clustering, solution, instance.n_depots)
         plans.append((key, name, clustering, instance, solution))
         routing_s.append(time.perf_counter() - started)
 
@@ -358,26 +357,11 @@ def _from_docks(
     )
     stages.append(clock.noted(Stage("routing", time.perf_counter() - begun, line), mark))
     if options.improve and clock.left() >= MIN_STAGE_S:
-        from milp_uav.improve_docks import improve_from_docks
-
         mark = clock.mark()
-        begun = time.perf_counter()
-        with spinner("moving CHs along their routes and re-routing, dock by dock"):
-            better = improve_from_docks(
-                scenario,
-                field,
-                clustering,
-                instance,
-                solution,
-                "exact",
-                routing_time_limit_s=clock.share(ROUTING_SHARE),
-                budget_s=max(clock.left(), MIN_STAGE_S),
-            )
-        clustering, instance, solution = better.clustering, better.instance, better.solution
-        line = (
-            f"{better.message}; {solution.value.vehicles} UAVs, {solution.value.cost / 1e3:.2f} kJ"
+        clustering, instance, solution, stage = _improve_from_docks(
+            scenario, field, clustering, instance, solution, clock
         )
-        stages.append(clock.noted(Stage("improvement", time.perf_counter() - begun, line), mark))
+        stages.append(clock.noted(stage, mark))
     result = documented_plan(
         scenario,
         field,
@@ -400,6 +384,36 @@ def _from_docks(
         depot_instance=instance,
         depot_routing=solution,
     )
+
+
+def _improve_from_docks(
+    scenario: Scenario,
+    field: SensorField,
+    clustering: Clustering,
+    instance: Any,
+    solution: Any,
+    clock: _Clock,
+) -> tuple[Clustering, Any, Any, Stage]:
+    """The route-aware loop dock by dock on the best plan from several docks
+    (:mod:`milp_uav.improve_docks`): its plan (the one given if no better) and its stage."""
+    from milp_uav.improve_docks import improve_from_docks
+
+    begun = time.perf_counter()
+    with spinner("moving CHs along their routes and re-routing, dock by dock"):
+        better = improve_from_docks(
+            scenario,
+            field,
+            clustering,
+            instance,
+            solution,
+            "exact",
+            routing_time_limit_s=clock.share(ROUTING_SHARE),
+            budget_s=max(clock.left(), MIN_STAGE_S),
+        )
+    value = better.solution.value
+    line = f"{better.message}; {value.vehicles} UAVs, {value.cost / 1e3:.2f} kJ"
+    stage = Stage("improvement", time.perf_counter() - begun, line)
+    return better.clustering, better.instance, better.solution, stage
 
 
 def _other_covers(scenario: Scenario, clustering: Clustering) -> list[int]:
