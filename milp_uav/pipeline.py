@@ -87,10 +87,12 @@ def depot_unvisited_records(
 def range_route_records(clustering: Clustering, ranged: RangeResult) -> list[RouteRecord]:
     """Route records with each route's own optimised hover points and exact timeline."""
     records = []
+    docks = ranged.docks or (0,) * len(ranged.routes)
     for uav, (route_nodes, plan) in enumerate(zip(ranged.routes, ranged.plans, strict=True)):
         records.append(
             RouteRecord(
                 uav=uav,
+                dock=docks[uav],
                 chs=tuple(int(j) - 1 for j in route_nodes),
                 hover_points=tuple((float(x), float(y)) for x, y in plan.points),
                 completion_times_s=tuple(float(t) for t in plan.completion_s),
@@ -143,11 +145,6 @@ def run_pipeline(
     document's notes first.
     """
     check_move_chs(move_chs, scenario, improve_options, several_docks=True)
-    if scenario.field.n_docks > 1 and scenario.uav.hover_radius_m > 0:
-        raise InputError(
-            "uav.hover_radius_m > 0: hover points are optimised from one dock only; the "
-            f"scenario has {scenario.field.n_docks} docks"
-        )
     timings: dict[str, float] = {}
     start = time.perf_counter()
     sensor_field = generate_field(scenario) if field is None else checked_field(scenario, field)
@@ -228,6 +225,7 @@ def _routed_from_the_dock(
                 f"(Algorithm 1 (Range)); {ranged.rounds} re-routing rounds; the router's own "
                 "record is for the hover points it was given"
             )
+            assert isinstance(ranged.solution, RoutingSolution)  # one dock
             return clustering, instance, ranged.solution, range_route_records(clustering, ranged)
         if move_chs in LOOP_MOVES:
             plan = improve_plan(
@@ -259,8 +257,35 @@ def _routed_from_docks(
     ``loop`` (the options of :func:`improve_plan`), then the route-aware loop dock by dock
     (:mod:`milp_uav.improve_docks`)."""
     instance = field_multi_depot_instance(scenario, sensor_field, clustering)
-    label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs ({router})"
-    with spinner(label):
+    label = f"routing UAVs from {instance.n_depots} docks over {clustering.n_chs} CHs ({router}"
+    if scenario.uav.hover_radius_m > 0:
+        with spinner(label + ", hover points within range)"):
+            ranged = route_with_hover_range(
+                scenario,
+                clustering.ch_positions,
+                router,
+                time_limit_s=time_limit_s,
+                **(routing_options or {}),
+            )
+        notes.append(
+            f"hover points optimised within {scenario.uav.hover_radius_m:g} m of each CH from "
+            f"its route's dock (Algorithm 1 (Range)); {ranged.rounds} re-routing rounds; the "
+            "router's own record is for the hover points it was given"
+        )
+        assert isinstance(ranged.solution, MultiDepotSolution)
+        result = documented_plan(
+            scenario,
+            sensor_field,
+            clustering,
+            ranged.solution.info,
+            range_route_records(clustering, ranged),
+            depot_unvisited_records(instance, ranged.solution, router),
+            ranged.solution.value.violations,
+            notes=notes,
+            field_s=field_s,
+        )
+        return dataclasses.replace(result, depot_instance=instance, depot_routing=ranged.solution)
+    with spinner(label + ")"):
         solution = route_from_depots(
             instance, router, time_limit_s=time_limit_s, **(routing_options or {})
         )

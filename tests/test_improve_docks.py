@@ -86,6 +86,6 @@ def test_regrouping_from_two_docks_renumbers_the_chs_and_the_plan_checks() -> No
 def test_only_the_loop_dock_by_dock_takes_several_docks() -> None:
     scenario = Scenario().replace(**TWO_DOCKS)
     with pytest.raises(InputError, match="plans from one dock only; the scenario has 2 docks"):
-        check_move_chs("routes", scenario)  # as `milp-uav cluster --move-chs routes` asks
+        check_move_chs("routes", scenario)  # as a one-dock step asks
     check_move_chs("routes", scenario, several_docks=True)
     check_move_chs("dock+routes", scenario, several_docks=True)

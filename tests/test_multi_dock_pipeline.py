@@ -34,6 +34,31 @@ def test_a_two_dock_plan_is_valid_and_flies_from_both(router: str) -> None:
 
 
 @pytest.mark.solver
+def test_hover_points_within_range_from_two_docks_are_valid_and_save_energy() -> None:
+    """Algorithm 1 (Range) from two docks: each route's hover points optimised from its own
+    dock; with an exact router its first round is the plan above the CHs, so the result
+    flies no more UAVs and no more energy than that plan."""
+    scenario = Scenario().replace(deadline_s=60.0, mission_time_s=120.0, **SMALL, **TWO_DOCKS)
+    above = run_pipeline(scenario, "algo1", "sp", routing_time_limit_s=20)
+    ranged = run_pipeline(
+        scenario.replace(hover_radius_m=30.0), "algo1", "sp", routing_time_limit_s=20
+    )
+    doc = ranged.document
+    assert check_solution(doc) == []  # offsets within 30 m, times and energy from each dock
+    assert {r.dock for r in doc.routes} == {0, 1}
+    sites = {ch.id: (ch.x, ch.y) for ch in doc.cluster_heads}
+    offsets = [
+        float(np.hypot(p[0] - sites[c][0], p[1] - sites[c][1]))
+        for r in doc.routes
+        for c, p in zip(r.chs, r.hover_points, strict=True)
+    ]
+    assert max(offsets) > 1.0 and max(offsets) <= 30.0 + 1e-6
+    assert doc.totals.uavs_used <= above.document.totals.uavs_used
+    assert doc.totals.energy_j <= above.document.totals.energy_j * (1 + 1e-9)
+    assert any("from its route's dock" in note for note in doc.notes)
+
+
+@pytest.mark.solver
 def test_at_cover_scale_the_best_plan_from_two_docks_routes_other_covers_too() -> None:
     from milp_uav.planner import OTHER_COVERS
 

@@ -177,11 +177,13 @@ def moved_clustering(
     from milp_uav.clustering.route_relocation import LOOP_MOVES, check_move_chs
     from milp_uav.improve import improve_plan
 
-    check_move_chs(args.move_chs, scenario, loop)
+    check_move_chs(args.move_chs, scenario, loop, several_docks=True)
     if args.move_chs in ("dock", "dock+routes"):
         clustering = move_chs_towards_dock(scenario, field, clustering)
     if args.move_chs not in LOOP_MOVES:
         return clustering
+    if scenario.field.n_docks > 1:
+        return _moved_from_docks(args, scenario, field, clustering, loop)
     plan = improve_plan(scenario, field, clustering, args.move_router, **(loop or {}))
     print(
         f"routes ({args.move_router}) before the move: {plan.start.served} CHs, "
@@ -190,6 +192,34 @@ def moved_clustering(
         f"({plan.stopped})"
     )
     return plan.clustering
+
+
+def _moved_from_docks(
+    args: argparse.Namespace,
+    scenario: Any,
+    field: Any,
+    clustering: Any,
+    loop: dict[str, Any] | None,
+) -> Any:
+    """``--move-chs routes`` with several docks: route from every dock, then the loop dock
+    by dock (:func:`milp_uav.improve_docks.improve_from_docks`); the plan printed."""
+    from milp_uav.improve_docks import improve_from_docks
+    from milp_uav.problems.uav import field_multi_depot_instance
+    from milp_uav.routing.multi_depot import route_from_depots
+
+    instance = field_multi_depot_instance(scenario, field, clustering)
+    first = route_from_depots(instance, args.move_router)
+    better = improve_from_docks(
+        scenario, field, clustering, instance, first, args.move_router, **(loop or {})
+    )
+    before, after = first.value, better.solution.value
+    print(
+        f"routes ({args.move_router}) from {instance.n_depots} docks before the move: "
+        f"{before.served} CHs, {before.vehicles} UAVs, {before.cost / 1e3:.2f} kJ; after: "
+        f"{after.served} CHs, {after.vehicles} UAVs, {after.cost / 1e3:.2f} kJ "
+        f"({better.message})"
+    )
+    return better.clustering
 
 
 def print_milp_levels(info: Any) -> None:

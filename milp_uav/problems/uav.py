@@ -56,13 +56,15 @@ def uav_multi_depot_instance(
     name: str = "",
     ch_packets: NDArray[np.int64] | None = None,
     ch_deadlines_s: NDArray[np.float64] | None = None,
+    hover_points: NDArray[np.float64] | None = None,
 ) -> MultiDepotInstance:
     """The mission from every dock of the scenario (``field.dock_positions``) over the CHs,
-    hovering directly above them; nodes 0..D-1 are the docks, D.. the CHs (same physics
-    as :func:`uav_routing_instance`, which it equals, node for node, with one dock)."""
+    hovering at ``hover_points`` (default directly above them); nodes 0..D-1 are the docks,
+    D.. the CHs (same physics as :func:`uav_routing_instance`, which it equals, node for
+    node, with one dock)."""
     docks = np.asarray(scenario.field.dock_positions, dtype=float).reshape(-1, 2)
     arrays = _mission_arrays(
-        scenario, docks, ch_positions, None, ch_ids, ch_packets, ch_deadlines_s
+        scenario, docks, ch_positions, hover_points, ch_ids, ch_packets, ch_deadlines_s
     )
     return MultiDepotInstance(
         name=name or scenario.name,

@@ -36,7 +36,7 @@ from milp_uav.objective import LexValue
 from milp_uav.physics.collection import collection_time_s
 from milp_uav.physics.energy import hover_power_w, propulsion_power_w
 from milp_uav.quiet_imports import import_cvxpy
-from milp_uav.routing.base import RoutingSolution
+from milp_uav.routing.base import MultiDepotSolution, RoutingSolution
 from milp_uav.scenario import Scenario
 
 # Clarabel is given a time limit too: no solver call runs unbounded.
@@ -234,12 +234,15 @@ __all__ = ["HoverPlan", "evaluate_hover", "optimise_route_hover", "slot_radii"]
 
 @dataclass(frozen=True)
 class RangeResult:
-    """Routes (node tuples over the CHs) with a hover plan per route, and the solve record."""
+    """Routes (node tuples over the CHs, CH ``c`` is node ``c + 1``) with a hover plan per
+    route, the dock each route flies from, and the solve record (a one-dock or, with
+    several docks, a several-dock solution over the hover points it was routed with)."""
 
     routes: tuple[tuple[int, ...], ...]
     plans: tuple[HoverPlan, ...]
-    solution: RoutingSolution
+    solution: RoutingSolution | MultiDepotSolution
     rounds: int
+    docks: tuple[int, ...] = ()
 
     @property
     def energy_j(self) -> float:
@@ -267,13 +270,14 @@ def route_with_hover_range(
     so far (CHs not yet visited hover above themselves). ``time_limit_s`` bounds the whole
     call, every round and cone program included (default: the router's own limit): each
     round's routing gets an equal share of what is left, and no round starts without time.
+    With several docks each round routes from all of them
+    (:func:`~milp_uav.routing.multi_depot.route_from_depots`, which decides the dock of
+    every CH) and each route's hover points are optimised from its own dock.
     """
-    from milp_uav.problems.uav import uav_routing_instance
-    from milp_uav.routing import route
-
     budget = time_limit_s if time_limit_s is not None else default_time_limit_s(router)
     deadline = time.perf_counter() + budget
     chs = np.asarray(ch_positions, dtype=float).reshape(-1, 2)
+    docks = scenario.field.dock_positions
     hover = chs.copy()
     best: RangeResult | None = None
     for round_no in range(rounds + 1):
@@ -281,15 +285,18 @@ def route_with_hover_range(
         if best is not None and left <= 0.05 * budget:
             break
         share = max(left / (rounds + 1 - round_no), 0.1)
-        instance = uav_routing_instance(scenario, chs, hover_points=hover, name=scenario.name)
-        solution = route(instance, router, time_limit_s=share, **route_options)
+        solution, routes, route_docks = _routed(scenario, chs, hover, router, share, route_options)
         plans = tuple(
             optimise_route_hover(
-                scenario, chs[np.array(r) - 1], start=hover[np.array(r) - 1], deadline=deadline
+                scenario,
+                chs[np.array(r) - 1],
+                start=hover[np.array(r) - 1],
+                deadline=deadline,
+                dock=docks[d],
             )
-            for r in solution.routes
+            for r, d in zip(routes, route_docks, strict=True)
         )
-        candidate = RangeResult(solution.routes, plans, solution, round_no)
+        candidate = RangeResult(routes, plans, solution, round_no, route_docks)
         feasible = all(p.feasible for p in plans)
         if best is not None and not (feasible and candidate.lex.better_than(best.lex)):
             break
@@ -299,6 +306,31 @@ def route_with_hover_range(
             hover[np.array(r) - 1] = plan.points
     assert best is not None
     return best
+
+
+def _routed(
+    scenario: Scenario,
+    chs: NDArray[np.float64],
+    hover: NDArray[np.float64],
+    router: str,
+    time_limit_s: float,
+    options: dict[str, Any],
+) -> tuple[RoutingSolution | MultiDepotSolution, tuple[tuple[int, ...], ...], tuple[int, ...]]:
+    """One round's routing through ``hover``: the solution, its routes over nodes ``c + 1``
+    and each route's dock."""
+    from milp_uav.problems.uav import uav_multi_depot_instance, uav_routing_instance
+    from milp_uav.routing import route
+    from milp_uav.routing.multi_depot import route_from_depots
+
+    if scenario.field.n_docks == 1:
+        instance = uav_routing_instance(scenario, chs, hover_points=hover, name=scenario.name)
+        solution = route(instance, router, time_limit_s=time_limit_s, **options)
+        return solution, solution.routes, (0,) * len(solution.routes)
+    several = uav_multi_depot_instance(scenario, chs, hover_points=hover, name=scenario.name)
+    from_docks = route_from_depots(several, router, time_limit_s=time_limit_s, **options)
+    n = several.n_depots
+    routes = tuple(tuple(j - n + 1 for j in r) for _, r in from_docks.routes)
+    return from_docks, routes, tuple(d for d, _ in from_docks.routes)
 
 
 def default_time_limit_s(router: str) -> float:

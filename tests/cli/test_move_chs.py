@@ -62,6 +62,26 @@ def test_run_with_the_loop_prints_its_rounds_and_passes_the_check(
     assert code == EXIT_OK, out + err
 
 
+def test_cluster_moves_the_sites_from_several_docks_dock_by_dock(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """With two docks, ``cluster --move-chs routes`` routes from both, runs the loop dock
+    by dock and writes a clustering that is no worse for the routes and passes the check."""
+    out_file = tmp_path / "c.json"
+    sets = ["n_sensors=60", "width_m=3000", "height_m=1500", "capacity=20", "range_m=300"]
+    sets += ["deadline_s=60", "mission_time_s=120", "field.docks=[[500, 750], [2500, 750]]"]
+    args = ["cluster", "--method", "algo1", "--move-chs", "routes", "--move-budget", "20"]
+    args += [a for s in sets for a in ("--set", s)] + ["--json", str(out_file)]
+    code, out, err = _cli(args, capsys)
+    assert code == EXIT_OK, err
+    line = next(x for x in out.splitlines() if x.startswith("routes (exact) from 2 docks"))
+    before, after = (part.split(":")[1].split(",") for part in line.split("; after"))
+    assert int(after[0].split()[0]) == int(before[0].split()[0])  # every CH still served
+    assert int(after[1].split()[0]) <= int(before[1].split()[0])  # no more UAVs
+    code, out, err = _cli(["check", str(out_file)], capsys)
+    assert code == EXIT_OK, out + err
+
+
 def test_run_without_the_option_is_unchanged(capsys: pytest.CaptureFixture[str]) -> None:
     code, plain, _ = _cli(["run", "--paper", *SMALL], capsys)
     code_none, none, _ = _cli(["run", "--paper", "--move-chs", "none", *SMALL], capsys)
