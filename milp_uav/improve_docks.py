@@ -8,12 +8,17 @@ regrouped, re-routed) with those routes as its first routing. Each dock's loop i
 monotone and, since every CH of its plan is served, never flies more UAVs from that dock,
 so the fleet limits (per dock and in all) still hold. The docks' plans are put back
 together with the CHs no dock serves (unchanged), re-evaluated on a multi-depot instance
-built afresh, and kept only if no worse than the plan given in the loop's order. Which
-dock serves a CH is not revisited: the router decided it.
+built afresh, and kept only if no worse than the plan given in the loop's order.
+
+Within a dock's loop, which dock serves a CH is fixed. Once the sites have moved, the
+joined sites are routed again from every dock (the router decides each CH's dock afresh,
+a moved site may now be cheaper from another dock) in the time the loops leave of the
+budget; those routes replace the joined ones only if they are better in the loop's order.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -68,11 +73,13 @@ def improve_from_docks(
     routing_time_limit_s: float | None = None,
     routing_options: dict[str, Any] | None = None,
     budget_s: float = DEFAULT_BUDGET_S,
+    reroute: bool = True,
     **loop_options: Any,
 ) -> DockImprovement:
     """Run the route-aware loop per dock on ``solution`` (see the module); ``budget_s`` is
-    shared among the docks in proportion to their CHs; ``routing_options`` and
-    ``loop_options`` (``max_rounds``, ``min_gain``, ``merge``, ``regroup``) go to each
+    shared among the docks in proportion to their CHs, and with ``reroute`` what the
+    loops leave of it routes the moved sites again from every dock; ``routing_options``
+    and ``loop_options`` (``max_rounds``, ``min_gain``, ``merge``, ``regroup``) go to each
     dock's :func:`~milp_uav.improve.improve_plan`."""
     began = time.perf_counter()
     n_docks = instance.n_depots
@@ -98,7 +105,38 @@ def improve_from_docks(
         }
         loops.append((d, _dock_loop(scenario, field, clustering, d, chs, routes, router, options)))
     seconds = time.perf_counter() - began
-    return _joined(scenario, field, clustering, instance, solution, loops, served_by, seconds)
+    joined = _joined(scenario, field, clustering, instance, solution, loops, served_by, seconds)
+    left = budget_s - (time.perf_counter() - began)
+    if not (reroute and joined.improved and left >= MIN_DOCK_BUDGET_S):
+        return joined
+    limit = left if routing_time_limit_s is None else min(left, routing_time_limit_s)
+    return _rerouted(joined, router, limit, routing_options or {})
+
+
+def _rerouted(
+    joined: DockImprovement, router: str, time_limit_s: float, routing_options: dict[str, Any]
+) -> DockImprovement:
+    """The joined sites routed again from every dock, if that is better (module docstring)."""
+    from milp_uav.routing.multi_depot import route_from_depots
+
+    n_docks = joined.instance.n_depots
+    again = route_from_depots(joined.instance, router, time_limit_s=time_limit_s, **routing_options)
+    before = depot_plan_value(joined.clustering, joined.solution, n_docks)
+    after = depot_plan_value(joined.clustering, again, n_docks)
+    if not (again.value.feasible and after.better_than(before)):
+        return joined
+    was = _dock_of(joined.solution)
+    moved = sum(1 for j, d in _dock_of(again).items() if was.get(j, d) != d)
+    message = (
+        f"{joined.message}; the moved sites routed again from every dock: "
+        f"{_change(before, after)}, {moved} CHs served from another dock"
+    )
+    return dataclasses.replace(joined, solution=again, message=message)
+
+
+def _dock_of(solution: MultiDepotSolution) -> dict[int, int]:
+    """Node -> the dock whose route serves it."""
+    return {j: d for d, r in solution.routes for j in r}
 
 
 def _dock_loop(
@@ -185,11 +223,16 @@ def _joined(
     if not (better.value.feasible and after.better_than(before)):
         message = "the route-aware loop per dock found no better plan"
         return DockImprovement(clustering, instance, solution, tuple(loops), False, message)
-    message = (
-        f"route-aware loop per dock ({len(loops)} docks): {before.uavs - after.uavs} UAVs "
-        f"fewer, {(before.energy_j - after.energy_j) / 1e3:.2f} kJ less"
-    )
+    message = f"route-aware loop per dock ({len(loops)} docks): {_change(before, after)}"
     return DockImprovement(joined, fresh, better, tuple(loops), True, message)
+
+
+def _change(before: LexValue, after: LexValue) -> str:
+    """'1 UAVs fewer, 2.36 kJ more': what a better plan changed (energy may rise when
+    a UAV fewer flies)."""
+    saved_kj = (before.energy_j - after.energy_j) / 1e3
+    energy = f"{abs(saved_kj):.2f} kJ {'less' if saved_kj >= 0 else 'more'}"
+    return f"{before.uavs - after.uavs} UAVs fewer, {energy}"
 
 
 def _regrouped(loop: ImprovedPlan) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections import Counter
 
 import numpy as np
@@ -11,6 +12,7 @@ from milp_uav.check import check_solution
 from milp_uav.clustering.route_relocation import check_move_chs
 from milp_uav.errors import InputError
 from milp_uav.pipeline import PipelineResult, run_pipeline
+from milp_uav.problems.clustering import Clustering
 from milp_uav.scenario import Scenario
 
 pytestmark = pytest.mark.solver
@@ -89,3 +91,66 @@ def test_only_the_loop_dock_by_dock_takes_several_docks() -> None:
         check_move_chs("routes", scenario)  # as a one-dock step asks
     check_move_chs("routes", scenario, several_docks=True)
     check_move_chs("dock+routes", scenario, several_docks=True)
+
+
+def test_the_moved_sites_routed_again_from_every_dock_may_change_a_chs_dock() -> None:
+    """A joined plan that serves a CH from the far dock: routing again from every dock
+    serves it from the near one, a better plan, and says so; a plan the second routing
+    cannot better is kept as it was."""
+    from milp_uav.improve_docks import DockImprovement, _rerouted
+    from milp_uav.problems.uav import uav_multi_depot_instance
+    from milp_uav.result import SolutionStatus, SolveInfo, Termination
+    from milp_uav.routing.base import MultiDepotSolution
+
+    scenario = Scenario().replace(
+        deadline_s=60.0, mission_time_s=120.0, **{"field.docks": [[0.0, 0.0], [1000.0, 0.0]]}
+    )
+    sites = np.array([[100.0, 100.0], [900.0, 100.0]])
+    clustering = Clustering(sites, np.array([0, 1]), "test")
+    instance = uav_multi_depot_instance(scenario, sites)
+    info = SolveInfo("test", Termination.COMPLETED, SolutionStatus.FEASIBLE)
+    far = MultiDepotSolution.of(instance, [(0, (2,)), (0, (3,))], info)  # CH 1 from dock 0
+    assert far.value.feasible
+    joined = DockImprovement(clustering, instance, far, (), True, "loop")
+    again = _rerouted(joined, "sp", 10.0, {})
+    docks = {j: d for d, r in again.solution.routes for j in r}
+    assert docks[3] == 1 and again.solution.lex.better_than(far.lex)
+    moved = sum(1 for j, d in docks.items() if d != 0)
+    assert f"{moved} CHs served from another dock" in again.message
+    near = dataclasses.replace(joined, solution=again.solution)
+    assert _rerouted(near, "sp", 10.0, {}) is near
+
+
+def test_routing_the_moved_sites_again_from_every_dock_is_never_worse() -> None:
+    """Docks 1 km apart: after the loops, routing the moved sites again from both docks
+    gives a plan no worse in the loop's order than the loops' own, feasible."""
+    from milp_uav.clustering import cluster
+    from milp_uav.field import generate_field
+    from milp_uav.improve_docks import depot_plan_value, improve_from_docks
+    from milp_uav.problems.uav import field_multi_depot_instance
+    from milp_uav.routing.multi_depot import route_from_depots
+
+    scenario = Scenario().replace(
+        n_sensors=160,
+        width_m=3000.0,
+        height_m=1500.0,
+        capacity=20,
+        range_m=300.0,
+        deadline_s=60.0,
+        mission_time_s=120.0,
+        seed=1,
+        **{"field.docks": [[1000.0, 750.0], [2000.0, 750.0]]},
+    )
+    field = generate_field(scenario)
+    clustering = cluster(scenario, field, "algo1")
+    instance = field_multi_depot_instance(scenario, field, clustering)
+    first = route_from_depots(instance, "exact", time_limit_s=30)
+    plans = [
+        improve_from_docks(
+            scenario, field, clustering, instance, first, "exact", budget_s=40, reroute=again
+        )
+        for again in (False, True)
+    ]
+    loops, rerouted = (depot_plan_value(p.clustering, p.solution, 2) for p in plans)
+    assert plans[1].solution.value.feasible
+    assert not loops.better_than(rerouted)
