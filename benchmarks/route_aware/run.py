@@ -15,6 +15,14 @@ each case finishes (``cases.csv``); the loop's rounds go to
     python benchmarks/route_aware/run.py --part fields --seeds 7-12 --out fields-7-12.csv
     python benchmarks/route_aware/run.py --part fields --regroup-sizes 2   # pairs only
 
+``--part docks``: two-dock fields (160 sensors on 3 x 1.5 km, d_th = 300 m, F = 20,
+T_d = 60 s, T_F = 120 s, seeds 1-6 unless ``--seeds``), docks 1 km and 2 km apart:
+exact routing from both docks, then the loop dock by dock without and with the moved
+sites routed again from every dock (``improve_from_docks(..., reroute=...)``, a 40 s
+budget each), every plan through the checker: ``docks.csv``, ``docks_run.json``.
+
+    python benchmarks/route_aware/run.py --part docks
+
 ``--part fields``: small fields (15 sensors in 1 km square, d_th = 200 m, F = 4,
 T_d = 30 s, seeds 1-6 unless ``--seeds``), the loop from Algorithm 1 (Short) and from
 the P2 MILP against one joint model per field (``milp_uav.joint``) over a 100 m grid,
@@ -26,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import subprocess
 import sys
 import time
@@ -221,6 +230,84 @@ def fields_part(seeds: list[int], out: Path) -> None:
             print(row, flush=True)
 
 
+DOCK_FIELDS = [
+    "seed",
+    "docks_apart_m",
+    "chs",
+    "start_uavs",
+    "start_energy_kj",
+    "loops_uavs",
+    "loops_energy_kj",
+    "loops_s",
+    "rerouted_uavs",
+    "rerouted_energy_kj",
+    "rerouted_s",
+    "chs_to_another_dock",
+    "check_violations",
+]
+
+
+def docks_part(seeds: list[int], out: Path) -> None:
+    """The loop dock by dock with and without routing again from every dock (docstring)."""
+    from milp_uav.check import check_solution
+    from milp_uav.clustering import cluster
+    from milp_uav.field import generate_field
+    from milp_uav.improve_docks import improve_from_docks
+    from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
+    from milp_uav.problems.uav import field_multi_depot_instance
+    from milp_uav.routing.multi_depot import route_from_depots
+    from milp_uav.scenario import Scenario
+
+    log = CsvLog(out, DOCK_FIELDS)
+    for apart in (1000.0, 2000.0):
+        docks = [[1500.0 - apart / 2, 750.0], [1500.0 + apart / 2, 750.0]]
+        for seed in seeds:
+            sc = Scenario().replace(
+                n_sensors=160,
+                width_m=3000.0,
+                height_m=1500.0,
+                capacity=20,
+                range_m=300.0,
+                deadline_s=60.0,
+                mission_time_s=120.0,
+                seed=seed,
+                **{"field.docks": docks},
+            )
+            field = generate_field(sc)
+            clustering = cluster(sc, field, "algo1")
+            instance = field_multi_depot_instance(sc, field, clustering)
+            first = route_from_depots(instance, "exact", time_limit_s=30.0)
+            row: dict[str, object] = {
+                "seed": seed,
+                "docks_apart_m": apart,
+                "chs": clustering.n_chs,
+                "start_uavs": first.value.vehicles,
+                "start_energy_kj": round(first.value.cost / 1e3, 3),
+            }
+            for name, again in (("loops", False), ("rerouted", True)):
+                began = time.perf_counter()
+                plan = improve_from_docks(
+                    sc, field, clustering, instance, first, "exact", budget_s=40.0, reroute=again
+                )
+                row[f"{name}_s"] = round(time.perf_counter() - began, 2)
+                row[f"{name}_uavs"] = plan.solution.value.vehicles
+                row[f"{name}_energy_kj"] = round(plan.solution.value.cost / 1e3, 3)
+            doc = documented_plan(
+                sc,
+                field,
+                plan.clustering,
+                plan.solution.info,
+                depot_route_records(plan.instance, plan.solution.routes),
+                depot_unvisited_records(plan.instance, plan.solution, "exact"),
+                plan.solution.value.violations,
+            ).document
+            moved = re.search(r"(\d+) CHs served from another dock", plan.message)
+            row["chs_to_another_dock"] = int(moved.group(1)) if moved else 0
+            row["check_violations"] = len(check_solution(doc))
+            log.write(row)
+            print(row, flush=True)
+
+
 def _seeds(text: str) -> list[int]:
     if "-" in text:
         first, last = (int(t) for t in text.split("-", 1))
@@ -232,7 +319,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated case names")
     parser.add_argument("--one", help=argparse.SUPPRESS)  # run one case here, print JSON
-    parser.add_argument("--part", choices=("default", "fields"), default="default")
+    parser.add_argument("--part", choices=("default", "fields", "docks"), default="default")
     parser.add_argument(
         "--seeds", default="1-6", help="--part fields: seeds, as 1-6 or 1,3,5 (default 1-6)"
     )
@@ -246,6 +333,15 @@ def main() -> None:
         "(default milp_uav.improve.REGROUP_SIZES; 0 for none)",
     )
     args = parser.parse_args()
+    if args.part == "docks":
+        began = time.perf_counter()
+        out = HERE / "docks.csv"
+        docks_part(_seeds(args.seeds), out)
+        meta = {"command": command_line(), "machine": machine_info()}
+        meta["total_s"] = round(time.perf_counter() - began, 1)
+        meta["peak_mb"] = peak_memory_mb()
+        out.with_name("docks_run.json").write_text(json.dumps(meta, indent=2) + "\n")
+        return
     if args.part == "fields":
         began = time.perf_counter()
         if args.regroup_sizes is not None:
