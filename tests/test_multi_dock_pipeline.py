@@ -58,6 +58,45 @@ def test_hover_points_within_range_from_two_docks_are_valid_and_save_energy() ->
     assert any("from its route's dock" in note for note in doc.notes)
 
 
+@pytest.mark.slow
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(10))
+def test_hover_points_from_random_docks_are_valid_and_never_worse_than_above(seed: int) -> None:
+    """Random fields, 2-3 docks anywhere in the area, a radius of 1-80 m: the plan passes
+    the checker, and with an exact router it is no worse than the plan above the CHs."""
+    rng = np.random.default_rng(4000 + seed)
+    width, height = (float(v) for v in rng.uniform(800.0, 3000.0, size=2))
+    docks = [
+        [float(rng.uniform(0, width)), float(rng.uniform(0, height))] for _ in range(2 + seed % 2)
+    ]
+    scenario = Scenario(seed=seed).replace(
+        n_sensors=int(rng.integers(20, 80)),
+        width_m=width,
+        height_m=height,
+        capacity=int(rng.integers(4, 20)),
+        range_m=float(rng.uniform(150.0, 500.0)),
+        deadline_s=float(rng.uniform(30.0, 150.0)),
+        mission_time_s=float(rng.uniform(60.0, 300.0)),
+        **{"field.docks": docks},
+    )
+    router = ("sp", "exact", "gls")[seed % 3]
+    above = run_pipeline(scenario, "algo1", router, routing_time_limit_s=10)
+    ranged = run_pipeline(
+        scenario.replace(hover_radius_m=float(rng.uniform(1.0, 80.0))),
+        "algo1",
+        router,
+        routing_time_limit_s=30,  # its first of three rounds routes as long as `above`
+    )
+    assert check_solution(ranged.document) == []
+    if router != "gls":  # a heuristic's two runs may differ
+        a, b = above.document.totals, ranged.document.totals
+        assert (-b.chs_visited, b.uavs_used, b.energy_j) <= (
+            -a.chs_visited,
+            a.uavs_used,
+            a.energy_j * (1 + 1e-9),
+        )
+
+
 @pytest.mark.solver
 def test_at_cover_scale_the_best_plan_from_two_docks_routes_other_covers_too() -> None:
     from milp_uav.planner import OTHER_COVERS
