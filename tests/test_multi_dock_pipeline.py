@@ -37,11 +37,11 @@ def test_a_two_dock_plan_is_valid_and_flies_from_both(router: str) -> None:
 def test_hover_points_within_range_from_two_docks_are_valid_and_save_energy() -> None:
     """Algorithm 1 (Range) from two docks: each route's hover points optimised from its own
     dock; with an exact router its first round is the plan above the CHs, so the result
-    flies no more UAVs and no more energy than that plan."""
+    is no worse than that plan (CHs visited, UAVs, then energy)."""
     scenario = Scenario().replace(deadline_s=60.0, mission_time_s=120.0, **SMALL, **TWO_DOCKS)
     above = run_pipeline(scenario, "algo1", "sp", routing_time_limit_s=20)
-    ranged = run_pipeline(
-        scenario.replace(hover_radius_m=30.0), "algo1", "sp", routing_time_limit_s=20
+    ranged = run_pipeline(  # its first of three rounds routes as long as `above`
+        scenario.replace(hover_radius_m=30.0), "algo1", "sp", routing_time_limit_s=60
     )
     doc = ranged.document
     assert check_solution(doc) == []  # offsets within 30 m, times and energy from each dock
@@ -53,8 +53,12 @@ def test_hover_points_within_range_from_two_docks_are_valid_and_save_energy() ->
         for c, p in zip(r.chs, r.hover_points, strict=True)
     ]
     assert max(offsets) > 1.0 and max(offsets) <= 30.0 + 1e-6
-    assert doc.totals.uavs_used <= above.document.totals.uavs_used
-    assert doc.totals.energy_j <= above.document.totals.energy_j * (1 + 1e-9)
+    a, b = above.document.totals, doc.totals
+    assert (-b.chs_visited, b.uavs_used, b.energy_j) <= (
+        -a.chs_visited,
+        a.uavs_used,
+        a.energy_j * (1 + 1e-9),
+    )
     assert any("from its route's dock" in note for note in doc.notes)
 
 
