@@ -359,7 +359,7 @@ def _from_docks(
     if options.improve and clock.left() >= MIN_STAGE_S:
         mark = clock.mark()
         clustering, instance, solution, stage = _improve_from_docks(
-            scenario, field, clustering, instance, solution, clock
+            scenario, field, clustering, instance, solution, clock, options
         )
         stages.append(clock.noted(stage, mark))
     result = documented_plan(
@@ -393,9 +393,11 @@ def _improve_from_docks(
     instance: Any,
     solution: Any,
     clock: _Clock,
+    options: BestPlanOptions,
 ) -> tuple[Clustering, Any, Any, Stage]:
     """The route-aware loop dock by dock on the best plan from several docks
-    (:mod:`milp_uav.improve_docks`): its plan (the one given if no better) and its stage."""
+    (:mod:`milp_uav.improve_docks`): its plan (the one given if no better) and its stage.
+    The options' workers and scheduler go to its routing from every dock."""
     from milp_uav.improve_docks import improve_from_docks
 
     begun = time.perf_counter()
@@ -408,6 +410,7 @@ def _improve_from_docks(
             solution,
             "exact",
             routing_time_limit_s=clock.share(ROUTING_SHARE),
+            routing_options={"workers": options.workers, "scheduler": options.scheduler},
             budget_s=max(clock.left(), MIN_STAGE_S),
         )
     value = better.solution.value
