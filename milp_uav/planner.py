@@ -19,7 +19,10 @@ then the fewest UAVs, then the least energy; the CH count is a means. The stages
    while the plan improves (:mod:`milp_uav.improve`; on small fields small groups of
    routes also regrouped); in the time left, the same from each other clustering's best
    plan, best first; the best result is kept. With several docks, that plan's loop runs
-   dock by dock (:mod:`milp_uav.improve_docks`).
+   dock by dock (:mod:`milp_uav.improve_docks`). With a hover radius the loop cannot run
+   (it needs hover points above the CHs): Algorithm 1 (Range) on that plan's CHs takes
+   its place (:func:`~milp_uav.routing.hover.route_with_hover_range`), kept only if
+   better in P4's order.
 
 Each stage's line says what it proved; the plan's routing record is the exact router's on
 the final sites. With a wall-time budget alone, results are reproducible up to the time
@@ -49,12 +52,19 @@ from milp_uav.errors import InputError
 from milp_uav.field import SensorField, generate_field
 from milp_uav.objective import LexValue
 from milp_uav.parallel import check_jobs
-from milp_uav.pipeline import PipelineResult, checked_field, plan_result, route_records
+from milp_uav.pipeline import (
+    PipelineResult,
+    checked_field,
+    plan_result,
+    range_route_records,
+    route_records,
+)
 from milp_uav.problems.clustering import Clustering
 from milp_uav.problems.uav import field_routing_instance
 from milp_uav.progress import spinner
 from milp_uav.routing import route
-from milp_uav.routing.base import RoutingSolution
+from milp_uav.routing.base import MultiDepotSolution, RoutingSolution
+from milp_uav.routing.hover import RangeResult, route_with_hover_range
 from milp_uav.scenario import Scenario
 from milp_uav.work import (
     DEFAULT_WORK_CAP_S,
@@ -267,19 +277,28 @@ def _best_plan(
     )
     stages.append(clock.noted(Stage("routing", seconds, line + f"; {speed_note}"), mark))
     clustering, solution = ranked[0]
-    if options.improve and clock.left() >= MIN_STAGE_S:
+    ranged: RangeResult | None = None
+    if scenario.uav.hover_radius_m > 0 and clock.left() >= MIN_STAGE_S:
+        mark = clock.mark()
+        ranged, stage = _hover_points(scenario, clustering, solution.lex, clock, {})
+        stages.append(clock.noted(stage, mark))
+    elif options.improve and clock.left() >= MIN_STAGE_S:
         mark = clock.mark()
         clustering, solution, stage = _improve(scenario, sensor_field, ranked, clock)
         stages.append(clock.noted(stage, mark))
     instance = field_routing_instance(scenario, sensor_field, clustering)
     solution = RoutingSolution.of(instance, solution.routes, solution.info)
+    records = route_records(instance, solution.routes)
+    if ranged is not None:
+        assert isinstance(ranged.solution, RoutingSolution)  # one dock
+        solution, records = ranged.solution, range_route_records(clustering, ranged)
     result = plan_result(
         scenario,
         sensor_field,
         clustering,
         instance,
         solution,
-        route_records(instance, solution.routes),
+        records,
         "exact",
         notes=[
             *field_notes,
@@ -356,18 +375,28 @@ def _from_docks(
         f"best: {which}; {speed_note}"
     )
     stages.append(clock.noted(Stage("routing", time.perf_counter() - begun, line), mark))
-    if options.improve and clock.left() >= MIN_STAGE_S:
+    ranged: RangeResult | None = None
+    if scenario.uav.hover_radius_m > 0 and clock.left() >= MIN_STAGE_S:
+        mark = clock.mark()
+        dock_options = {"workers": options.workers, "scheduler": options.scheduler}
+        ranged, stage = _hover_points(scenario, clustering, solution.lex, clock, dock_options)
+        stages.append(clock.noted(stage, mark))
+    elif options.improve and clock.left() >= MIN_STAGE_S:
         mark = clock.mark()
         clustering, instance, solution, stage = _improve_from_docks(
             scenario, field, clustering, instance, solution, clock, options
         )
         stages.append(clock.noted(stage, mark))
+    records = depot_route_records(instance, solution.routes)
+    if ranged is not None:
+        assert isinstance(ranged.solution, MultiDepotSolution)  # several docks
+        solution, records = ranged.solution, range_route_records(clustering, ranged)
     result = documented_plan(
         scenario,
         field,
         clustering,
         solution.info,
-        depot_route_records(instance, solution.routes),
+        records,
         depot_unvisited_records(instance, solution, "exact"),
         solution.value.violations,
         notes=[
@@ -591,6 +620,39 @@ def _improve(
     starts = "" if len(results) == 1 else f" (best of {len(results)} starts)"
     line = f"route-aware moves{starts}: {rounds} rounds, {gain}; {_plan_line(best.solution)}"
     return best.clustering, best.solution, Stage("improvement", seconds, line)
+
+
+def _hover_points(
+    scenario: Scenario,
+    clustering: Clustering,
+    before: LexValue,
+    clock: _Clock,
+    route_options: dict[str, Any],
+) -> tuple[RangeResult | None, Stage]:
+    """With a hover radius the route-aware loop cannot run (it needs hover points above
+    the CHs): Algorithm 1 (Range) on the best plan's CHs in the time left instead, kept
+    only if better in P4's order than the routes above them."""
+    began = time.perf_counter()
+    radius = scenario.uav.hover_radius_m
+    with spinner(f"optimising hover points within {radius:g} m and re-routing"):
+        ranged = route_with_hover_range(
+            scenario,
+            clustering.ch_positions,
+            "exact",
+            time_limit_s=max(clock.left(), MIN_STAGE_S),
+            **route_options,
+        )
+    seconds = time.perf_counter() - began
+    what = (
+        f"hover points within {radius:g} m (Algorithm 1 (Range), instead of the route-aware loop)"
+    )
+    if not ranged.lex.better_than(before):
+        return None, Stage("hover points", seconds, f"{what}: no better plan than above the CHs")
+    line = (
+        f"{what}: {ranged.rounds} re-routing rounds, {_gain(before, ranged.lex)}; "
+        f"{ranged.lex.uavs} UAVs, {ranged.energy_j / 1e3:.2f} kJ"
+    )
+    return ranged, Stage("hover points", seconds, line)
 
 
 def _gain(before: LexValue, after: LexValue) -> str:

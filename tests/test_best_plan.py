@@ -50,6 +50,34 @@ def test_the_best_plan_is_valid_and_no_worse_than_the_paper(seed: int) -> None:
     assert best.timings_s["total"] < 15.0 + 10.0
 
 
+@pytest.mark.solver
+@pytest.mark.parametrize("docks", [None, [[500.0, 900.0], [1300.0, 900.0]]])
+def test_with_a_hover_radius_the_best_plan_optimises_hover_points(docks: object) -> None:
+    """A hover radius rules out the route-aware loop (it was an error after the routing):
+    the best plan optimises the hover points instead, keeps them only if better, and the
+    plan passes the checker (every stop within the radius, from its own dock)."""
+    scenario = Scenario().replace(
+        seed=1, deadline_s=60.0, mission_time_s=120.0, hover_radius_m=40.0, **SMALL
+    )
+    if docks is not None:
+        scenario = scenario.replace(**{"field.docks": docks})
+    best = best_plan(scenario, BestPlanOptions(budget_s=15.0))
+    doc = best.document
+    assert check_solution(doc) == []
+    assert [s.name for s in best.stages] == ["clustering", "routing", "hover points"]
+    line = best.stages[2].line
+    sites = {ch.id: (ch.x, ch.y) for ch in doc.cluster_heads}
+    moved = any(
+        math.dist(p, sites[c]) > 1e-6
+        for r in doc.routes
+        for c, p in zip(r.chs, r.hover_points, strict=True)
+    )
+    if "no better plan" in line:  # the routes above the CHs were kept
+        assert not moved
+    else:
+        assert "hover points within 40 m" in line and moved
+
+
 def test_speeds_stay_fixed_where_the_scenario_rules_them_out() -> None:
     sc, why = speeds_scenario(Scenario().replace(hover_radius_m=50.0), "optimal")
     assert sc.uav.speed_profile == "fixed" and "hover_radius_m" in why
