@@ -99,6 +99,9 @@ def run_one(field: str, deadline_s: float, config: str, budget_s: float, p2_s: f
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fields", type=int, default=10, help="random fields besides the default")
+    parser.add_argument(
+        "--no-default", action="store_true", help="the random fields only, not the default"
+    )
     parser.add_argument("--deadlines", default="60,100,140,180,240")
     parser.add_argument("--configs", default=",".join(CONFIGS))
     parser.add_argument("--budget", type=float, default=60.0, help="the best plan's budget, s")
@@ -116,7 +119,8 @@ def main() -> None:
         print(json.dumps(row))
         return
     log = CsvLog(Path(args.out), FIELDS, resume=args.resume)
-    fields = ["default", *(f"field-{k}" for k in range(1, args.fields + 1))]
+    fields = [*([] if args.no_default else ["default"])]
+    fields += [f"field-{k}" for k in range(1, args.fields + 1)]
     began = time.perf_counter()
     for field in fields:
         for deadline in (float(d) for d in args.deadlines.split(",")):
