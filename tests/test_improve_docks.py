@@ -121,6 +121,7 @@ def test_the_moved_sites_routed_again_from_every_dock_may_change_a_chs_dock() ->
     assert _rerouted(near, "sp", 10.0, {}) is near
 
 
+@pytest.mark.slow
 def test_routing_the_moved_sites_again_from_every_dock_is_never_worse() -> None:
     """Docks 1 km apart: after the loops, routing the moved sites again from both docks
     gives a plan no worse in the loop's order than the loops' own, feasible."""
