@@ -87,12 +87,11 @@ def depot_unvisited_records(
 def range_route_records(clustering: Clustering, ranged: RangeResult) -> list[RouteRecord]:
     """Route records with each route's own optimised hover points and exact timeline."""
     records = []
-    docks = ranged.docks or (0,) * len(ranged.routes)
     for uav, (route_nodes, plan) in enumerate(zip(ranged.routes, ranged.plans, strict=True)):
         records.append(
             RouteRecord(
                 uav=uav,
-                dock=docks[uav],
+                dock=ranged.docks[uav],
                 chs=tuple(int(j) - 1 for j in route_nodes),
                 hover_points=tuple((float(x), float(y)) for x, y in plan.points),
                 completion_times_s=tuple(float(t) for t in plan.completion_s),

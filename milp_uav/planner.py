@@ -287,9 +287,10 @@ def _best_plan(
         clustering, solution, stage = _improve(scenario, sensor_field, ranked, clock)
         stages.append(clock.noted(stage, mark))
     instance = field_routing_instance(scenario, sensor_field, clustering)
-    solution = RoutingSolution.of(instance, solution.routes, solution.info)
-    records = route_records(instance, solution.routes)
-    if ranged is not None:
+    if ranged is None:
+        solution = RoutingSolution.of(instance, solution.routes, solution.info)
+        records = route_records(instance, solution.routes)
+    else:
         assert isinstance(ranged.solution, RoutingSolution)  # one dock
         solution, records = ranged.solution, range_route_records(clustering, ranged)
     result = plan_result(
@@ -320,20 +321,77 @@ def _from_docks(
     field_notes: tuple[str, ...] | list[str],
     speed_note: str,
 ) -> PipelineResult:
+    """The best plan with several docks: the site sets routed from every dock
+    (:func:`_site_sets_from_docks`), the best kept; then the route-aware loop dock by dock
+    (:mod:`milp_uav.improve_docks`), or with a hover radius Algorithm 1 (Range)."""
+    from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
+
+    mark = clock.mark()
+    clustering, instance, solution, stage = _site_sets_from_docks(
+        scenario, field, clusterings, clock, options, speed_note
+    )
+    stages.append(clock.noted(stage, mark))
+    ranged: RangeResult | None = None
+    if scenario.uav.hover_radius_m > 0 and clock.left() >= MIN_STAGE_S:
+        mark = clock.mark()
+        dock_options = {"workers": options.workers, "scheduler": options.scheduler}
+        ranged, stage = _hover_points(scenario, clustering, solution.lex, clock, dock_options)
+        stages.append(clock.noted(stage, mark))
+    elif options.improve and clock.left() >= MIN_STAGE_S:
+        mark = clock.mark()
+        clustering, instance, solution, stage = _improve_from_docks(
+            scenario, field, clustering, instance, solution, clock, options
+        )
+        stages.append(clock.noted(stage, mark))
+    if ranged is None:
+        records = depot_route_records(instance, solution.routes)
+    else:
+        assert isinstance(ranged.solution, MultiDepotSolution)  # several docks
+        solution, records = ranged.solution, range_route_records(clustering, ranged)
+    result = documented_plan(
+        scenario,
+        field,
+        clustering,
+        solution.info,
+        records,
+        depot_unvisited_records(instance, solution, "exact"),
+        solution.value.violations,
+        notes=[
+            *field_notes,
+            f"best plan {options.limit_text()}: " + "; ".join(s.line for s in stages),
+        ],
+    )
+    timings = {s.name: s.seconds for s in stages}
+    timings["total"] = time.perf_counter() - clock.started
+    return dataclasses.replace(
+        result,
+        timings_s=timings,
+        stages=tuple(stages),
+        depot_instance=instance,
+        depot_routing=solution,
+    )
+
+
+def _site_sets_from_docks(
+    scenario: Scenario,
+    field: SensorField,
+    clusterings: tuple[Clustering, ...],
+    clock: _Clock,
+    options: BestPlanOptions,
+    speed_note: str,
+) -> tuple[Clustering, Any, Any, Stage]:
     """The routing stage with several docks: each clustering's sites as placed and moved
     towards their nearest dock, then other covers in the time left, routed from every
-    dock by the exact router (:mod:`milp_uav.routing.multi_depot`), the best kept; then
-    the route-aware loop dock by dock (:mod:`milp_uav.improve_docks`)."""
+    dock by the exact router (:mod:`milp_uav.routing.multi_depot`). The best plan (its
+    clustering, instance and routes) and the stage."""
+    from milp_uav.clustering.relocation import move_chs_towards_dock
     from milp_uav.improve_docks import depot_plan_value
-    from milp_uav.pipeline import depot_route_records, depot_unvisited_records, documented_plan
     from milp_uav.problems.uav import field_multi_depot_instance
     from milp_uav.routing.multi_depot import route_from_depots
 
     begun = time.perf_counter()
-    mark = clock.mark()
     plans: list[tuple[LexValue, str, Clustering, Any, Any]] = []
     routing_s: list[float] = []
-    from milp_uav.clustering.relocation import move_chs_towards_dock
 
     def routed(name: str, clustering: Clustering) -> None:
         started = time.perf_counter()
@@ -374,45 +432,7 @@ def _from_docks(
         f"exact routing from {instance.n_depots} docks of {len(plans)} site sets ({tried}); "
         f"best: {which}; {speed_note}"
     )
-    stages.append(clock.noted(Stage("routing", time.perf_counter() - begun, line), mark))
-    ranged: RangeResult | None = None
-    if scenario.uav.hover_radius_m > 0 and clock.left() >= MIN_STAGE_S:
-        mark = clock.mark()
-        dock_options = {"workers": options.workers, "scheduler": options.scheduler}
-        ranged, stage = _hover_points(scenario, clustering, solution.lex, clock, dock_options)
-        stages.append(clock.noted(stage, mark))
-    elif options.improve and clock.left() >= MIN_STAGE_S:
-        mark = clock.mark()
-        clustering, instance, solution, stage = _improve_from_docks(
-            scenario, field, clustering, instance, solution, clock, options
-        )
-        stages.append(clock.noted(stage, mark))
-    records = depot_route_records(instance, solution.routes)
-    if ranged is not None:
-        assert isinstance(ranged.solution, MultiDepotSolution)  # several docks
-        solution, records = ranged.solution, range_route_records(clustering, ranged)
-    result = documented_plan(
-        scenario,
-        field,
-        clustering,
-        solution.info,
-        records,
-        depot_unvisited_records(instance, solution, "exact"),
-        solution.value.violations,
-        notes=[
-            *field_notes,
-            f"best plan {options.limit_text()}: " + "; ".join(s.line for s in stages),
-        ],
-    )
-    timings = {s.name: s.seconds for s in stages}
-    timings["total"] = time.perf_counter() - clock.started
-    return dataclasses.replace(
-        result,
-        timings_s=timings,
-        stages=tuple(stages),
-        depot_instance=instance,
-        depot_routing=solution,
-    )
+    return clustering, instance, solution, Stage("routing", time.perf_counter() - begun, line)
 
 
 def _improve_from_docks(

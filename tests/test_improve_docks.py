@@ -18,6 +18,16 @@ from milp_uav.scenario import Scenario
 pytestmark = pytest.mark.solver
 
 TWO_DOCKS = {"field.docks": [[500.0, 750.0], [2500.0, 750.0]]}
+# 160 sensors on 3 x 1.5 km, about 35 CHs from Algorithm 1, 8 UAVs from two docks
+FIELD_160 = {
+    "n_sensors": 160,
+    "width_m": 3000.0,
+    "height_m": 1500.0,
+    "capacity": 20,
+    "range_m": 300.0,
+    "deadline_s": 60.0,
+    "mission_time_s": 120.0,
+}
 
 
 def _ranked(result: PipelineResult) -> tuple[int, int, float]:
@@ -38,17 +48,7 @@ def _per_dock(result: PipelineResult) -> Counter[int]:
 def test_the_loop_dock_by_dock_is_valid_never_worse_and_flies_no_more_uavs_per_dock(
     seed: int,
 ) -> None:
-    scenario = Scenario().replace(
-        n_sensors=160,
-        width_m=3000.0,
-        height_m=1500.0,
-        capacity=20,
-        range_m=300.0,
-        deadline_s=60.0,
-        mission_time_s=120.0,
-        seed=seed,
-        **TWO_DOCKS,
-    )
+    scenario = Scenario().replace(seed=seed, **FIELD_160, **TWO_DOCKS)
     before = run_pipeline(scenario, "algo1", "exact")
     after = run_pipeline(scenario, "algo1", "exact", move_chs="routes")
     assert check_solution(after.document) == []
@@ -132,15 +132,7 @@ def test_routing_the_moved_sites_again_from_every_dock_is_never_worse() -> None:
     from milp_uav.routing.multi_depot import route_from_depots
 
     scenario = Scenario().replace(
-        n_sensors=160,
-        width_m=3000.0,
-        height_m=1500.0,
-        capacity=20,
-        range_m=300.0,
-        deadline_s=60.0,
-        mission_time_s=120.0,
-        seed=1,
-        **{"field.docks": [[1000.0, 750.0], [2000.0, 750.0]]},
+        seed=1, **FIELD_160, **{"field.docks": [[1000.0, 750.0], [2000.0, 750.0]]}
     )
     field = generate_field(scenario)
     clustering = cluster(scenario, field, "algo1")

@@ -185,13 +185,25 @@ def moved_clustering(
     if scenario.field.n_docks > 1:
         return _moved_from_docks(args, scenario, field, clustering, loop)
     plan = improve_plan(scenario, field, clustering, args.move_router, **(loop or {}))
-    print(
-        f"routes ({args.move_router}) before the move: {plan.start.served} CHs, "
-        f"{plan.start.uavs} UAVs, {plan.start.energy_j / 1e3:.2f} kJ; after: "
-        f"{plan.best.served} CHs, {plan.best.uavs} UAVs, {plan.best.energy_j / 1e3:.2f} kJ "
-        f"({plan.stopped})"
+    start, best = plan.start, plan.best
+    _print_move(
+        f"routes ({args.move_router})",
+        (start.served, start.uavs, start.energy_j),
+        (best.served, best.uavs, best.energy_j),
+        plan.stopped,
     )
     return plan.clustering
+
+
+def _print_move(
+    routes: str, before: tuple[int, int, float], after: tuple[int, int, float], why: str
+) -> None:
+    """One line: CHs served, UAVs and energy of the routes before and after the move."""
+    (b_chs, b_uavs, b_j), (a_chs, a_uavs, a_j) = before, after
+    print(
+        f"{routes} before the move: {b_chs} CHs, {b_uavs} UAVs, {b_j / 1e3:.2f} kJ; after: "
+        f"{a_chs} CHs, {a_uavs} UAVs, {a_j / 1e3:.2f} kJ ({why})"
+    )
 
 
 def _moved_from_docks(
@@ -213,11 +225,11 @@ def _moved_from_docks(
         scenario, field, clustering, instance, first, args.move_router, **(loop or {})
     )
     before, after = first.value, better.solution.value
-    print(
-        f"routes ({args.move_router}) from {instance.n_depots} docks before the move: "
-        f"{before.served} CHs, {before.vehicles} UAVs, {before.cost / 1e3:.2f} kJ; after: "
-        f"{after.served} CHs, {after.vehicles} UAVs, {after.cost / 1e3:.2f} kJ "
-        f"({better.message})"
+    _print_move(
+        f"routes ({args.move_router}) from {instance.n_depots} docks",
+        (before.served, before.vehicles, before.cost),
+        (after.served, after.vehicles, after.cost),
+        better.message,
     )
     return better.clustering
 

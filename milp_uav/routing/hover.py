@@ -242,7 +242,7 @@ class RangeResult:
     plans: tuple[HoverPlan, ...]
     solution: RoutingSolution | MultiDepotSolution
     rounds: int
-    docks: tuple[int, ...] = ()
+    docks: tuple[int, ...]
 
     @property
     def energy_j(self) -> float:
