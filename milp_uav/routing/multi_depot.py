@@ -348,7 +348,7 @@ def _coupled_set_partitioning(
     column generation priced per dock instead (:mod:`milp_uav.routing.multi_depot_pricing`),
     which has a bound where the set partitioning over a partial enumeration has none."""
     started = time.perf_counter()
-    known = {"max_routes", "enumeration_seconds", "time_limit_s", "mip_rel_gap", "threads"}
+    known = {"max_routes", "enumeration_seconds", "time_limit_s", "mip_rel_gap", "threads", "log"}
     unknown = sorted(set(options) - known)
     if unknown:
         raise InputError(
@@ -364,7 +364,8 @@ def _coupled_set_partitioning(
     if not columns.complete and router == "exact" and instance.speeds is None:
         from milp_uav.routing.multi_depot_pricing import solve_coupled_by_pricing
 
-        priced = {k: v for k, v in options.items() if k in ("mip_rel_gap", "threads", "max_routes")}
+        taken = ("mip_rel_gap", "threads", "max_routes", "log")
+        priced = {k: v for k, v in options.items() if k in taken}
         return solve_coupled_by_pricing(
             instance,
             component.depots,

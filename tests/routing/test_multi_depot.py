@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 from multi_depot_bruteforce import brute_force
 
+from milp_uav.cli.options import router_log_options
 from milp_uav.errors import InputError
 from milp_uav.problems.depots import MultiDepotInstance, evaluate_depot_routes
 from milp_uav.problems.uav import uav_multi_depot_instance, uav_routing_instance
-from milp_uav.routing import route
+from milp_uav.routing import ROUTERS, route
 from milp_uav.routing.multi_depot import depot_components, route_from_depots
 from milp_uav.scenario import Scenario
 
@@ -107,6 +108,25 @@ def test_parallel_components_give_the_same_plan() -> None:
     two = route_from_depots(md, "exact", time_limit_s=30, workers=2)
     assert sorted(one.routes) == sorted(two.routes)
     assert evaluate_depot_routes(md, two.routes).feasible
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("router", sorted(ROUTERS))
+def test_every_router_takes_its_log_switch_on_a_coupled_component(
+    router: str, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """``milp-uav run -v`` passes each router's log switch; with several docks it ended
+    the run after the clustering ("option 'log' is not taken")."""
+    if router == "vrpsolver":
+        pytest.importorskip("VRPSolverEasy", reason="VRPSolverEasy is absent")
+    md = _instance(14, 5, [[1500, 2500], [3500, 2500]], deadline_s=90.0)
+    assert any(c.coupled for c in depot_components(md))
+    try:
+        sol = route_from_depots(md, router, time_limit_s=5, **router_log_options(router, True))
+    except InputError as refused:  # a router that cannot plan several docks says so
+        assert "log" not in str(refused), refused
+        return
+    assert evaluate_depot_routes(md, sol.routes).feasible
 
 
 def test_bad_calls_are_refused_in_one_line() -> None:
