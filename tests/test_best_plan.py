@@ -31,7 +31,9 @@ def _lex(doc) -> LexValue:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize(
+    "seed", [1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)]
+)
 def test_the_best_plan_is_valid_and_no_worse_than_the_paper(seed: int) -> None:
     scenario = Scenario().replace(seed=seed, deadline_s=60.0, mission_time_s=120.0, **SMALL)
     best = best_plan(scenario, BestPlanOptions(budget_s=15.0))

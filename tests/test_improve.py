@@ -26,7 +26,15 @@ def _small(seed: int) -> Scenario:
     )
 
 
-@pytest.mark.parametrize(("seed", "router"), [(1, "exact"), (2, "exact"), (3, "exact"), (4, "gls")])
+@pytest.mark.parametrize(
+    ("seed", "router"),
+    [
+        (1, "exact"),
+        pytest.param(2, "exact", marks=pytest.mark.slow),  # about 25 s
+        (3, "exact"),
+        (4, "gls"),
+    ],
+)
 def test_the_loop_never_gets_worse_and_its_plan_is_valid(seed: int, router: str) -> None:
     sc = _small(seed)
     options = {"routing_time_limit_s": 1.0} if router == "gls" else {}

@@ -44,7 +44,7 @@ def _per_dock(result: PipelineResult) -> Counter[int]:
     return Counter(r.dock for r in result.document.routes)
 
 
-@pytest.mark.parametrize("seed", [1, 3])
+@pytest.mark.parametrize("seed", [1, pytest.param(3, marks=pytest.mark.slow)])
 def test_the_loop_dock_by_dock_is_valid_never_worse_and_flies_no_more_uavs_per_dock(
     seed: int,
 ) -> None:

@@ -114,7 +114,9 @@ def test_the_joint_model_matches_a_brute_force_on_tiny_fields(
     assert check_solution(joint_document(sc, field, plan)) == []
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize(
+    "seed", [1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)]
+)
 def test_the_loop_is_never_better_than_the_joint_optimum_over_its_own_sites(seed: int) -> None:
     sc = _tiny(seed)
     field = generate_field(sc)

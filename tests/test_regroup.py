@@ -122,7 +122,10 @@ def test_pairs_holding_too_many_sensors_are_not_tried(monkeypatch: pytest.Monkey
     )
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+@pytest.mark.parametrize(
+    "seed",
+    [1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow), 4],
+)
 def test_the_loop_with_regrouping_is_never_worse_than_without_and_its_record_says_so(
     seed: int,
 ) -> None:
