@@ -26,7 +26,9 @@ from milp_uav.result import SolutionStatus, SolveInfo, Termination
 from milp_uav.routing.base import DepotComponent
 from milp_uav.routing.enumerate import enumerate_routes, work_budget
 from milp_uav.routing.lexicographic import MIN_LEVEL_S, LevelKind, LevelRecord, time_left
+from milp_uav.routing.neighbourhood import Nearness, improve_start
 from milp_uav.routing.set_partitioning import (
+    LARGE_MODEL_COLUMNS,
     SetPartitioningOptions,
     solve_with_column_elimination,
 )
@@ -35,6 +37,10 @@ from milp_uav.work import active_work
 
 # The time limit of a coupled component's exact routers when none is given.
 DEFAULT_COUPLED_TIME_S = 60.0
+# Of the cost level's time on a wide model, the share the window search may take (on
+# 200 CHs from four docks it took 38 s of a 300 s limit and left the gap at 2.5 %, 3.8 %
+# without it).
+START_SEARCH_SHARE = 0.3
 
 
 def since(started: float) -> float:
@@ -207,16 +213,22 @@ class CoupledMaster:
         )
 
     def solve(
-        self, compiled: CompiledModel, method: str
+        self, compiled: CompiledModel, method: str, *, search_windows: bool = False
     ) -> tuple[SolveInfo, list[DepotRoute] | None]:
         """One level's master from the incumbent (eliminating by reduced cost when the
-        incumbent is a feasible point of a minimisation)."""
+        incumbent is a feasible point of a minimisation); with ``search_windows`` on a wide
+        model, the incumbent is first improved window by window [MD.lns]."""
         columns = self.columns
         x = columns.vector(self.incumbent) if self.incumbent else None
         level_options = dataclasses.replace(
             self.options, time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S)
         )
         if x is not None and not compiled.maximise and compiled.is_feasible_point(x):
+            if search_windows and len(columns.routes) > LARGE_MODEL_COLUMNS:
+                x = self._improved(compiled, x, level_options, method)
+                level_options = dataclasses.replace(  # what the search left
+                    self.options, time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S)
+                )
             info, values = solve_with_column_elimination(
                 compiled, x, level_options, method, self.details
             )
@@ -227,6 +239,31 @@ class CoupledMaster:
             return info, None
         chosen = np.flatnonzero(values > 0.5)
         return info, [(columns.depots[k], columns.routes[k]) for k in chosen]
+
+    def _improved(
+        self,
+        compiled: CompiledModel,
+        x: NDArray[np.float64],
+        options: SetPartitioningOptions,
+        method: str,
+    ) -> NDArray[np.float64]:
+        """The incumbent after the window search (:mod:`milp_uav.routing.neighbourhood`),
+        in a share of the level's time; under a work limit, one window per route."""
+        counted = active_work() is not None
+        seconds = time_left(self.deadline) * (1.0 if counted else START_SEARCH_SHARE)
+        better, search = improve_start(
+            compiled,
+            x,
+            options,
+            Nearness.of(compiled, self.instance.travel_time),
+            seconds,
+            max_windows=int(x.sum()) if counted else None,
+        )
+        self.details[f"windows_{method.rsplit('-', 1)[-1]}"] = search.record()
+        self.incumbent = [
+            (self.columns.depots[k], self.columns.routes[k]) for k in np.flatnonzero(better > 0.5)
+        ]
+        return better
 
     def level_rows(self, served: int) -> dict[str, Any]:
         """The rows that fix the served level: a partition once every customer is served."""
@@ -287,7 +324,7 @@ def sp_cost_level(run: CoupledMaster, served: int, fleet: int) -> None:
     compiled = coupled_master(
         run.instance, run.columns, "total_cost", max_vehicles=fleet, **run.level_rows(served)
     )
-    info, chosen = run.solve(compiled, "highs-md-cost")
+    info, chosen = run.solve(compiled, "highs-md-cost", search_windows=True)
     if chosen is not None:
         run.incumbent = cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
     run.record(LevelKind.COST, info, evaluate_depot_routes(run.instance, run.incumbent).cost)
