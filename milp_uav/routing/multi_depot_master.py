@@ -38,8 +38,7 @@ from milp_uav.work import active_work
 # The time limit of a coupled component's exact routers when none is given.
 DEFAULT_COUPLED_TIME_S = 60.0
 # Of the cost level's time on a wide model, the share the window search may take (on
-# 200 CHs from four docks it took 38 s of a 300 s limit and left the gap at 2.5 %, 3.8 %
-# without it).
+# 200 CHs from four docks and a 300 s limit the gap ended at 2.0 %, 3.8 % without it).
 START_SEARCH_SHARE = 0.3
 
 
