@@ -112,9 +112,7 @@ def test_parallel_components_give_the_same_plan() -> None:
 
 @pytest.mark.solver
 @pytest.mark.parametrize("router", sorted(ROUTERS))
-def test_every_router_takes_its_log_switch_on_a_coupled_component(
-    router: str, capfd: pytest.CaptureFixture[str]
-) -> None:
+def test_every_router_takes_its_log_switch_on_a_coupled_component(router: str) -> None:
     """``milp-uav run -v`` passes each router's log switch; with several docks it ended
     the run after the clustering ("option 'log' is not taken")."""
     if router == "vrpsolver":

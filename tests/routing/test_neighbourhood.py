@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from milp_uav.routing.multi_depot_master import coupled_master, depot_columns
 from milp_uav.routing.neighbourhood import Nearness, improve_start
 from milp_uav.routing.set_partitioning import SetPartitioningOptions
 from milp_uav.scenario import Scenario
+from milp_uav.solve import CompiledModel, solve_compiled
 
 DOCKS = [[1500.0, 2500.0], [3500.0, 2500.0]]
 
@@ -77,12 +79,8 @@ def test_the_search_never_worsens_the_start_and_one_window_of_all_finds_the_opti
     assert search.value == pytest.approx(optimum, rel=1e-9)
 
 
-def _dearest_start(compiled, costs: list[float], fleet: int) -> np.ndarray:
+def _dearest_start(compiled: CompiledModel, costs: list[float], fleet: int) -> np.ndarray:
     """A feasible point of the cost level found by maximising the cost (a poor start)."""
-    from dataclasses import replace
-
-    from milp_uav.solve import solve_compiled
-
     dearest = replace(compiled, cost=-np.asarray(costs, dtype=float))
     info, values = solve_compiled(dearest, SetPartitioningOptions(time_limit_s=30))
     assert values is not None, info.message
