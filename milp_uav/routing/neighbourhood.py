@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from milp_uav.result import Termination
 from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled
 
 # The start's routes freed with each seed route, and each window's time limit.
@@ -86,6 +85,7 @@ def improve_start(
     first = value = float(compiled.cost @ x)
     n_cover = _n_cover(compiled)
     cover = compiled.matrix[:n_cover, :].tocsc()
+    cover.data = np.ones_like(cover.data)  # which customers a route visits, not how often
     sizes = np.diff(cover.indptr)
     queue = [int(k) for k in np.flatnonzero(x > 0.5)]
     tried: set[frozenset[int]] = set()
@@ -112,14 +112,14 @@ def improve_start(
         lower = compiled.col_lower[keep].copy()
         lower[np.isin(keep, fixed)] = 1.0
         sub = replace(compiled.subset(keep), col_lower=lower)
-        info, values = solve_compiled(
+        _, values = solve_compiled(
             sub,
             replace(options, time_limit_s=min(WINDOW_SECONDS, left), log=False),
             warm_start=(np.arange(len(keep), dtype=np.int32), x[keep]),
             method="highs-window",
         )
         windows += 1
-        if values is None or info.termination is Termination.INTERRUPTED:
+        if values is None:  # a window stopped by its limit may still hold a better plan
             continue
         trial = np.zeros_like(x)
         trial[keep] = np.round(values)
