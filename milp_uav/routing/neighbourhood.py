@@ -119,7 +119,7 @@ def improve_start(
             method="highs-window",
         )
         windows += 1
-        if values is None:  # a window stopped by its limit may still hold a better plan
+        if values is None:  # no plan within the window's limit: the start stays
             continue
         trial = np.zeros_like(x)
         trial[keep] = np.round(values)
