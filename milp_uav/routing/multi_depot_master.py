@@ -219,17 +219,18 @@ class CoupledMaster:
         model, the incumbent is first improved window by window [MD.lns]."""
         columns = self.columns
         x = columns.vector(self.incumbent) if self.incumbent else None
+        feasible = x if x is not None and not compiled.maximise else None
+        if feasible is not None and not compiled.is_feasible_point(feasible):
+            feasible = None
+        if feasible is not None and search_windows and len(columns.routes) > LARGE_MODEL_COLUMNS:
+            feasible = self._improved(compiled, feasible, method)
+        # the level's limit is what is left after the search
         level_options = dataclasses.replace(
             self.options, time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S)
         )
-        if x is not None and not compiled.maximise and compiled.is_feasible_point(x):
-            if search_windows and len(columns.routes) > LARGE_MODEL_COLUMNS:
-                x = self._improved(compiled, x, level_options, method)
-                level_options = dataclasses.replace(  # what the search left
-                    self.options, time_limit_s=max(time_left(self.deadline), MIN_LEVEL_S)
-                )
+        if feasible is not None:
             info, values = solve_with_column_elimination(
-                compiled, x, level_options, method, self.details
+                compiled, feasible, level_options, method, self.details
             )
         else:
             start = None if x is None else (np.arange(len(x)), x)
@@ -240,20 +241,17 @@ class CoupledMaster:
         return info, [(columns.depots[k], columns.routes[k]) for k in chosen]
 
     def _improved(
-        self,
-        compiled: CompiledModel,
-        x: NDArray[np.float64],
-        options: SetPartitioningOptions,
-        method: str,
+        self, compiled: CompiledModel, x: NDArray[np.float64], method: str
     ) -> NDArray[np.float64]:
         """The incumbent after the window search (:mod:`milp_uav.routing.neighbourhood`),
-        in a share of the level's time; under a work limit, one window per route."""
+        in a share of the level's time; under a work limit, one window per route (each
+        window's time limit is the search's own)."""
         counted = active_work() is not None
         seconds = time_left(self.deadline) * (1.0 if counted else START_SEARCH_SHARE)
         better, search = improve_start(
             compiled,
             x,
-            options,
+            self.options,
             Nearness.of(compiled, self.instance.travel_time),
             seconds,
             max_windows=int(x.sum()) if counted else None,
