@@ -908,6 +908,24 @@ class LpMaster:
         )
         self.n_columns = 0
 
+    @classmethod
+    def of_model(cls, compiled: CompiledModel, options: SolverOptions) -> LpMaster:
+        """The LP relaxation of a compiled model, to grow by rows (cuts) and solve again."""
+        master = cls.__new__(cls)
+        master._highspy = _highspy()
+        master.h = _to_highs(replace(compiled, integer=np.zeros_like(compiled.integer)))
+        master.h.setOptionValue("output_flag", bool(options.log))
+        _use_threads(master._highspy, master.h, _threads(options.threads))
+        _set_work_limits(master.h, options.highs_options, mip=False)
+        for key, value in options.highs_options.items():
+            master.h.setOptionValue(key, value)
+        master.n_columns = len(compiled.columns)
+        return master
+
+    def column_duals(self) -> np.ndarray:
+        """The reduced costs of the last solve (c - A^T y)."""
+        return np.asarray(self.h.getSolution().col_dual, dtype=float)
+
     def add_column(
         self, cost: float, rows: list[int], values: list[float], upper: float = math.inf
     ) -> int:

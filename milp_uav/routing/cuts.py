@@ -95,8 +95,29 @@ def separate_subset_rows(
     for row, k in enumerate(frac):
         for j in routes[k]:
             visits[row, j] += 1.0
-    x = values[frac]
-    support = [j for j in range(1, n_nodes) if visits[:, j].any()]
+    visits[:, 0] = 0.0  # the depot is in no triple
+    found = violated_triples(visits, values[frac], known)
+    cuts = []
+    for _, triple in spread_triples(found, max_cuts):
+        memory = set(triple)
+        for k in frac:
+            route = routes[k]
+            hits = [p for p, j in enumerate(route) if j in triple]
+            if len(hits) >= 2:
+                memory.update(route[hits[0] : hits[-1] + 1])
+        cuts.append(SubsetRowCut(triple, frozenset(memory)))
+    return cuts
+
+
+def violated_triples(
+    visits: NDArray[np.float64],
+    x: NDArray[np.float64],
+    known: set[tuple[int, int, int]] | None = None,
+) -> list[tuple[float, tuple[int, int, int]]]:
+    """(lhs, triple) of every triple S of columns of ``visits`` (routes x nodes, visit
+    counts) whose subset-row cut sum_r floor(|r ∩ S| / 2) x_r <= 1 the weights ``x``
+    violate, most violated first; exact, vectorised per pair of nodes."""
+    support = [j for j in range(visits.shape[1]) if visits[:, j].any()]
     found: list[tuple[float, tuple[int, int, int]]] = []
     sub = visits[:, support]
     for a, b in itertools.combinations(range(len(support)), 2):
@@ -111,19 +132,10 @@ def separate_subset_rows(
             if known is None or triple not in known:
                 found.append((float(lhs[c]), triple))
     found.sort(key=lambda item: -item[0])
-    cuts = []
-    for _, triple in _spread(found, max_cuts):
-        memory = set(triple)
-        for k in frac:
-            route = routes[k]
-            hits = [p for p, j in enumerate(route) if j in triple]
-            if len(hits) >= 2:
-                memory.update(route[hits[0] : hits[-1] + 1])
-        cuts.append(SubsetRowCut(triple, frozenset(memory)))
-    return cuts
+    return found
 
 
-def _spread(
+def spread_triples(
     found: list[tuple[float, tuple[int, int, int]]], max_cuts: int
 ) -> list[tuple[float, tuple[int, int, int]]]:
     """The most violated first, each customer in at most a few cuts of one round."""

@@ -38,8 +38,9 @@ from milp_uav.work import active_work
 # The time limit of a coupled component's exact routers when none is given.
 DEFAULT_COUPLED_TIME_S = 60.0
 # Of the cost level's time on a wide model, the share the window search may take (on
-# 200 CHs from four docks and a 300 s limit the gap ended at 2.0 %, 3.8 % without it).
-START_SEARCH_SHARE = 0.3
+# 200 CHs from four docks and a 300 s limit, with the subset-row cuts, the gap ended at
+# 1.5 % with 0.6 and at 2.5 % with 0.3: the search had not reached its local optimum).
+START_SEARCH_SHARE = 0.6
 
 
 def since(started: float) -> float:
@@ -212,17 +213,19 @@ class CoupledMaster:
         )
 
     def solve(
-        self, compiled: CompiledModel, method: str, *, search_windows: bool = False
+        self, compiled: CompiledModel, method: str, *, wide_aids: bool = False
     ) -> tuple[SolveInfo, list[DepotRoute] | None]:
         """One level's master from the incumbent (eliminating by reduced cost when the
-        incumbent is a feasible point of a minimisation); with ``search_windows`` on a wide
-        model, the incumbent is first improved window by window [MD.lns]."""
+        incumbent is a feasible point of a minimisation). With ``wide_aids`` on a wide
+        model, the incumbent is first improved window by window [MD.lns] and the LP of the
+        elimination is tightened by subset-row cuts (:mod:`milp_uav.routing.sp_cuts`)."""
         columns = self.columns
         x = columns.vector(self.incumbent) if self.incumbent else None
         feasible = x if x is not None and not compiled.maximise else None
         if feasible is not None and not compiled.is_feasible_point(feasible):
             feasible = None
-        if feasible is not None and search_windows and len(columns.routes) > LARGE_MODEL_COLUMNS:
+        wide = wide_aids and len(columns.routes) > LARGE_MODEL_COLUMNS
+        if feasible is not None and wide:
             feasible = self._improved(compiled, feasible, method)
         # the level's limit is what is left after the search
         level_options = dataclasses.replace(
@@ -230,7 +233,7 @@ class CoupledMaster:
         )
         if feasible is not None:
             info, values = solve_with_column_elimination(
-                compiled, feasible, level_options, method, self.details
+                compiled, feasible, level_options, method, self.details, subset_rows=wide
             )
         else:
             start = None if x is None else (np.arange(len(x)), x)
@@ -321,7 +324,7 @@ def sp_cost_level(run: CoupledMaster, served: int, fleet: int) -> None:
     compiled = coupled_master(
         run.instance, run.columns, "total_cost", max_vehicles=fleet, **run.level_rows(served)
     )
-    info, chosen = run.solve(compiled, "highs-md-cost", search_windows=True)
+    info, chosen = run.solve(compiled, "highs-md-cost", wide_aids=True)
     if chosen is not None:
         run.incumbent = cheapest_of(run.instance, [chosen, run.incumbent], served, fleet)
     run.record(LevelKind.COST, info, evaluate_depot_routes(run.instance, run.incumbent).cost)

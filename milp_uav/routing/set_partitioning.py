@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -56,6 +57,7 @@ from milp_uav.routing.lexicographic import (
     solve_levels,
     time_left,
 )
+from milp_uav.routing.sp_cuts import TightenedLp, cover_rows, tighten_with_subset_rows
 from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled, solve_lp_compiled
 from milp_uav.work import active_work
 
@@ -68,6 +70,8 @@ ENUMERATION_SHARE = 0.5
 BOUND_SHARE = 1 / 3
 LARGE_MODEL_COLUMNS = 25_000
 HUGE_MODEL_COLUMNS = 100_000
+# Of a minimisation level's time, the share its LP may spend on subset-row cuts.
+SUBSET_ROW_SHARE = 0.3
 
 
 @dataclass(frozen=True)
@@ -390,6 +394,8 @@ def solve_with_column_elimination(
     options: SolverOptions,
     method: str,
     details: dict[str, Any],
+    *,
+    subset_rows: bool = False,
 ) -> tuple[SolveInfo, np.ndarray | None]:
     """Solve a minimisation level, first removing routes that cannot beat the incumbent.
 
@@ -401,6 +407,11 @@ def solve_with_column_elimination(
     model. If the objective is integral and ceil(z) reaches U, the incumbent is optimal
     without any branching. All of this needs z to be the LP's optimum: an LP stopped
     by its time limit (or any other non-optimal LP) proves and removes nothing.
+
+    With ``subset_rows`` (a set-partitioning model whose routes are all listed), the LP
+    is first tightened by subset-row cuts (:mod:`milp_uav.routing.sp_cuts`) in a share of
+    the time; the cuts stay in the MILP. Valid inequalities keep every integer point, so
+    the tighter LP's bound and reduced costs serve the same argument.
     """
     start = time.perf_counter()
     # a start that is not a feasible point (a CH left out of a partition, a level row
@@ -424,15 +435,16 @@ def solve_with_column_elimination(
 
     if upper is None:
         return plain()
-    lp = solve_lp_compiled(compiled, options)
-    record["lp_bound"] = lp.info.objective
-    record["lp_termination"] = lp.info.termination.value
-    if lp.info.termination is not Termination.OPTIMAL or lp.col_duals is None:
-        record["lp_used"] = False
-        return plain()
-    z = float(lp.info.objective or 0.0)
     cost = compiled.cost
     integral = bool(np.all(np.abs(cost - np.round(cost)) < 1e-9))
+    # an LP bound from which the incumbent is optimal without branching
+    enough = round(upper) - 1.0 + 1e-6 if integral else None
+    lp = _lp_bound(compiled, options, upper, enough, left, subset_rows=subset_rows)
+    record.update(lp.record)
+    z, d = lp.objective, lp.column_duals
+    if z is None or d is None:
+        record["lp_used"] = False
+        return plain()
     if integral and math.ceil(z - 1e-6) >= round(upper):
         record["proven_by_lp"] = True
         info = SolveInfo(
@@ -448,11 +460,11 @@ def solve_with_column_elimination(
         )
         return info, incumbent
     slack = 1e-7 * max(1.0, abs(upper))
-    d = lp.col_duals
     removable = (d >= 0) & (z + d > upper + slack) & (incumbent < 0.5)
     keep = np.flatnonzero(~removable)
     record.update({"routes_removed": int(removable.sum()), "routes_kept": len(keep)})
-    reduced = compiled.subset(keep)
+    # with the cut rows, if any: every integer point meets them
+    reduced = lp.compiled.subset(keep)
     # the LP and the elimination count against the same time limit as the MILP
     sub_options = _wide_model_options(replace(options, time_limit_s=left()), len(keep))
     info, sub_values = solve_compiled(
@@ -476,6 +488,27 @@ def solve_with_column_elimination(
         details={**info.details, "lp_bound": z},
     )
     return info, values
+
+
+def _lp_bound(
+    compiled: CompiledModel,
+    options: SolverOptions,
+    upper: float,
+    enough: float | None,
+    left: Callable[[], float],
+    *,
+    subset_rows: bool,
+) -> TightenedLp:
+    """The level's LP bound and reduced costs, tightened by subset-row cuts if asked."""
+    if subset_rows and cover_rows(compiled):
+        return tighten_with_subset_rows(
+            compiled, options, upper=upper, enough=enough, seconds=SUBSET_ROW_SHARE * left()
+        )
+    lp = solve_lp_compiled(compiled, options)
+    record = {"lp_bound": lp.info.objective, "lp_termination": lp.info.termination.value}
+    if lp.info.termination is not Termination.OPTIMAL or lp.col_duals is None:
+        return TightenedLp(compiled, None, None, record=record)
+    return TightenedLp(compiled, float(lp.info.objective or 0.0), lp.col_duals, record=record)
 
 
 def _bounds_by_column_generation(

@@ -110,6 +110,8 @@ def test_a_point_that_is_not_feasible_is_refused() -> None:
 def test_the_coupled_router_with_the_search_keeps_the_brute_force_optimum(
     seed: int, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """With every model treated as wide, the cost level runs the window search and the
+    subset-row cuts (milp_uav.routing.sp_cuts) and still ends at the brute-force optimum."""
     monkeypatch.setattr(multi_depot_master, "LARGE_MODEL_COLUMNS", 0)  # every model is wide
     md = _instance(800 + seed, 6)
     served, vehicles, cost = brute_force(md)
@@ -121,3 +123,7 @@ def test_the_coupled_router_with_the_search_keeps_the_brute_force_optimum(
     search = component.details["windows_cost"]
     assert search["value"] <= search["start"] + 1e-9
     assert search["windows"] >= 1
+    elimination = component.details["elimination_cost"]
+    if not elimination.get("proven_by_lp"):
+        assert "rounds" in elimination  # the cut loop ran
+        assert elimination["lp_bound"] <= cost * (1 + 1e-9)
