@@ -111,7 +111,6 @@ def test_the_level_with_cuts_and_elimination_finds_the_optimum(seed: int) -> Non
     subsets = best_route_per_subset(inst)
     masks = sorted(subsets)
     routes = [subsets[m][1] for m in masks]
-    _, vehicles, cost, _ = optimum(inst)
     compiled = sp_matrices(
         routes, [subsets[m][0] for m in masks], partition=True, max_vehicles=len(routes)
     )
@@ -125,7 +124,6 @@ def test_the_level_with_cuts_and_elimination_finds_the_optimum(seed: int) -> Non
     assert info.proven_optimal and values is not None
     assert float(compiled.cost @ values) == pytest.approx(optimum_cost(inst), rel=1e-7)
     assert info.best_bound is not None and info.best_bound <= float(compiled.cost @ values) + 1e-6
-    assert vehicles >= 1 and cost > 0
 
 
 def optimum_cost(inst: object) -> float:
@@ -210,3 +208,32 @@ def test_the_coupled_router_with_the_cuts_keeps_the_brute_force_optimum(
         assert record["lp_bound"] <= cost * (1 + 1e-9)
         cuts += record["cuts"]
     assert cuts > 0
+
+
+def test_under_a_work_limit_the_cut_loop_does_the_same_twice(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Counted, not timed: two runs under one work limit add the same cuts and give the same
+    plan (a field of the test above where the cuts are added)."""
+    from milp_uav.problems.uav import uav_multi_depot_instance
+    from milp_uav.routing import multi_depot_master
+    from milp_uav.routing.multi_depot import route_from_depots
+    from milp_uav.scenario import Scenario
+    from milp_uav.work import WorkLimit, limited_work
+
+    monkeypatch.setattr(multi_depot_master, "LARGE_MODEL_COLUMNS", 0)
+    sc = Scenario().replace(
+        **{"field.docks": [[1500.0, 2500.0], [3500.0, 2500.0]], "deadline_s": 150.0}
+    )
+    chs = np.random.default_rng(3306).uniform(0, 5000, size=(8, 2))
+    md = uav_multi_depot_instance(sc, chs, name="cuts-work")
+    runs = []
+    for _ in range(2):
+        with limited_work(WorkLimit(200)):
+            sol = route_from_depots(md, "sp", time_limit_s=30)
+        (component,) = sol.component_infos
+        record = dict(component.details["elimination_cost"])
+        record.pop("seconds")
+        runs.append((sorted(sol.routes), record))
+    assert runs[0] == runs[1]
+    assert runs[0][1]["cuts"] > 0
