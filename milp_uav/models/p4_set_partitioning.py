@@ -187,3 +187,14 @@ def sp_matrices(
         row_upper=np.array([1.0] * len(customers) + [up for _, _, up in extra]),
         matrix=matrix,
     )
+
+
+def n_cover_rows(compiled: CompiledModel) -> int:
+    """How many of the model's first rows are the ``cover[j]`` rows :func:`sp_matrices`
+    writes (the levels' and callers' rows follow them)."""
+    n = 0
+    for name in compiled.rows:
+        if not str(name).startswith("cover["):
+            break
+        n += 1
+    return n

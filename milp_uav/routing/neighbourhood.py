@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from milp_uav.models.p4_set_partitioning import n_cover_rows
 from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled
 
 # The start's routes freed with each seed route, and each window's time limit.
@@ -41,7 +42,8 @@ class Nearness:
     def of(cls, compiled: CompiledModel, travel_time: NDArray[np.float64]) -> Nearness:
         """From the model's ``cover[j]`` rows (:func:`~milp_uav.models.p4_set_partitioning.
         sp_matrices` names them by node)."""
-        nodes = [int(str(name)[len("cover[") : -1]) for name in compiled.rows[: _n_cover(compiled)]]
+        names = compiled.rows[: n_cover_rows(compiled)]
+        nodes = [int(str(name)[len("cover[") : -1]) for name in names]
         return cls(np.array(nodes, dtype=np.intp), np.asarray(travel_time, dtype=float))
 
 
@@ -83,7 +85,7 @@ def improve_start(
     began = time.perf_counter()
     x = np.round(start).astype(float)
     first = value = float(compiled.cost @ x)
-    n_cover = _n_cover(compiled)
+    n_cover = n_cover_rows(compiled)
     cover = compiled.matrix[:n_cover, :].tocsc()
     cover.data = np.ones_like(cover.data)  # which customers a route visits, not how often
     sizes = np.diff(cover.indptr)
@@ -130,16 +132,6 @@ def improve_start(
             tried.clear()
             queue = [int(k) for k in np.flatnonzero(x > 0.5) if k not in queue] + queue
     return x, WindowSearch(first, value, windows, improved, time.perf_counter() - began)
-
-
-def _n_cover(compiled: CompiledModel) -> int:
-    """How many of the model's first rows are customers' cover rows."""
-    n = 0
-    for name in compiled.rows:
-        if not str(name).startswith("cover["):
-            break
-        n += 1
-    return n
 
 
 def _rows(cover: Any, k: int) -> NDArray[np.intp]:

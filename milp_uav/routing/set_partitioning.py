@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from milp_uav.models.p4_set_partitioning import sp_matrices
+from milp_uav.models.p4_set_partitioning import n_cover_rows, sp_matrices
 from milp_uav.objective import relative_gap
 from milp_uav.problems.routing import (
     RoutingInstance,
@@ -57,7 +57,7 @@ from milp_uav.routing.lexicographic import (
     solve_levels,
     time_left,
 )
-from milp_uav.routing.sp_cuts import TightenedLp, cover_rows, tighten_with_subset_rows
+from milp_uav.routing.sp_cuts import TightenedLp, tighten_with_subset_rows
 from milp_uav.solve import CompiledModel, SolverOptions, solve_compiled, solve_lp_compiled
 from milp_uav.work import active_work
 
@@ -500,7 +500,7 @@ def _lp_bound(
     subset_rows: bool,
 ) -> TightenedLp:
     """The level's LP bound and reduced costs, tightened by subset-row cuts if asked."""
-    if subset_rows and cover_rows(compiled):
+    if subset_rows and n_cover_rows(compiled):
         return tighten_with_subset_rows(
             compiled, options, upper=upper, enough=enough, seconds=SUBSET_ROW_SHARE * left()
         )

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
+from milp_uav.models.p4_set_partitioning import n_cover_rows
 from milp_uav.routing.cuts import VIOLATION_TOL, spread_triples, violated_triples
 from milp_uav.solve import CompiledModel, LpMaster, SolverOptions
 from milp_uav.work import active_work
@@ -52,16 +53,6 @@ class TightenedLp:
     column_duals: NDArray[np.float64] | None
     triples: list[tuple[int, int, int]] = field(default_factory=list)
     record: dict[str, Any] = field(default_factory=dict)
-
-
-def cover_rows(compiled: CompiledModel) -> int:
-    """How many of the first rows are the ``cover[j]`` rows of a set-partitioning model."""
-    n = 0
-    for name in compiled.rows:
-        if not str(name).startswith("cover["):
-            break
-        n += 1
-    return n
 
 
 def subset_row_block(visits: sparse.csc_array, triples: list[tuple[int, int, int]]) -> Any:
@@ -96,7 +87,7 @@ def tighten_with_subset_rows(
     machine's speed."""
     start = time.perf_counter()
     counted = active_work() is not None
-    n_cover = cover_rows(compiled)
+    n_cover = n_cover_rows(compiled)
     visits = sparse.csc_array(compiled.matrix[:n_cover, :])
     lp = LpMaster.of_model(compiled, options)
     record: dict[str, Any] = {"rounds": 0, "cuts": 0}

@@ -9,9 +9,9 @@ import pytest
 from routing_bruteforce import best_route_per_subset, optimum
 from uav_instances import random_uav_instance
 
-from milp_uav.models.p4_set_partitioning import sp_matrices
+from milp_uav.models.p4_set_partitioning import n_cover_rows, sp_matrices
 from milp_uav.routing.set_partitioning import solve_with_column_elimination
-from milp_uav.routing.sp_cuts import cover_rows, tighten_with_subset_rows
+from milp_uav.routing.sp_cuts import tighten_with_subset_rows
 from milp_uav.solve import SolverOptions, solve_lp_compiled
 
 pytestmark = pytest.mark.solver
@@ -27,7 +27,7 @@ def test_three_pairs_at_a_half_are_cut_to_the_integer_optimum() -> None:
     assert tight.record["lp_bound_before"] == pytest.approx(1.5)
     assert tight.objective == pytest.approx(2.5)
     assert tight.record["cuts"] == 1
-    cut = tight.compiled.matrix.toarray()[cover_rows(compiled) :]
+    cut = tight.compiled.matrix.toarray()[n_cover_rows(compiled) :]
     assert cut.tolist() == [[1.0, 1.0, 1.0, 0.0, 0.0, 0.0]]
     assert tight.compiled.row_upper[-1] == 1.0
 
@@ -70,7 +70,7 @@ def test_no_cut_removes_a_route_set_and_the_bound_stays_below_the_optimum(seed: 
     tight = tighten_with_subset_rows(compiled, SolverOptions(), upper=cost, seconds=30.0)
     assert tight.objective is not None
     assert plain - 1e-6 <= tight.objective <= cost * (1 + 1e-9)
-    assert cover_rows(compiled) == 7  # CH j is cover row j - 1
+    assert n_cover_rows(compiled) == 7  # CH j is cover row j - 1
     cuts = tight.compiled.matrix.toarray()[compiled.matrix.shape[0] :]
     assert len(cuts) == len(tight.triples) == tight.record["cuts"]
     for row, triple in zip(cuts, tight.triples, strict=True):
