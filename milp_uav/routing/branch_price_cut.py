@@ -16,8 +16,11 @@ search over the route master (:mod:`milp_uav.routing.route_master`):
   nearest 1/2 (banned in one child; in the other, every other arc out of its tail and
   into its head is banned) [BPC.branch.fleet] [BPC.branch.arc]; the children inherit
   the node's bound;
-- incumbents come from the warm start, integral node LPs and the restricted master
-  solved as a MILP (at the root and every few nodes).
+- incumbents come from the warm start, integral node LPs, a limited-discrepancy dive
+  from the root (fix a route of the LP point, price again, repeat) [BPC.dive] and the
+  restricted master solved as a MILP (at the root and every few nodes);
+- after the root's dive, every route whose reduced cost fits in the gap is listed and,
+  if the list completes, the level's MILP over them decides the level [BPC.enum].
 
 A node whose pricing stops by the label budget or the deadline keeps its parent's bound,
 so every bound reported is one: the least over the open nodes.
@@ -26,6 +29,7 @@ so every bound reported is one: the least over the open nodes.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -65,6 +69,10 @@ METHOD = "bpc"
 NEGATIVE_RC = -1e-7
 # Out-arcs per node of the heuristic pricing passes, cheapest in reduced cost first.
 HEURISTIC_ARCS = (4, 8)
+# The share of the time left that listing the routes in the root's gap may take.
+ENUMERATION_SHARE = 0.1
+# ... and its MILP, of the time left after the listing (the tree search has the rest).
+MILP_SHARE = 0.25
 INTEGRAL_TOL = 1e-6
 
 
@@ -78,7 +86,10 @@ class BranchPriceCutOptions(SolverOptions):
     ``cut_rounds``: separation rounds per node; ``max_subset_rows``: cuts of that family
     in the master; ``node_limit``: nodes per level; ``master_milp_every``: nodes between
     two restricted-master MILPs; ``smoothing``: the weight of the best-bound duals in
-    the pricing's duals (0: none).
+    the pricing's duals (0: none). The root's dive [BPC.dive]: ``dive_nodes`` priced
+    nodes in all (0: no dive), ``dive_discrepancy`` other choices than the first along
+    a dive, tried in the first ``dive_depth`` fixings only. ``enumeration_routes``: the
+    most routes listed in the root's gap for the level's MILP [BPC.enum] (0: no listing).
     """
 
     ng_size: int | None = 8
@@ -90,6 +101,10 @@ class BranchPriceCutOptions(SolverOptions):
     node_limit: int = 50_000
     master_milp_every: int = 25
     smoothing: float = 0.0
+    dive_nodes: int = 60
+    dive_discrepancy: int = 2
+    dive_depth: int = 3
+    enumeration_routes: int = 20_000
     details: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -101,7 +116,15 @@ class BranchPriceCutOptions(SolverOptions):
                 raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
         if not 0.0 <= self.smoothing < 1.0:
             raise InputError(f"smoothing: must be in [0, 1), got {self.smoothing}")
-        for name in ("cut_rounds", "max_subset_rows", "master_milp_every"):
+        for name in (
+            "cut_rounds",
+            "max_subset_rows",
+            "master_milp_every",
+            "dive_nodes",
+            "dive_discrepancy",
+            "dive_depth",
+            "enumeration_routes",
+        ):
             if getattr(self, name) < 0:
                 raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
 
@@ -122,6 +145,7 @@ class _NodeLp:
     bound: float
     point: LpPoint | None
     converged: bool
+    least_reduced_cost: float = 0.0  # of the last complete pricing, when converged
 
 
 class _Search:
@@ -163,7 +187,12 @@ class _Search:
             "complete_pricings": 0,
             "subset_rows": 0,
             "capacity_cuts": 0,
+            "dive_nodes": 0,
+            "dive_incumbents": 0,
+            "dive_seconds": 0.0,
         }
+        # a bound from the MILP over the routes that fit in the root's gap [BPC.enum]
+        self.enumeration_bound = -math.inf
 
     # --- incumbents ------------------------------------------------------------------
 
@@ -302,7 +331,7 @@ class _Search:
             if not fresh:
                 if rc is None:
                     return _NodeLp(bound, point, False)
-                return _NodeLp(max(bound, point.value), point, True)
+                return _NodeLp(max(bound, point.value), point, True, min(rc, 0.0))
             for route in fresh:
                 self.pool.setdefault(route, route_cost(self.instance, route))
                 self.master.add_route(route)
@@ -331,14 +360,19 @@ class _Search:
                 self.stats["capacity_cuts"] += 1
         return added
 
-    def solve_node(self, node: _Node) -> _NodeLp:
-        """Column generation and cut rounds at one node."""
+    def enter(self, node: _Node) -> np.ndarray:
+        """Set the master to the node's bans and fleet bounds; the arcs it allows."""
         banned = np.zeros((self.n, self.n), dtype=bool)
         for i, j in node.banned:
             banned[i, j] = True
         self.master.set_node(banned, node.fleet)
         allowed = ~banned
         np.fill_diagonal(allowed, False)
+        return allowed
+
+    def solve_node(self, node: _Node) -> _NodeLp:
+        """Column generation and cut rounds at one node."""
+        allowed = self.enter(node)
         lp = self.column_generation(node, allowed)
         rounds = 0
         history = [lp.bound]
@@ -357,6 +391,182 @@ class _Search:
             if len(history) >= 4 and history[-1] - history[-4] < 1e-4 * max(1.0, abs(history[-1])):
                 break  # tailing off: branch instead
         return lp
+
+    # --- the dive ----------------------------------------------------------------------
+
+    def dive(self, node: _Node, lp: _NodeLp) -> None:
+        """Limited-discrepancy diving from a converged fractional node, for incumbents
+        [BPC.dive]: fix the routes at 1 and the largest fractional route (their arcs
+        forced, as in the arc branch's second child), price the child to convergence,
+        repeat until the LP is integral, infeasible or cannot beat the incumbent. In the
+        first ``dive_depth`` fixings the next routes of the list are tried as well, at
+        most ``dive_discrepancy`` such other choices along a dive. Its nodes never enter
+        the search's tree, so no bound comes from them."""
+        if self.options.dive_nodes == 0:
+            return
+        start = time.perf_counter()
+        before = self.best_value
+        self._dive(node, lp, frozenset(), depth=0, discrepancy=0)
+        self.stats["dive_seconds"] += round(time.perf_counter() - start, 3)
+        self.stats["dive_incumbents"] += int(self.best_value < before - 1e-9)
+
+    def _dive(
+        self,
+        node: _Node,
+        lp: _NodeLp,
+        fixed: frozenset[tuple[int, ...]],
+        depth: int,
+        discrepancy: int,
+    ) -> None:
+        assert lp.point is not None
+        x = lp.point.routes
+        at_one: list[tuple[int, ...]] = []
+        fractional: list[tuple[int, ...]] = []
+        for k in np.argsort(-x, kind="stable"):
+            if x[k] < INTEGRAL_TOL:
+                break
+            route = self.master.routes[k]
+            if route in fixed or len(set(route)) != len(route):
+                continue  # a route visiting a CH twice cannot be fixed
+            (at_one if x[k] > 1.0 - INTEGRAL_TOL else fractional).append(route)
+        for tried, route in enumerate(fractional):
+            if tried > 0 and (
+                depth >= self.options.dive_depth
+                or discrepancy + tried > self.options.dive_discrepancy
+            ):
+                return
+            if self.stats["dive_nodes"] >= self.options.dive_nodes or time_left(self.deadline) <= 0:
+                return
+            banned = set(node.banned)
+            for kept in (*at_one, route):
+                banned |= self.forced_route(kept)
+            child = _Node(lp.bound, 0, frozenset(banned), node.fleet, node.depth + 1)
+            self.stats["dive_nodes"] += 1
+            child_lp = self.column_generation(child, self.enter(child))
+            point = child_lp.point
+            if point is not None and child_lp.converged and point.value < self.master.big_m:
+                if _integral(point):
+                    self.offer([self.master.routes[k] for k in np.flatnonzero(point.routes > 0.5)])
+                elif not self.prunes(child_lp.bound):
+                    self._dive(
+                        child,
+                        child_lp,
+                        fixed | {*at_one, route},
+                        depth + 1,
+                        discrepancy + tried,
+                    )
+            if self.prunes(lp.bound):
+                return
+
+    def forced_arcs(self, i: int, j: int) -> set[tuple[int, int]]:
+        """The arcs banned to force arc (i, j): every other one out of i and into j
+        (the depot excepted) [BPC.branch.arc]."""
+        forced: set[tuple[int, int]] = set()
+        for k in range(self.n):
+            if i != 0 and k != j:
+                forced.add((i, k))
+            if j != 0 and k != i:
+                forced.add((k, j))
+        return forced
+
+    def forced_route(self, route: tuple[int, ...]) -> set[tuple[int, int]]:
+        """The arcs banned to force every arc of an elementary route: its CHs then lie on
+        this route alone."""
+        stops = (0, *route, 0)
+        forced: set[tuple[int, int]] = set()
+        for i, j in itertools.pairwise(stops):
+            forced |= self.forced_arcs(i, j)
+        return forced
+
+    # --- the routes that fit in the gap ------------------------------------------------
+
+    def close_by_enumeration(self, lp: _NodeLp) -> bool:
+        """List every route whose reduced cost at the root's duals fits in the gap and
+        solve the level's MILP over them [BPC.enum]; True when that closes the level.
+
+        For any integer point x and sign-feasible duals y, value(x) >= z(y) + sum_r rc_r
+        x_r, and every rc_r >= rc_min (the root's last complete pricing), so a route of a
+        solution worth at most ``target`` has rc_r <= target - z(y) - kappa * rc_min.
+        The listing drops the subset-row penalties (>= 0), so it keeps every such route.
+        """
+        info = self.stats.setdefault("enumeration", {})
+        point = lp.point
+        if not self.options.enumeration_routes or point is None or self.best_routes is None:
+            return False
+        if self.spec.name == "served" or self.instance.speeds is not None:
+            info["skipped"] = "served level or per-leg speeds"
+            return False
+        if any(abs(point.duals[row]) > 1e-12 for _, row in self.master.capacity_cuts):
+            info["skipped"] = "a capacity cut's dual is not 0 (its arcs are not per head)"
+            return False
+        # HiGHS may leave a dual of the wrong sign on a row's infinite side (noise): set
+        # to 0 it makes the duals sign-feasible and moves any column's reduced cost by at
+        # most 2 * its size (a coefficient is at most 2), which the limit takes in
+        duals = point.duals.copy()
+        lower, upper = self.master.row_lower, self.master.row_upper
+        wrong = np.array(
+            [
+                (y > 0 and not math.isfinite(lo)) or (y < 0 and not math.isfinite(up))
+                for y, lo, up in zip(duals, lower, upper, strict=True)
+            ]
+        )
+        moved = 2.0 * float(np.abs(duals[wrong]).sum()) if wrong.any() else 0.0
+        duals[wrong] = 0.0
+        z = self.master.dual_value(duals)
+        if z is None:
+            info["skipped"] = "no dual value at the root's duals"
+            return False
+        least = lp.least_reduced_cost - moved
+        target = self.best_value - (self.grain or 0.0)
+        slack = 1e-6 * (1.0 + abs(self.best_value))
+        limit = target - z - self.kappa((-math.inf, math.inf)) * least + slack
+        left = time_left(self.deadline)
+        if limit < 0.0 or left < 1.0:
+            info["skipped"] = "no gap" if limit < 0.0 else "no time left"
+            return False
+        from milp_uav.routing.enumerate import ReducedCostLimit, enumerate_routes, work_budget
+        from milp_uav.routing.labelling import completion_bounds
+
+        start = time.perf_counter()
+        terms = self.master.pricing_terms(duals)
+        allowed = np.ones((self.n, self.n), dtype=bool)
+        np.fill_diagonal(allowed, False)
+        bound, t0, per_bucket = completion_bounds(self.data, terms.arc_reduced, allowed)
+        routes = enumerate_routes(
+            self.instance,
+            work_budget(self.options.enumeration_routes, ENUMERATION_SHARE * left),
+            reduced=ReducedCostLimit(terms.arc_reduced, bound, t0, per_bucket, limit),
+        )
+        info |= {
+            "limit": round(limit, 6),
+            "wrong_sign_duals": round(moved / 2.0, 12),
+            "routes": len(routes),
+            "complete": routes.complete,
+            "stop": routes.stop_reason,
+            "listing_s": round(time.perf_counter() - start, 3),
+        }
+        if not routes.complete:
+            return False
+        left = time_left(self.deadline)
+        if left < 0.2:
+            return False
+        solved, _, milp = integer_master(
+            self.instance,
+            self.spec,
+            self.pool,
+            list(routes.routes),
+            self.best_routes,
+            self.options.for_solve(MILP_SHARE * left),
+            len(self.master.customers),
+        )
+        self.offer(solved)
+        info |= {"milp": milp.termination.value, "milp_s": round(milp.runtime_s or 0.0, 3)}
+        if milp.termination is Termination.OPTIMAL:
+            return True
+        if milp.best_bound is not None and math.isfinite(milp.best_bound):
+            # every solution better than the incumbent is a point of this MILP
+            self.enumeration_bound = max(self.enumeration_bound, float(milp.best_bound))
+        return False
 
     # --- the tree ----------------------------------------------------------------------
 
@@ -379,12 +589,7 @@ class _Search:
         i, j = int(where[0]), int(where[1])
         if not math.isfinite(score[i, j]):
             return []  # integral arc flows on fractional routes: the caller stops, honestly
-        forced = set(node.banned)
-        for k in range(self.n):
-            if i != 0 and k != j:
-                forced.add((i, k))
-            if j != 0 and k != i:
-                forced.add((k, j))
+        forced = set(node.banned) | self.forced_arcs(i, j)
         return [
             _Node(lp.bound, 0, node.banned | {(i, j)}, node.fleet, node.depth + 1),
             _Node(lp.bound, 0, frozenset(forced), node.fleet, node.depth + 1),
@@ -416,6 +621,16 @@ class _Search:
                 continue
             if self.prunes(lp.bound):
                 continue
+            if self.stats["nodes"] == 1 and lp.converged and lp.point is not None:
+                self.dive(node, lp)
+                self.enter(node)  # the dive left the master at its last node
+                if self.prunes(lp.bound):
+                    continue
+                if self.close_by_enumeration(lp):
+                    heap.clear()
+                    self.stats["stop"] = "closed by the MILP over the routes in the gap"
+                    break
+                self.enter(node)
             children = self.children(node, lp) if lp.converged and lp.point is not None else []
             if not children:
                 node.bound = lp.bound
@@ -440,7 +655,9 @@ class _Search:
         self.stats["open_nodes"] = len(heap)
         if not heap:
             return (self.best_value if self.best_routes is not None else math.inf), True
-        bound = min(n.bound for n in heap)
+        bound = max(min(n.bound for n in heap), self.enumeration_bound)
+        if self.prunes(bound):
+            return self.best_value, True
         return (bound if math.isfinite(bound) else None), False
 
 

@@ -110,17 +110,49 @@ def work_budget(max_routes: int, seconds: float) -> EnumerationBudget:
     return EnumerationBudget(max_routes, max(seconds, 0.01), max_labels=labels)
 
 
+@dataclass(frozen=True, eq=False)
+class ReducedCostLimit:
+    """Keep only the routes whose reduced cost may be at most ``limit``.
+
+    A route's reduced cost is the sum of ``arc_reduced`` along it, depot to depot, and
+    ``completion[j, b]`` is at most the reduced cost of any way back to the depot from
+    customer j served from time bucket ``b = int((start - t0) * per_bucket)`` (the last
+    bucket beyond): :func:`milp_uav.routing.labelling.completion_bounds`. A label whose
+    reduced cost plus its completion bound exceeds the limit is not extended. Labels with
+    the same customers differ in ``arc_reduced`` as they differ in cost only when every
+    arc's reduced cost is its cost less terms of its head (and of the depot's arcs): the
+    caller's duals must be of that kind, or the dominance by cost would not hold.
+    """
+
+    arc_reduced: NDArray[np.float64]
+    completion: NDArray[np.float64]
+    t0: float
+    per_bucket: float
+    limit: float
+
+    def bound(self, j: int, start: float) -> float:
+        bucket = min(int((start - self.t0) * self.per_bucket), self.completion.shape[1] - 1)
+        return float(self.completion[j, max(bucket, 0)])
+
+
 def _dominated(front: list[tuple[float, float, float, int]], t: float, r: float, c: float) -> bool:
     tol = FEASIBILITY_TOL
     return any(ft <= t + tol and fr <= r + tol and fc <= c + tol for ft, fr, fc, _ in front)
 
 
 def enumerate_routes(
-    instance: RoutingInstance, budget: EnumerationBudget | None = None
+    instance: RoutingInstance,
+    budget: EnumerationBudget | None = None,
+    *,
+    reduced: ReducedCostLimit | None = None,
 ) -> RouteSet:
-    """List every feasible elementary route (cheapest order per subset) within the budget."""
+    """List every feasible elementary route (cheapest order per subset) within the budget;
+    with ``reduced``, only those whose reduced cost is at most its limit (then
+    ``complete`` means every such route was listed)."""
     budget = budget or EnumerationBudget()
     if instance.speeds is not None:
+        if reduced is not None:
+            raise InputError("route enumeration: a reduced-cost limit with per-leg speeds")
         return _enumerate_with_speeds(instance, budget)
     start = time.perf_counter()
     unreachable = unreachable_customers(instance)
@@ -137,10 +169,18 @@ def enumerate_routes(
     level: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
     t0 = float(ready[0] + svc[0])
     fixed = instance.fixed_vehicle_cost
+    # with a reduced-cost limit: each label's reduced cost so far, by label id
+    arc_rc = None if reduced is None else reduced.arc_reduced
+    rc_of: list[float] = [0.0]
+    rc_limit = math.inf if reduced is None else reduced.limit
     for j in customers:
         s = max(t0 + tt[0, j], ready[j])
         if s > latest[j] + FEASIBILITY_TOL or res[0, j] + back[j] > cap:
             continue
+        if reduced is not None and arc_rc is not None:
+            if arc_rc[0, j] + reduced.bound(j, s) > rc_limit:
+                continue
+            rc_of.append(float(arc_rc[0, j]))
         paths.append((0, j))
         level[(1 << j, j)] = [(s, res[0, j], fixed + cost[0, j], len(paths) - 1)]
     created = len(paths) - 1
@@ -153,6 +193,8 @@ def enumerate_routes(
                 total_r = r + res[last, 0]
                 returned = s + svc[last] + tt[last, 0]
                 if total_r > cap or returned > horizon:
+                    continue
+                if arc_rc is not None and rc_of[lid] + arc_rc[last, 0] > rc_limit:
                     continue
                 total_c = c + cost[last, 0]
                 known = best.get(mask)
@@ -185,11 +227,18 @@ def enumerate_routes(
                     rj = r + res[last, j]
                     if rj + back[j] > cap:
                         continue
+                    rcj = 0.0
+                    if reduced is not None and arc_rc is not None:
+                        rcj = rc_of[lid] + arc_rc[last, j]
+                        if rcj + reduced.bound(j, sj) > rc_limit:
+                            continue
                     cj = c + cost[last, j]
                     key = (mask | 1 << j, j)
                     target = nxt.get(key)
                     if target is None:
                         paths.append((lid, j))
+                        if arc_rc is not None:
+                            rc_of.append(rcj)
                         nxt[key] = [(sj, rj, cj, len(paths) - 1)]
                         continue
                     if _dominated(target, sj, rj, cj):
@@ -204,6 +253,8 @@ def enumerate_routes(
                         )
                     ]
                     paths.append((lid, j))
+                    if arc_rc is not None:
+                        rc_of.append(rcj)
                     target.append((sj, rj, cj, len(paths) - 1))
         if stop != "complete":
             break

@@ -25,6 +25,7 @@ class RouterKeywords(SolverKeywords, total=False):
     ``max_labels``, ``columns_per_iteration``, ``integer_master_share``, ``details``.
     ``bpc``: ``ng_size``, ``heuristic_labels``, ``max_labels``, ``columns_per_iteration``,
     ``cut_rounds``, ``max_subset_rows``, ``node_limit``, ``master_milp_every``, ``smoothing``,
+    ``dive_nodes``, ``dive_discrepancy``, ``dive_depth``, ``enumeration_routes``,
     ``details``; ``exact``: those and ``max_routes``, ``enumeration_seconds``.
     ``vrpsolver`` (the peer): ``log``. The
     three exact routers share the solver settings of :class:`milp_uav.solve.SolverOptions`
@@ -58,4 +59,8 @@ class RouterKeywords(SolverKeywords, total=False):
     node_limit: int
     master_milp_every: int
     smoothing: float
+    dive_nodes: int
+    dive_discrepancy: int
+    dive_depth: int
+    enumeration_routes: int
     details: dict[str, Any]

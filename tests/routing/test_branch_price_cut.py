@@ -3,6 +3,7 @@ every feasible route set, its bounds against published optima and its limits."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from typing import Any
@@ -165,6 +166,147 @@ def test_separation_returns_violated_cuts_only() -> None:
         assert entering < c.rhs
 
 
+# --- the routes that fit in the gap (BPC.enum) ----------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(16))
+@pytest.mark.parametrize("form", ["cost", "fleet"])
+def test_listing_by_reduced_cost_keeps_exactly_the_subsets_within_the_limit(
+    seed: int, form: str
+) -> None:
+    """Random duals and a limit in the middle of the reduced costs: the listing keeps a
+    customer set exactly when its cheapest order (exhaustive search) is within the limit."""
+    from routing_bruteforce import best_route_per_subset
+
+    from milp_uav.problems.routing import unreachable_customers
+    from milp_uav.routing.enumerate import ReducedCostLimit
+    from milp_uav.routing.labelling import LabellingData, completion_bounds
+
+    inst = random_instance(3000 + seed)
+    rng = np.random.default_rng(seed)
+    n = inst.n_nodes
+    customers = [j for j in inst.customers if j not in unreachable_customers(inst)]
+    if not customers:
+        pytest.skip("no reachable customer")
+    arc = np.zeros((n, n))
+    if form == "cost":
+        arc += inst.cost
+        arc[0, 1:] += inst.fixed_vehicle_cost
+    else:
+        arc[0, 1:] += 1.0
+    scale = float(np.mean(inst.cost)) if form == "cost" else 0.5
+    prize = np.zeros(n)
+    prize[1:] = rng.uniform(0.0, 2.0 * scale, n - 1)
+    arc -= prize[None, :]
+    arc[0, 1:] += rng.uniform(0.0, scale)  # a fleet row's dual (<= 0) on the depot's arcs
+    truth = {}
+    for mask, (_, order) in best_route_per_subset(inst).items():
+        stops = (0, *order, 0)
+        truth[mask] = sum(arc[a, b] for a, b in itertools.pairwise(stops))
+    limit = float(np.median(list(truth.values())))
+    allowed = ~np.eye(n, dtype=bool)
+    bound, t0, per_bucket = completion_bounds(LabellingData.of(inst, customers, None), arc, allowed)
+    listed = enumerate_routes(
+        inst, reduced=ReducedCostLimit(arc, bound, t0, per_bucket, limit + 1e-9)
+    )
+    assert listed.complete
+    got = {sum(1 << (j - 1) for j in r) for r in listed.routes}
+    want = {m for m, rc in truth.items() if rc <= limit + 1e-9}
+    assert got == want
+    assert want  # the limit is the median: some set is within it
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("seed", range(12))
+def test_bpc_closed_by_the_listing_agrees_with_exhaustive_search(seed: int) -> None:
+    """No dive, no cuts: where the root is fractional, the MILP over the routes in the
+    root's gap decides the level; the optimum is still the exhaustive one."""
+    inst = random_instance(4000 + seed)
+    options = BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, dive_nodes=0, cut_rounds=0)
+    assert _agrees(inst, solve_branch_price_cut(inst, options)) == []
+
+
+@pytest.mark.solver
+def test_the_listing_closes_some_levels() -> None:
+    closed = 0
+    for seed in range(30):
+        inst = random_instance(4000 + seed)
+        options = BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, dive_nodes=0, cut_rounds=0)
+        sol = solve_branch_price_cut(inst, options)
+        assert _agrees(inst, sol) == []
+        closed += sum(
+            v.get("stop", "").startswith("closed by the MILP")
+            for k, v in sol.info.details.items()
+            if k.startswith("bpc_")
+        )
+    assert closed >= 1
+
+
+# --- the root's dive ------------------------------------------------------------------
+
+
+def _dive_alone(inst: RoutingInstance, **settings: Any) -> tuple[Any, Any]:
+    """The cost level's root, priced and dived, with no other source of incumbents; the
+    search and the oracle's optimum (served, vehicles, cost, routes)."""
+    import time
+
+    from milp_uav.routing.branch_price_cut import _Node, _Search
+    from milp_uav.routing.column_generation import level_spec, route_cost
+    from milp_uav.routing.labelling import LabellingData
+    from milp_uav.routing.lexicographic import LevelKind, LevelTargets
+
+    best = optimum(inst)
+    customers = list(inst.customers)
+    options = BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, **settings)
+    spec = level_spec(inst, LevelKind.COST, LevelTargets(best[0], best[1]), len(customers))
+    pool = {(j,): route_cost(inst, (j,)) for j in customers}
+    search = _Search(
+        inst,
+        customers,
+        spec,
+        LabellingData.of(inst, customers, options.ng_size),
+        pool,
+        options,
+        time.perf_counter() + TIME_LIMIT_S,
+    )
+    root = _Node(-math.inf, 0, frozenset(), (-math.inf, math.inf))
+    lp = search.solve_node(root)
+    if lp.converged and lp.point is not None and lp.point.value < search.master.big_m:
+        search.dive(root, lp)
+    return search, best
+
+
+@pytest.mark.solver
+def test_the_dive_finds_feasible_incumbents_never_below_the_optimum() -> None:
+    """Random fields whose every CH one UAV can serve (so that the cost level alone is the
+    problem): whatever the dive returns is a feasible plan of the level, never cheaper than
+    the exhaustive optimum; and on some fields it finds one where the root LP is fractional."""
+    found = 0
+    for seed in range(60):
+        inst = dataclasses.replace(random_instance(seed), objective="cost", max_vehicles=None)
+        try:
+            search, best = _dive_alone(inst, ng_size=2, cut_rounds=0)
+        except ValueError:
+            continue  # no feasible route set
+        if search.best_routes is None:
+            continue
+        value = evaluate_routes(inst, search.best_routes)
+        assert value.feasible, (seed, value.violations[:2])
+        assert value.served == len(inst.customers)
+        assert value.cost >= best[2] * (1 - 1e-9) - 1e-9, seed
+        found += search.stats["dive_incumbents"]
+    assert found >= 1
+
+
+@pytest.mark.solver
+def test_no_dive_when_told() -> None:
+    inst = random_instance(2)
+    sol = solve_branch_price_cut(
+        inst, BranchPriceCutOptions(time_limit_s=TIME_LIMIT_S, node_limit=1, dive_nodes=0)
+    )
+    assert all(v["dive_nodes"] == 0 for k, v in sol.info.details.items() if k.startswith("bpc_"))
+
+
 # --- limits and bad input ------------------------------------------------------------
 
 
@@ -175,6 +317,8 @@ def test_bad_options_are_one_line_errors() -> None:
         BranchPriceCutOptions(node_limit=0)
     with pytest.raises(InputError, match="cut_rounds"):
         BranchPriceCutOptions(cut_rounds=-1)
+    with pytest.raises(InputError, match="dive_nodes"):
+        BranchPriceCutOptions(dive_nodes=-1)
 
 
 def _solomon(name: str, customers: int) -> RoutingInstance:
