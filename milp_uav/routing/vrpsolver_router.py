@@ -41,7 +41,10 @@ break the instance give status ``NONE`` with the violations in the message.
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import math
+import multiprocessing
 import os
 import sys
 import tempfile
@@ -76,6 +79,8 @@ BETTER_SOL_DOES_NOT_EXISTS = 2
 BETTER_SOL_NOT_FOUND = 3
 INFEASIBLE = -2
 METHOD = "vrpsolver"
+# How long past its own time limit the peer's process may take to answer.
+CHILD_GRACE_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -190,13 +195,104 @@ def solve_vrpsolver(
             details=details,
         )
         return RoutingSolution.of(instance, [], info)
+    outcome = _solve_apart(peer, instance, data, fleet, opts)
+    details.update(peer_status=outcome.status, peer_message=outcome.message)
+    if outcome.log:
+        details["peer_log"] = outcome.log[-2000:]
+    return _result(instance, outcome, details, started, opts)
+
+
+@dataclass(frozen=True)
+class PeerOutcome:
+    """What a peer solve returned, as plain values (it crosses a process boundary)."""
+
+    status: int
+    message: str
+    found: bool
+    routes: list[tuple[int, ...]]
+    best_lb: float | None
+    nodes: int | None
+    log: str = ""
+    died: str = ""  # why the solving process ended without an answer, if it did
+
+
+def _outcome(model: Any) -> PeerOutcome:
+    status = int(model.status)
+    found = status in (OPTIMAL_SOL_FOUND, BETTER_SOL_FOUND) and bool(model.solution.is_defined())
+    routes = [tuple(int(p) for p in r.point_ids if int(p) != 0) for r in model.solution.routes]
+    lb = nodes = None
+    if status in (OPTIMAL_SOL_FOUND, BETTER_SOL_FOUND, BETTER_SOL_NOT_FOUND):
+        lb = float(model.statistics.best_lb)
+        nodes = int(model.statistics.nb_branch_and_bound_nodes)
+    return PeerOutcome(status, str(model.message), found, routes, lb, nodes)
+
+
+def _solve_apart(
+    peer: Any, instance: RoutingInstance, data: PeerModel, fleet: int, opts: VrpSolverOptions
+) -> PeerOutcome:
+    """Build and solve the peer's model in a child process where the OS can fork.
+
+    BaPCod ends its process on some internal errors (``RCSP error: construction of
+    rank-1 cut rowset is buggy!``, seen on a 3-customer instance, exit code 1): in a
+    child, that is an error of this run, not the end of the caller's process.
+    """
+    if "fork" not in multiprocessing.get_all_start_methods():
+        model = _build_model(peer, instance, data, fleet, opts)
+        with _sandbox(not opts.log) as captured:
+            model.solve()
+        return dataclasses.replace(_outcome(model), log=captured[0] if captured else "")
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+    with tempfile.TemporaryDirectory(prefix="vrpsolver-") as scratch:
+        child = context.Process(
+            target=_child_solve,
+            args=(send, peer, instance, data, fleet, opts, scratch),
+            daemon=True,
+        )
+        child.start()
+        send.close()
+        answer: PeerOutcome | None = None
+        try:
+            # the peer keeps its own time limit; the wait allows for its start and end
+            if receive.poll(opts.time_limit_s + CHILD_GRACE_S):
+                answer = receive.recv()
+        except EOFError:
+            answer = None  # the child ended without sending
+        finally:
+            child.join(timeout=5.0)
+            if child.is_alive():
+                child.kill()
+                child.join()
+            receive.close()
+        log_file = Path(scratch) / "output.log"
+        log = log_file.read_bytes().decode("utf-8", "replace") if log_file.exists() else ""
+    if answer is not None:
+        return dataclasses.replace(answer, log=log)
+    code = child.exitcode
+    last = next((line for line in reversed(log.splitlines()) if line.strip()), "")
+    died = (
+        f"VRPSolverEasy's process ended with exit code {code}"
+        if code is not None and code >= 0
+        else f"VRPSolverEasy's process was stopped (signal {-code if code else '?'})"
+    )
+    died += f" ({last.strip()[:200]})" if last else ""
+    return PeerOutcome(-99, died, False, [], None, None, log=log, died=died)
+
+
+def _child_solve(
+    send: Any,
+    peer: Any,
+    instance: RoutingInstance,
+    data: PeerModel,
+    fleet: int,
+    opts: VrpSolverOptions,
+    scratch: str,
+) -> None:
     model = _build_model(peer, instance, data, fleet, opts)
-    with _sandbox(not opts.log) as log:
+    with _sandbox(not opts.log, scratch) as _:
         model.solve()
-    details.update(peer_status=int(model.status), peer_message=str(model.message))
-    if log and log[0]:
-        details["peer_log"] = log[0][-2000:]
-    return _result(instance, model, details, started, opts)
+    send.send(_outcome(model))
+    send.close()
 
 
 def _proven_infeasible(instance: RoutingInstance, data: PeerModel, fleet: int) -> str:
@@ -262,19 +358,22 @@ def _build_model(
 
 
 @contextmanager
-def _sandbox(capture: bool) -> Iterator[list[str]]:
-    """Run the C library in a scratch directory, its stdout and stderr into the list.
+def _sandbox(capture: bool, directory: str | None = None) -> Iterator[list[str]]:
+    """Run the C library in a scratch directory, its stdout and stderr into the list
+    (and into ``output.log`` there: ``directory`` is the caller's, else a temporary one).
 
     BaPCod writes its branch-and-price tree (``BaPTree.dot``) into the working
     directory, so the process's working directory is a temporary one during the solve
-    (process-wide: do not route with this router from two threads at once).
+    (process-wide where the solve is not in a child process: do not route with this
+    router from two threads at once there).
     """
     out: list[str] = []
     here = Path.cwd()
     sys.stdout.flush()
     sys.stderr.flush()
     saved = [os.dup(1), os.dup(2)] if capture else []
-    with tempfile.TemporaryDirectory(prefix="vrpsolver-") as scratch:
+    with contextlib.ExitStack() as stack:
+        scratch = directory or stack.enter_context(tempfile.TemporaryDirectory(prefix="vrpsolver-"))
         sink = Path(scratch) / "output.log"
         try:
             os.chdir(scratch)
@@ -294,24 +393,24 @@ def _sandbox(capture: bool) -> Iterator[list[str]]:
 
 def _result(
     instance: RoutingInstance,
-    model: Any,
+    outcome: PeerOutcome,
     details: dict[str, Any],
     started: float,
     opts: VrpSolverOptions,
 ) -> RoutingSolution:
     """The solution of a solved peer model, re-evaluated on the instance."""
-    status = int(model.status)
-    found = status in (OPTIMAL_SOL_FOUND, BETTER_SOL_FOUND) and model.solution.is_defined()
-    routes = [tuple(int(p) for p in r.point_ids if int(p) != 0) for r in model.solution.routes]
-    routes = [r for r in routes if r] if found else []
+    status, found = outcome.status, outcome.found
+    routes = [r for r in outcome.routes if r] if found else []
     value = evaluate_routes(instance, routes)
     bound = None
-    if status in (OPTIMAL_SOL_FOUND, BETTER_SOL_FOUND, BETTER_SOL_NOT_FOUND):
-        lb = float(model.statistics.best_lb)
-        bound = lb if math.isfinite(lb) else None
-        details["peer_nodes"] = int(model.statistics.nb_branch_and_bound_nodes)
+    if outcome.best_lb is not None:
+        bound = outcome.best_lb if math.isfinite(outcome.best_lb) else None
+        details["peer_nodes"] = outcome.nodes
     message = ""
-    if status in (INFEASIBLE, BETTER_SOL_DOES_NOT_EXISTS):
+    if outcome.died:
+        termination = Termination.ERROR
+        message = outcome.died
+    elif status in (INFEASIBLE, BETTER_SOL_DOES_NOT_EXISTS):
         termination = Termination.INFEASIBLE
         message = "infeasible: no route set serves every customer"
         bound = None
@@ -322,7 +421,7 @@ def _result(
         message = "" if found else "no solution found within the time limit"
     else:
         termination = Termination.ERROR
-        message = f"VRPSolverEasy status {status}: {' '.join(str(model.message).split())}"
+        message = f"VRPSolverEasy status {status}: {' '.join(outcome.message.split())}"
     solution_status = SolutionStatus.NONE
     if found and value.feasible:
         optimal = termination is Termination.OPTIMAL

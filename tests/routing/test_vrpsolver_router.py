@@ -209,3 +209,45 @@ def test_an_arc_energy_that_cannot_bind_is_solved_without_capacity(seed: int) ->
     assert peer.info.time_limit_s == 10.0
     if sp.info.proven_optimal:
         assert peer.value.cost == pytest.approx(sp.value.cost, rel=1e-6, abs=1e-9)
+
+
+class _EndingModel:
+    """A stand-in for the peer's model whose solve ends its process, or never returns."""
+
+    def __init__(self, how: str) -> None:
+        self.how = how
+
+    def solve(self) -> None:
+        import os
+        import time
+
+        os.write(1, b"RCSP error: a stand-in's last words\n")  # as the C library writes
+        if self.how == "exit":
+            os._exit(3)
+        time.sleep(60)
+
+
+@needs_peer
+@pytest.mark.parametrize("how", ["exit", "hang"])
+def test_a_peer_that_ends_its_process_is_an_error_of_the_run(
+    monkeypatch: pytest.MonkeyPatch, how: str
+) -> None:
+    """BaPCod exits its process on some internal errors (seen: exit code 1 on a
+    3-customer instance); the solve runs in a child process, so the caller gets an
+    'error' result naming it, and goes on. A child that never answers is stopped."""
+    import multiprocessing
+
+    from milp_uav.routing import vrpsolver_router
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("the peer is solved in-process where the OS cannot fork")
+    monkeypatch.setattr(vrpsolver_router, "_build_model", lambda *a: _EndingModel(how))
+    monkeypatch.setattr(vrpsolver_router, "CHILD_GRACE_S", 1.0)
+    sol = route(_line(3), "vrpsolver", time_limit_s=1.0)
+    assert sol.info.termination == Termination.ERROR
+    assert not sol.info.has_solution and len(sol.routes) == 0
+    if how == "exit":
+        assert "exit code 3" in sol.info.message
+        assert "a stand-in's last words" in sol.info.message
+    else:
+        assert "stopped" in sol.info.message
