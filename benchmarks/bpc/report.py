@@ -102,6 +102,29 @@ def ratios(rows: list[dict[str, str]], ours: str, peer: str) -> str:
     return f"{table}\n\nMedian time ratio {ours}/{peer} over these {len(out)}: {median:.1f}."
 
 
+def rerun_table(rows: list[dict[str, str]], before: list[dict[str, str]]) -> str:
+    """Each rerun row's UAVs, bounds and energy now and on the earlier date."""
+    earlier = {(r["field"], r["deadline_s"]): r for r in before}
+    out = []
+    for r in rows:
+        old = earlier.get((r["field"], r["deadline_s"]))
+        if old is None:
+            continue
+        out.append(
+            {
+                "field": r["field"],
+                "deadline_s": r["deadline_s"],
+                "uavs (bound)": f"{r['uavs']} ({r['uavs_bound']})",
+                "before": f"{old['uavs']} ({old['uavs_bound']})",
+                "energy_kj (bound)": f"{r['energy_kj']} ({r['energy_bound_kj'] or '-'})",
+                "before ": f"{old['energy_kj']} ({old['energy_bound_kj'] or '-'})",
+                "status": r["status"],
+                "gap_level": r["gap_level"],
+            }
+        )
+    return markdown_table(out, list(out[0])) if out else "no rerun rows"
+
+
 def main() -> None:
     solomon = read_rows(HERE / "solomon.csv")
     uav = read_rows(HERE / "uav.csv")
@@ -146,9 +169,18 @@ def main() -> None:
         "",
         "`exact` with 120 s per run (the issue's target is 600 s: not run at that length). "
         "`uavs_bound` is the vehicles level's bound; `energy_bound_kj` is given only when "
-        "the vehicles level is proven.",
+        "the vehicles level is proven. The rows not proven on 2026-12-16 were rerun on "
+        "2026-12-21 after branch-price-and-cut gained its root dive (`[BPC.dive]` of "
+        "`formulations/p4-branch-price-cut.md`), with the same command (`uav_exact_run.json`); "
+        "their earlier values are in `uav_2026-12-16.csv` (machine facts in "
+        "`uav_2026-12-16_*run.json`) and side by side below. The code differs in more than the "
+        "dive between the two dates.",
         "",
         markdown_table(uav, list(uav[0])) if uav else "not run yet",
+        "",
+        "### The rerun rows beside their 2026-12-16 values",
+        "",
+        rerun_table(uav, read_rows(HERE / "uav_2026-12-16.csv")),
         "",
     ]
     (HERE / "README.md").write_text("\n".join(parts))

@@ -28,7 +28,10 @@ points' own service times are zero, and the customers' windows bound the service
 (the arrival, waiting allowed): the instance's conventions exactly, whatever the peer's
 own service convention. The vehicles leave the depot at ``ready[0]`` and are back by
 the horizon. The solve runs in a scratch working directory (BaPCod writes a file
-there), its output kept in ``details["peer_log"]`` unless ``log`` lets it through.
+there), its output kept in ``details["peer_log"]`` unless ``log`` lets it through, and
+in a forked child process where the OS can fork: BaPCod ends its process on some
+internal errors, which then give an ``error`` result naming the exit code and the
+peer's last line instead of ending the caller's process.
 
 Outcome
 -------
