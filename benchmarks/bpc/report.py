@@ -170,11 +170,17 @@ def main() -> None:
         "`exact` with 120 s per run (the issue's target is 600 s: not run at that length). "
         "`uavs_bound` is the vehicles level's bound; `energy_bound_kj` is given only when "
         "the vehicles level is proven. The rows not proven on 2026-12-16 were rerun on "
-        "2026-12-21 after branch-price-and-cut gained its root dive (`[BPC.dive]` of "
+        "2026-12-21 on the code of 53def3d, where branch-price-and-cut gained its root dive "
+        "and the listing of the routes in the root's gap (`[BPC.dive]`, `[BPC.enum]` of "
         "`formulations/p4-branch-price-cut.md`), with the same command (`uav_exact_run.json`); "
         "their earlier values are in `uav_2026-12-16.csv` (machine facts in "
-        "`uav_2026-12-16_*run.json`) and side by side below. The code differs in more than the "
-        "dive between the two dates.",
+        "`uav_2026-12-16_*run.json`) and side by side below. The code differs in more than "
+        "these two steps between the two dates, and runs of 120 s are noisy on a shared "
+        "machine: a first rerun the same day (the dive alone, not kept) had 11 UAVs on the "
+        "90-CH field at 200 s where this one has 13, and 16 UAVs proven on the 128-CH field "
+        "at 160 s where this one has 17. Where `nodes` is 2 (one per level), the root pricing took "
+        "all its time: the dive, which follows the root, did not run (the 90-CH field at "
+        "200 s, run alone: the vehicles level's root converged after about 44 of its 47 s).",
         "",
         markdown_table(uav, list(uav[0])) if uav else "not run yet",
         "",
