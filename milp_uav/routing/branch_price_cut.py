@@ -52,7 +52,8 @@ from milp_uav.routing.column_generation import (
     start_route_method,
 )
 from milp_uav.routing.cuts import least_demands, separate_capacity, separate_subset_rows
-from milp_uav.routing.labelling import LabellingData, price_routes
+from milp_uav.routing.enumerate import ReducedCostLimit, enumerate_routes, work_budget
+from milp_uav.routing.labelling import LabellingData, completion_bounds, price_routes
 from milp_uav.routing.lexicographic import (
     LevelKind,
     LevelOutcome,
@@ -524,9 +525,6 @@ class _Search:
         if limit < 0.0 or left < 1.0:
             info["skipped"] = "no gap" if limit < 0.0 else "no time left"
             return False
-        from milp_uav.routing.enumerate import ReducedCostLimit, enumerate_routes, work_budget
-        from milp_uav.routing.labelling import completion_bounds
-
         start = time.perf_counter()
         terms = self.master.pricing_terms(duals)
         allowed = np.ones((self.n, self.n), dtype=bool)
@@ -630,7 +628,6 @@ class _Search:
                     heap.clear()
                     self.stats["stop"] = "closed by the MILP over the routes in the gap"
                     break
-                self.enter(node)
             children = self.children(node, lp) if lp.converged and lp.point is not None else []
             if not children:
                 node.bound = lp.bound

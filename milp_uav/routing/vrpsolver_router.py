@@ -240,10 +240,7 @@ def _solve_apart(
     child, that is an error of this run, not the end of the caller's process.
     """
     if "fork" not in multiprocessing.get_all_start_methods():
-        model = _build_model(peer, instance, data, fleet, opts)
-        with _sandbox(not opts.log) as captured:
-            model.solve()
-        return dataclasses.replace(_outcome(model), log=captured[0] if captured else "")
+        return _solve_here(peer, instance, data, fleet, opts)
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
     with tempfile.TemporaryDirectory(prefix="vrpsolver-") as scratch:
@@ -267,10 +264,11 @@ def _solve_apart(
                 child.kill()
                 child.join()
             receive.close()
+        if answer is not None:
+            return answer
+        # the child's output so far, which names the peer's last error
         log_file = Path(scratch) / "output.log"
         log = log_file.read_bytes().decode("utf-8", "replace") if log_file.exists() else ""
-    if answer is not None:
-        return dataclasses.replace(answer, log=log)
     code = child.exitcode
     last = next((line for line in reversed(log.splitlines()) if line.strip()), "")
     died = (
@@ -282,6 +280,21 @@ def _solve_apart(
     return PeerOutcome(-99, died, False, [], None, None, log=log, died=died)
 
 
+def _solve_here(
+    peer: Any,
+    instance: RoutingInstance,
+    data: PeerModel,
+    fleet: int,
+    opts: VrpSolverOptions,
+    scratch: str | None = None,
+) -> PeerOutcome:
+    """Build and solve the peer's model in this process; its outcome and log."""
+    model = _build_model(peer, instance, data, fleet, opts)
+    with _sandbox(not opts.log, scratch) as captured:
+        model.solve()
+    return dataclasses.replace(_outcome(model), log=captured[0] if captured else "")
+
+
 def _child_solve(
     send: Any,
     peer: Any,
@@ -291,10 +304,7 @@ def _child_solve(
     opts: VrpSolverOptions,
     scratch: str,
 ) -> None:
-    model = _build_model(peer, instance, data, fleet, opts)
-    with _sandbox(not opts.log, scratch) as _:
-        model.solve()
-    send.send(_outcome(model))
+    send.send(_solve_here(peer, instance, data, fleet, opts, scratch))
     send.close()
 
 
