@@ -140,6 +140,41 @@ def _dominated(front: list[tuple[float, float, float, int]], t: float, r: float,
     return any(ft <= t + tol and fr <= r + tol and fc <= c + tol for ft, fr, fc, _ in front)
 
 
+_Front = list[tuple[float, float, float, int]]  # Pareto front of (time, resource, cost, id)
+_Level = dict[tuple[int, int], _Front]  # labels of one length: (mask, last) -> front
+
+
+@dataclass(frozen=True, eq=False)
+class _Arrays:
+    """The instance's arrays the enumeration reads, with the tolerances taken in."""
+
+    customers: list[int]
+    tt: NDArray[np.float64]
+    svc: NDArray[np.float64]
+    ready: NDArray[np.float64]
+    latest: NDArray[np.float64]
+    res: NDArray[np.float64]
+    cost: NDArray[np.float64]
+    back: NDArray[np.float64]  # least resource back: a bound for pruning
+    cap: float
+    horizon: float
+
+    @classmethod
+    def of(cls, instance: RoutingInstance, customers: list[int]) -> _Arrays:
+        return cls(
+            customers,
+            instance.travel_time,
+            instance.service,
+            instance.ready,
+            instance.latest_start + FEASIBILITY_TOL,
+            instance.resource,
+            instance.cost,
+            instance.resources_to_depot,
+            instance.capacity + FEASIBILITY_TOL,
+            instance.horizon + FEASIBILITY_TOL,
+        )
+
+
 def enumerate_routes(
     instance: RoutingInstance,
     budget: EnumerationBudget | None = None,
@@ -156,93 +191,108 @@ def enumerate_routes(
         return _enumerate_with_speeds(instance, budget)
     start = time.perf_counter()
     unreachable = unreachable_customers(instance)
-    customers = [j for j in instance.customers if j not in unreachable]
-    latest = instance.latest_start
-    back = instance.resources_to_depot  # least resource back: a bound for pruning
-    horizon = instance.horizon + FEASIBILITY_TOL
-    cap = instance.capacity + FEASIBILITY_TOL
-    tt, svc, ready = instance.travel_time, instance.service, instance.ready
-    res, cost = instance.resource, instance.cost
-    # labels of the current length: (mask, last) -> Pareto front of (time, resource, cost, id)
+    a = _Arrays.of(instance, [j for j in instance.customers if j not in unreachable])
     paths: list[tuple[int, int]] = [(-1, 0)]  # id -> (parent id, node): path reconstruction
+    rc_of: list[float] = [0.0]  # with a reduced-cost limit: each label's so far, by id
     best: dict[int, tuple[float, int, float, float]] = {}  # mask -> (cost, label id, res, back)
-    level: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
-    t0 = float(ready[0] + svc[0])
-    fixed = instance.fixed_vehicle_cost
-    # with a reduced-cost limit: each label's reduced cost so far, by label id
-    arc_rc = None if reduced is None else reduced.arc_reduced
-    rc_of: list[float] = [0.0]
-    rc_limit = math.inf if reduced is None else reduced.limit
-    for j in customers:
-        s = max(t0 + tt[0, j], ready[j])
-        if s > latest[j] + FEASIBILITY_TOL or res[0, j] + back[j] > cap:
+    level: _Level = {}
+    t0 = float(a.ready[0] + a.svc[0])
+    for j in a.customers:
+        s = max(t0 + a.tt[0, j], a.ready[j])
+        if s > a.latest[j] or a.res[0, j] + a.back[j] > a.cap:
             continue
-        if reduced is not None and arc_rc is not None:
-            if arc_rc[0, j] + reduced.bound(j, s) > rc_limit:
+        if reduced is not None:
+            if reduced.arc_reduced[0, j] + reduced.bound(j, s) > reduced.limit:
                 continue
-            rc_of.append(float(arc_rc[0, j]))
+            rc_of.append(float(reduced.arc_reduced[0, j]))
         paths.append((0, j))
-        level[(1 << j, j)] = [(s, res[0, j], fixed + cost[0, j], len(paths) - 1)]
+        level[(1 << j, j)] = [
+            (s, a.res[0, j], instance.fixed_vehicle_cost + a.cost[0, j], len(paths) - 1)
+        ]
     created = len(paths) - 1
     length = 1
     stop = "complete"
     while level:
-        # close every label of this length into a route
-        for (mask, last), front in level.items():
-            for s, r, c, lid in front:
-                total_r = r + res[last, 0]
-                returned = s + svc[last] + tt[last, 0]
-                if total_r > cap or returned > horizon:
-                    continue
-                if arc_rc is not None and rc_of[lid] + arc_rc[last, 0] > rc_limit:
-                    continue
-                total_c = c + cost[last, 0]
-                known = best.get(mask)
-                if known is None or total_c < known[0] - 1e-12:
-                    best[mask] = (total_c, lid, total_r, returned)
+        _close_level(a, level, best, rc_of, reduced)
         if len(best) >= budget.max_routes:
             stop = f"route budget of {budget.max_routes} reached"
             break
         if budget.max_length is not None and length >= budget.max_length:
             stop = f"route length limit of {budget.max_length} reached"
             break
-        nxt: dict[tuple[int, int], list[tuple[float, float, float, int]]] = {}
-        for (mask, last), front in level.items():
-            if time.perf_counter() - start > budget.max_seconds:
-                stop = f"time budget of {budget.max_seconds:g} s reached"
-                break
-            if budget.max_labels is not None and len(paths) - 1 > budget.max_labels:
-                stop = f"label budget of {budget.max_labels} reached"
-                break
-            for s, r, c, lid in front:
-                leave = s + svc[last]
-                for j in customers:
-                    if mask >> j & 1:
+        level, stop = _extend_level(a, level, paths, rc_of, reduced, budget, start)
+        if stop != "complete":
+            break
+        created += sum(len(f) for f in level.values())
+        length += 1
+    return _route_set(best, paths, stop, created, time.perf_counter() - start, unreachable)
+
+
+def _close_level(
+    a: _Arrays,
+    level: _Level,
+    best: dict[int, tuple[float, int, float, float]],
+    rc_of: list[float],
+    reduced: ReducedCostLimit | None,
+) -> None:
+    """Close every label of this length into a route; keep the cheapest per subset."""
+    for (mask, last), front in level.items():
+        for s, r, c, lid in front:
+            total_r = r + a.res[last, 0]
+            returned = s + a.svc[last] + a.tt[last, 0]
+            if total_r > a.cap or returned > a.horizon:
+                continue
+            if reduced is not None and rc_of[lid] + reduced.arc_reduced[last, 0] > reduced.limit:
+                continue
+            total_c = c + a.cost[last, 0]
+            known = best.get(mask)
+            if known is None or total_c < known[0] - 1e-12:
+                best[mask] = (total_c, lid, total_r, returned)
+
+
+def _extend_level(
+    a: _Arrays,
+    level: _Level,
+    paths: list[tuple[int, int]],
+    rc_of: list[float],
+    reduced: ReducedCostLimit | None,
+    budget: EnumerationBudget,
+    start: float,
+) -> tuple[_Level, str]:
+    """The labels one customer longer, pruned and dominance-filtered; why it stopped
+    ("complete" unless a time or label budget cut it short)."""
+    nxt: _Level = {}
+    for (mask, last), front in level.items():
+        if time.perf_counter() - start > budget.max_seconds:
+            return nxt, f"time budget of {budget.max_seconds:g} s reached"
+        if budget.max_labels is not None and len(paths) - 1 > budget.max_labels:
+            return nxt, f"label budget of {budget.max_labels} reached"
+        for s, r, c, lid in front:
+            leave = s + a.svc[last]
+            for j in a.customers:
+                if mask >> j & 1:
+                    continue
+                sj = leave + a.tt[last, j]
+                if sj < a.ready[j]:
+                    sj = a.ready[j]
+                if sj > a.latest[j]:
+                    continue
+                rj = r + a.res[last, j]
+                if rj + a.back[j] > a.cap:
+                    continue
+                rcj = 0.0
+                if reduced is not None:
+                    rcj = rc_of[lid] + reduced.arc_reduced[last, j]
+                    if rcj + reduced.bound(j, sj) > reduced.limit:
                         continue
-                    sj = leave + tt[last, j]
-                    if sj < ready[j]:
-                        sj = ready[j]
-                    if sj > latest[j] + FEASIBILITY_TOL:
-                        continue
-                    rj = r + res[last, j]
-                    if rj + back[j] > cap:
-                        continue
-                    rcj = 0.0
-                    if reduced is not None and arc_rc is not None:
-                        rcj = rc_of[lid] + arc_rc[last, j]
-                        if rcj + reduced.bound(j, sj) > rc_limit:
-                            continue
-                    cj = c + cost[last, j]
-                    key = (mask | 1 << j, j)
-                    target = nxt.get(key)
-                    if target is None:
-                        paths.append((lid, j))
-                        if arc_rc is not None:
-                            rc_of.append(rcj)
-                        nxt[key] = [(sj, rj, cj, len(paths) - 1)]
-                        continue
-                    if _dominated(target, sj, rj, cj):
-                        continue
+                cj = c + a.cost[last, j]
+                key = (mask | 1 << j, j)
+                target = nxt.get(key)
+                if target is None:
+                    target = nxt[key] = []
+                elif _dominated(target, sj, rj, cj):
+                    continue
+                else:
                     target[:] = [
                         lab
                         for lab in target
@@ -252,16 +302,11 @@ def enumerate_routes(
                             and cj <= lab[2] + FEASIBILITY_TOL
                         )
                     ]
-                    paths.append((lid, j))
-                    if arc_rc is not None:
-                        rc_of.append(rcj)
-                    target.append((sj, rj, cj, len(paths) - 1))
-        if stop != "complete":
-            break
-        created += sum(len(f) for f in nxt.values())
-        level = nxt
-        length += 1
-    return _route_set(best, paths, stop, created, time.perf_counter() - start, unreachable)
+                paths.append((lid, j))
+                if reduced is not None:
+                    rc_of.append(rcj)
+                target.append((sj, rj, cj, len(paths) - 1))
+    return nxt, "complete"
 
 
 def _route_set(
