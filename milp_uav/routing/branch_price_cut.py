@@ -19,8 +19,10 @@ search over the route master (:mod:`milp_uav.routing.route_master`):
 - incumbents come from the warm start, integral node LPs, a limited-discrepancy dive
   from the root (fix a route of the LP point, price again, repeat) [BPC.dive] and the
   restricted master solved as a MILP (at the root and every few nodes);
-- after the root's dive, every route whose reduced cost fits in the gap is listed and,
-  if the list completes, the level's MILP over them decides the level [BPC.enum].
+- after the root's dive, and at the nodes below whose gap has shrunk enough, every
+  route whose reduced cost (its subset-row penalties counted) fits in the node's gap is
+  listed and, if the list completes, the level's MILP over them settles the node (at the
+  root, the level) [BPC.enum].
 
 A node whose pricing stops by the label budget or the deadline keeps its parent's bound,
 so every bound reported is one: the least over the open nodes.
@@ -52,7 +54,12 @@ from milp_uav.routing.column_generation import (
     start_route_method,
 )
 from milp_uav.routing.cuts import least_demands, separate_capacity, separate_subset_rows
-from milp_uav.routing.enumerate import ReducedCostLimit, enumerate_routes, work_budget
+from milp_uav.routing.enumerate import (
+    ReducedCostLimit,
+    SubsetRowPenalties,
+    enumerate_routes,
+    work_budget,
+)
 from milp_uav.routing.labelling import LabellingData, completion_bounds, price_routes
 from milp_uav.routing.lexicographic import (
     LevelKind,
@@ -74,6 +81,9 @@ HEURISTIC_ARCS = (4, 8)
 ENUMERATION_SHARE = 0.1
 # ... and its MILP, of the time left after the listing (the tree search has the rest).
 MILP_SHARE = 0.25
+# Below the root, a node's gap is listed only when its limit is at most this share of the
+# least limit whose listing (or MILP) did not finish: failures are not repeated at once.
+LISTING_RETRY = 0.5
 INTEGRAL_TOL = 1e-6
 
 
@@ -90,7 +100,8 @@ class BranchPriceCutOptions(SolverOptions):
     the pricing's duals (0: none). The root's dive [BPC.dive]: ``dive_nodes`` priced
     nodes in all (0: no dive), ``dive_discrepancy`` other choices than the first along
     a dive, tried in the first ``dive_depth`` fixings only. ``enumeration_routes``: the
-    most routes listed in the root's gap for the level's MILP [BPC.enum] (0: no listing).
+    most routes listed in the root's gap for the level's MILP [BPC.enum] (0: no listing),
+    ``node_enumeration_routes`` in the gap of a node below it (0: none there).
     """
 
     ng_size: int | None = 8
@@ -106,6 +117,8 @@ class BranchPriceCutOptions(SolverOptions):
     dive_discrepancy: int = 2
     dive_depth: int = 3
     enumeration_routes: int = 20_000
+    # HiGHS took 29 s (stopped) on one node's 12,137 routes, 0.03-0.65 s on 469-1,655
+    node_enumeration_routes: int = 4_000
     details: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -125,6 +138,7 @@ class BranchPriceCutOptions(SolverOptions):
             "dive_discrepancy",
             "dive_depth",
             "enumeration_routes",
+            "node_enumeration_routes",
         ):
             if getattr(self, name) < 0:
                 raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
@@ -194,6 +208,8 @@ class _Search:
         }
         # a bound from the MILP over the routes that fit in the root's gap [BPC.enum]
         self.enumeration_bound = -math.inf
+        # the least limit whose listing did not complete, or whose MILP did not finish
+        self.listing_failed_at = math.inf
 
     # --- incumbents ------------------------------------------------------------------
 
@@ -481,18 +497,25 @@ class _Search:
 
     # --- the routes that fit in the gap ------------------------------------------------
 
-    def close_by_enumeration(self, lp: _NodeLp) -> bool:
-        """List every route whose reduced cost at the root's duals fits in the gap and
-        solve the level's MILP over them [BPC.enum]; True when that closes the level.
+    def list_gap(self, node: _Node, lp: _NodeLp, root: bool) -> bool:
+        """List every route whose reduced cost at the node's duals fits in the gap and
+        solve the level's MILP over them [BPC.enum]; True when that settles the node (at
+        the root: the level). Otherwise a MILP stopped by its time limit may raise the
+        node's bound (``lp.bound``; at the root the search's ``enumeration_bound``).
 
-        For any integer point x and sign-feasible duals y, value(x) >= z(y) + sum_r rc_r
-        x_r, and every rc_r >= rc_min (the root's last complete pricing), so a route of a
-        solution worth at most ``target`` has rc_r <= target - z(y) - kappa * rc_min.
-        The listing drops the subset-row penalties (>= 0), so it keeps every such route.
+        For any integer point x of the node and sign-feasible duals y, value(x) >= z(y) +
+        sum_r rc_r x_r, and every rc_r >= rc_min (the node's last complete pricing), so a
+        route of a node's solution worth at most ``target`` has rc_r <= target - z(y) -
+        kappa * rc_min. The node's banned arcs get an infinite reduced cost; the listing
+        counts the subset-row penalties, and keeps a cheapest order of every customer set
+        within the limit. Since any solution better than the incumbent made of listed
+        routes is a solution of the level, the MILP's optimum settles the node whatever
+        its fleet: no better solution lies there, or the MILP found it.
         """
         info = self.stats.setdefault("enumeration", {})
         point = lp.point
-        if not self.options.enumeration_routes or point is None or self.best_routes is None:
+        budget = self.options.enumeration_routes if root else self.options.node_enumeration_routes
+        if not budget or point is None or self.best_routes is None:
             return False
         if self.spec.name == "served" or self.instance.speeds is not None:
             info["skipped"] = "served level or per-leg speeds"
@@ -515,35 +538,51 @@ class _Search:
         duals[wrong] = 0.0
         z = self.master.dual_value(duals)
         if z is None:
-            info["skipped"] = "no dual value at the root's duals"
+            info["skipped"] = "no dual value at the node's duals"
             return False
         least = lp.least_reduced_cost - moved
         target = self.best_value - (self.grain or 0.0)
         slack = 1e-6 * (1.0 + abs(self.best_value))
-        limit = target - z - self.kappa((-math.inf, math.inf)) * least + slack
+        limit = target - z - self.kappa(node.fleet) * least + slack
         left = time_left(self.deadline)
         if limit < 0.0 or left < 1.0:
-            info["skipped"] = "no gap" if limit < 0.0 else "no time left"
+            if root:
+                info["skipped"] = "no gap" if limit < 0.0 else "no time left"
+            return False
+        if not root and limit > LISTING_RETRY * self.listing_failed_at:
             return False
         start = time.perf_counter()
         terms = self.master.pricing_terms(duals)
         allowed = np.ones((self.n, self.n), dtype=bool)
         np.fill_diagonal(allowed, False)
-        bound, t0, per_bucket = completion_bounds(self.data, terms.arc_reduced, allowed)
+        for i, j in node.banned:
+            allowed[i, j] = False
+        arc_reduced = np.where(allowed, terms.arc_reduced, np.inf)
+        bound, t0, per_bucket = completion_bounds(self.data, arc_reduced, allowed)
+        triples, memory = self.master.src_arrays()
+        rows = SubsetRowPenalties.of(triples, memory, terms.src_penalties, self.n)
         routes = enumerate_routes(
             self.instance,
-            work_budget(self.options.enumeration_routes, ENUMERATION_SHARE * left),
-            reduced=ReducedCostLimit(terms.arc_reduced, bound, t0, per_bucket, limit),
+            work_budget(budget, ENUMERATION_SHARE * left),
+            reduced=ReducedCostLimit(arc_reduced, bound, t0, per_bucket, limit, rows),
         )
-        info |= {
-            "limit": round(limit, 6),
-            "wrong_sign_duals": round(moved / 2.0, 12),
-            "routes": len(routes),
-            "complete": routes.complete,
-            "stop": routes.stop_reason,
-            "listing_s": round(time.perf_counter() - start, 3),
-        }
+        listing_s = time.perf_counter() - start
+        tally = info.setdefault("nodes", {"tried": 0, "listed": 0, "settled": 0, "seconds": 0.0})
+        if root:
+            info |= {
+                "limit": round(limit, 6),
+                "wrong_sign_duals": round(moved / 2.0, 12),
+                "routes": len(routes),
+                "complete": routes.complete,
+                "stop": routes.stop_reason,
+                "listing_s": round(listing_s, 3),
+            }
+        else:
+            tally["tried"] += 1
         if not routes.complete:
+            self.listing_failed_at = min(self.listing_failed_at, limit)
+            if not root:
+                tally["seconds"] = round(tally["seconds"] + listing_s, 3)
             return False
         left = time_left(self.deadline)
         if left < 0.2:
@@ -558,12 +597,20 @@ class _Search:
             len(self.master.customers),
         )
         self.offer(solved)
-        info |= {"milp": milp.termination.value, "milp_s": round(milp.runtime_s or 0.0, 3)}
+        if root:
+            info |= {"milp": milp.termination.value, "milp_s": round(milp.runtime_s or 0.0, 3)}
+        else:
+            tally["listed"] += 1
+            tally["seconds"] = round(tally["seconds"] + time.perf_counter() - start, 3)
         if milp.termination is Termination.OPTIMAL:
+            tally["settled"] += int(not root)
             return True
+        self.listing_failed_at = min(self.listing_failed_at, limit)
         if milp.best_bound is not None and math.isfinite(milp.best_bound):
             # every solution better than the incumbent is a point of this MILP
-            self.enumeration_bound = max(self.enumeration_bound, float(milp.best_bound))
+            if root:
+                self.enumeration_bound = max(self.enumeration_bound, float(milp.best_bound))
+            lp.bound = max(lp.bound, float(milp.best_bound))
         return False
 
     # --- the tree ----------------------------------------------------------------------
@@ -624,10 +671,12 @@ class _Search:
                 self.enter(node)  # the dive left the master at its last node
                 if self.prunes(lp.bound):
                     continue
-                if self.close_by_enumeration(lp):
+                if self.list_gap(node, lp, root=True):
                     heap.clear()
                     self.stats["stop"] = "closed by the MILP over the routes in the gap"
                     break
+            elif lp.converged and lp.point is not None and self.list_gap(node, lp, root=False):
+                continue  # the MILP over the routes in the node's gap settled it
             children = self.children(node, lp) if lp.converged and lp.point is not None else []
             if not children:
                 node.bound = lp.bound

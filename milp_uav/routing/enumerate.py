@@ -50,6 +50,15 @@ from milp_uav.problems.routing import (
     evaluate_route,
     unreachable_customers,
 )
+from milp_uav.routing.enumerate_kernel import (
+    COMPLETE,
+    LABEL_BUDGET,
+    LENGTH_LIMIT,
+    MAX_CUSTOMERS,
+    ROUTE_BUDGET,
+    TIME_BUDGET,
+    list_routes,
+)
 from milp_uav.work import active_work, note_cap_hit
 
 DEFAULT_MAX_ROUTES = 200_000
@@ -122,6 +131,15 @@ class ReducedCostLimit:
     the same customers differ in ``arc_reduced`` as they differ in cost only when every
     arc's reduced cost is its cost less terms of its head (and of the depot's arcs): the
     caller's duals must be of that kind, or the dominance by cost would not hold.
+
+    With ``subset_rows``, a route's reduced cost also holds its subset-row penalties,
+    which depend on the order of its customers. Dominance still compares cost alone, and
+    what is promised is then: for every customer set whose cheapest orders are all within
+    the limit, one of them is listed. Every partial route of such an order is within the
+    limit (the penalties only grow along a route), and a label that dominates one,
+    completed the same way, is another cheapest order of the set. A caller bounding the
+    routes of solutions (set partitioning) meets the condition: a cheapest order can
+    replace a solution's order of the same set at no more cost.
     """
 
     arc_reduced: NDArray[np.float64]
@@ -129,10 +147,77 @@ class ReducedCostLimit:
     t0: float
     per_bucket: float
     limit: float
+    subset_rows: SubsetRowPenalties | None = None
 
     def bound(self, j: int, start: float) -> float:
         bucket = min(int((start - self.t0) * self.per_bucket), self.completion.shape[1] - 1)
         return float(self.completion[j, max(bucket, 0)])
+
+
+@dataclass(frozen=True)
+class SubsetRowPenalties:
+    """The subset-row cuts' penalties (each >= 0) that a route's reduced cost adds, as
+    bit sets over the cuts, so that a label carries its cuts' state in one integer.
+
+    A cut's coefficient grows as the route is read from its start (limited memory: its
+    count of visits to the triple goes back to 0 at a customer outside the memory), so the
+    penalty a partial route has collected is at most that of any of its completions: a
+    label whose reduced cost with it exceeds the limit leads to no route within it.
+    ``hit[j]``: the cuts whose triple holds j; ``keep[j]``: those whose memory holds j.
+    """
+
+    hit: tuple[int, ...]
+    keep: tuple[int, ...]
+    penalty: tuple[float, ...]
+
+    @classmethod
+    def of(
+        cls,
+        triples: NDArray[np.int32],
+        memory: NDArray[np.bool_] | None,
+        penalties: NDArray[np.float64],
+        n_nodes: int,
+    ) -> SubsetRowPenalties | None:
+        """Only the cuts of positive penalty count (None when there is none); ``memory``
+        None: every cut remembers every customer."""
+        active = [k for k in range(len(penalties)) if penalties[k] > 0.0]
+        if not active:
+            return None
+        hit = [0] * n_nodes
+        keep = [0] * n_nodes
+        for bit, k in enumerate(active):
+            for j in triples[k]:
+                hit[int(j)] |= 1 << bit
+            for j in range(n_nodes) if memory is None else np.flatnonzero(memory[k]):
+                keep[int(j)] |= 1 << bit
+        return cls(tuple(hit), tuple(keep), tuple(float(penalties[k]) for k in active))
+
+    def words(
+        self, n_nodes: int
+    ) -> tuple[NDArray[np.uint64], NDArray[np.uint64], NDArray[np.float64]]:
+        """``hit`` and ``keep`` as (nodes, words) arrays of 64-bit words, cut b at bit b % 64
+        of word b // 64, and the penalties: as the compiled kernel takes them."""
+        words = max(1, (len(self.penalty) + 63) // 64)
+        hit = np.zeros((n_nodes, words), dtype=np.uint64)
+        keep = np.zeros((n_nodes, words), dtype=np.uint64)
+        mask = (1 << 64) - 1
+        for j in range(n_nodes):
+            for w in range(words):
+                hit[j, w] = (self.hit[j] >> (64 * w)) & mask
+                keep[j, w] = (self.keep[j] >> (64 * w)) & mask
+        return hit, keep, np.array(self.penalty, dtype=np.float64)
+
+    def step(self, state: int, j: int) -> tuple[int, float]:
+        """The cuts' state after visiting j, and the penalty that visit adds."""
+        hit = self.hit[j]
+        state &= self.keep[j]  # as SubsetRowCut.coefficient: forget, then count
+        fired = state & hit
+        added = 0.0
+        while fired:
+            low = fired & -fired
+            added += self.penalty[low.bit_length() - 1]
+            fired ^= low
+        return state ^ hit, added
 
 
 def _dominated(front: list[tuple[float, float, float, int]], t: float, r: float, c: float) -> bool:
@@ -189,11 +274,22 @@ def enumerate_routes(
         if reduced is not None:
             raise InputError("route enumeration: a reduced-cost limit with per-leg speeds")
         return _enumerate_with_speeds(instance, budget)
+    if reduced is not None and instance.n_nodes - 1 <= MAX_CUSTOMERS:
+        return _enumerate_compiled(instance, budget, reduced)
+    return _enumerate(instance, budget, reduced)
+
+
+def _enumerate(
+    instance: RoutingInstance, budget: EnumerationBudget, reduced: ReducedCostLimit | None
+) -> RouteSet:
+    """The enumeration's Python loop: without a reduced-cost limit, or with one beyond
+    the compiled kernel's 128 customers (and the reference the kernel is tested against)."""
     start = time.perf_counter()
     unreachable = unreachable_customers(instance)
     a = _Arrays.of(instance, [j for j in instance.customers if j not in unreachable])
     paths: list[tuple[int, int]] = [(-1, 0)]  # id -> (parent id, node): path reconstruction
     rc_of: list[float] = [0.0]  # with a reduced-cost limit: each label's so far, by id
+    src_of: list[int] = [0]  # ... and its subset-row cuts' state (SubsetRowPenalties)
     best: dict[int, tuple[float, int, float, float]] = {}  # mask -> (cost, label id, res, back)
     level: _Level = {}
     t0 = float(a.ready[0] + a.svc[0])
@@ -205,6 +301,8 @@ def enumerate_routes(
             if reduced.arc_reduced[0, j] + reduced.bound(j, s) > reduced.limit:
                 continue
             rc_of.append(float(reduced.arc_reduced[0, j]))
+            rows = reduced.subset_rows
+            src_of.append(0 if rows is None else rows.step(0, j)[0])
         paths.append((0, j))
         level[(1 << j, j)] = [
             (s, a.res[0, j], instance.fixed_vehicle_cost + a.cost[0, j], len(paths) - 1)
@@ -220,12 +318,72 @@ def enumerate_routes(
         if budget.max_length is not None and length >= budget.max_length:
             stop = f"route length limit of {budget.max_length} reached"
             break
-        level, stop = _extend_level(a, level, paths, rc_of, reduced, budget, start)
+        level, stop = _extend_level(a, level, paths, (rc_of, src_of), reduced, budget, start)
         if stop != "complete":
             break
         created += sum(len(f) for f in level.values())
         length += 1
     return _route_set(best, paths, stop, created, time.perf_counter() - start, unreachable)
+
+
+def _enumerate_compiled(
+    instance: RoutingInstance, budget: EnumerationBudget, reduced: ReducedCostLimit
+) -> RouteSet:
+    """The enumeration under a reduced-cost limit by the compiled kernel (the same steps
+    as :func:`_enumerate`, see :mod:`milp_uav.routing.enumerate_kernel`)."""
+    start = time.perf_counter()
+    unreachable = unreachable_customers(instance)
+    a = _Arrays.of(instance, [j for j in instance.customers if j not in unreachable])
+    n = instance.n_nodes
+    if reduced.subset_rows is not None:
+        hit, keep, penalty = reduced.subset_rows.words(n)
+    else:
+        hit, keep = np.zeros((n, 1), dtype=np.uint64), np.zeros((n, 1), dtype=np.uint64)
+        penalty = np.zeros(64)
+
+    def f64(m: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.ascontiguousarray(m, dtype=np.float64)
+
+    (code, created, low, high, costs, label, resources, returns, parent, node) = list_routes(
+        np.array(a.customers, dtype=np.int64),
+        f64(a.tt),
+        f64(a.svc),
+        f64(a.ready),
+        f64(a.latest),
+        f64(a.res),
+        f64(a.cost),
+        f64(a.back),
+        float(a.cap),
+        float(a.horizon),
+        float(instance.fixed_vehicle_cost),
+        f64(reduced.arc_reduced),
+        f64(reduced.completion),
+        float(reduced.t0),
+        float(reduced.per_bucket),
+        float(reduced.limit),
+        hit,
+        keep,
+        penalty,
+        int(budget.max_routes),
+        -1 if budget.max_length is None else int(budget.max_length),
+        -1 if budget.max_labels is None else int(budget.max_labels),
+        start + budget.max_seconds,
+        float(FEASIBILITY_TOL),
+    )
+    stop = {
+        COMPLETE: "complete",
+        ROUTE_BUDGET: f"route budget of {budget.max_routes} reached",
+        LENGTH_LIMIT: f"route length limit of {budget.max_length} reached",
+        TIME_BUDGET: f"time budget of {budget.max_seconds:g} s reached",
+        LABEL_BUDGET: f"label budget of {budget.max_labels} reached",
+    }[int(code)]
+    word = (1 << 64) - 1
+    best = {
+        ((int(hi) & word) << 64 | (int(lo) & word)) << 1: (float(c), int(lid), float(r), float(t))
+        for lo, hi, c, lid, r, t in zip(low, high, costs, label, resources, returns, strict=True)
+    }
+    paths = list(zip(parent.tolist(), node.tolist(), strict=True))
+    return _route_set(best, paths, stop, int(created), time.perf_counter() - start, unreachable)
 
 
 def _close_level(
@@ -254,7 +412,7 @@ def _extend_level(
     a: _Arrays,
     level: _Level,
     paths: list[tuple[int, int]],
-    rc_of: list[float],
+    reduced_of: tuple[list[float], list[int]],
     reduced: ReducedCostLimit | None,
     budget: EnumerationBudget,
     start: float,
@@ -262,6 +420,8 @@ def _extend_level(
     """The labels one customer longer, pruned and dominance-filtered; why it stopped
     ("complete" unless a time or label budget cut it short)."""
     nxt: _Level = {}
+    rc_of, src_of = reduced_of
+    rows = reduced.subset_rows if reduced is not None else None
     for (mask, last), front in level.items():
         if time.perf_counter() - start > budget.max_seconds:
             return nxt, f"time budget of {budget.max_seconds:g} s reached"
@@ -281,8 +441,12 @@ def _extend_level(
                 if rj + a.back[j] > a.cap:
                     continue
                 rcj = 0.0
+                state = 0
                 if reduced is not None:
                     rcj = rc_of[lid] + reduced.arc_reduced[last, j]
+                    if rows is not None:
+                        state, penalty = rows.step(src_of[lid], j)
+                        rcj += penalty
                     if rcj + reduced.bound(j, sj) > reduced.limit:
                         continue
                 cj = c + a.cost[last, j]
@@ -305,6 +469,7 @@ def _extend_level(
                 paths.append((lid, j))
                 if reduced is not None:
                     rc_of.append(rcj)
+                    src_of.append(state)
                 target.append((sj, rj, cj, len(paths) - 1))
     return nxt, "complete"
 

@@ -26,11 +26,10 @@ class RouterKeywords(SolverKeywords, total=False):
     ``bpc``: ``ng_size``, ``heuristic_labels``, ``max_labels``, ``columns_per_iteration``,
     ``cut_rounds``, ``max_subset_rows``, ``node_limit``, ``master_milp_every``, ``smoothing``,
     ``dive_nodes``, ``dive_discrepancy``, ``dive_depth``, ``enumeration_routes``,
-    ``details``; ``exact``: those and ``max_routes``, ``enumeration_seconds``.
-    ``vrpsolver`` (the peer): ``log``. The
-    three exact routers share the solver settings of :class:`milp_uav.solve.SolverOptions`
-    (``mip_rel_gap``, ``threads``, ``log``, ``highs_options``, ``solver``,
-    ``solver_options``).
+    ``node_enumeration_routes``, ``details``; ``exact``: those and ``max_routes``,
+    ``enumeration_seconds``. ``vrpsolver`` (the peer): ``log``. The three exact routers
+    share the solver settings of :class:`milp_uav.solve.SolverOptions` (``mip_rel_gap``,
+    ``threads``, ``log``, ``highs_options``, ``solver``, ``solver_options``).
     """
 
     # OR-Tools
@@ -63,4 +62,5 @@ class RouterKeywords(SolverKeywords, total=False):
     dive_discrepancy: int
     dive_depth: int
     enumeration_routes: int
+    node_enumeration_routes: int
     details: dict[str, Any]

@@ -308,7 +308,7 @@ def warm_up() -> None:
     before a router starts its clock: the first use after an install compiles for tens
     of seconds, which a time limit should not pay for. Shared-memory and ng pricing,
     with and without subset-row cuts, and the completion bounds are all run once on a
-    two-customer instance."""
+    three-customer instance, and so is the compiled listing of the routes in a gap."""
     global _warmed_up
     if _warmed_up:
         return
@@ -342,6 +342,18 @@ def warm_up() -> None:
                 memory = np.ones((len(sets), 4), dtype=bool)
                 price_routes(data, arc_reduced, allowed, sets, penalties, memory)
             completion_bounds(data, arc_reduced, allowed)
+        # the listing of the routes in a gap, with and without subset-row cuts
+        from milp_uav.routing.enumerate import (
+            ReducedCostLimit,
+            SubsetRowPenalties,
+            enumerate_routes,
+        )
+
+        bounds = completion_bounds(data, arc_reduced, allowed)
+        rows = SubsetRowPenalties.of(cut[0], np.ones((1, 4), dtype=bool), cut[1], 4)
+        for subset_rows in (None, rows):
+            limit = ReducedCostLimit(arc_reduced, *bounds, 1.0, subset_rows)
+            enumerate_routes(instance, reduced=limit)
     _warmed_up = True
 
 

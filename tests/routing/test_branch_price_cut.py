@@ -242,6 +242,40 @@ def test_the_listing_closes_some_levels() -> None:
     assert closed >= 1
 
 
+@pytest.mark.solver
+def test_node_listings_settle_nodes_and_agree_with_set_partitioning(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Fields of 18 CHs, a route budget of 60 so that the root's listing fails and the
+    listing below it is tried at every node (with the subset-row cuts in its reduced
+    costs): optima as set partitioning's over every route, and some nodes settled."""
+    from uav_instances import random_uav_instance
+
+    import milp_uav.routing.branch_price_cut as bpc
+    from milp_uav.routing.set_partitioning import SetPartitioningOptions, solve_set_partitioning
+
+    monkeypatch.setattr(bpc, "LISTING_RETRY", math.inf)
+    settled = 0
+    for regime in ({"deadline_s": 140.0, "range_m": 400.0}, {"deadline_s": 180.0}):
+        for seed in range(30):
+            inst = random_uav_instance(seed, 18, **regime)
+            options = BranchPriceCutOptions(
+                time_limit_s=TIME_LIMIT_S, dive_nodes=0, enumeration_routes=60
+            )
+            sol = solve_branch_price_cut(inst, options)
+            sp = solve_set_partitioning(inst, SetPartitioningOptions(time_limit_s=TIME_LIMIT_S))
+            assert sol.info.proven_optimal and sp.info.proven_optimal
+            assert evaluate_routes(inst, sol.routes).feasible
+            assert (sol.value.served, sol.value.vehicles) == (sp.value.served, sp.value.vehicles)
+            assert sol.value.cost == pytest.approx(sp.value.cost, rel=1e-9)
+            settled += sum(
+                v.get("enumeration", {}).get("nodes", {}).get("settled", 0)
+                for k, v in sol.info.details.items()
+                if k.startswith("bpc_")
+            )
+    assert settled >= 1
+
+
 # --- the root's dive ------------------------------------------------------------------
 
 
