@@ -507,10 +507,12 @@ class _Search:
         sum_r rc_r x_r, and every rc_r >= rc_min (the node's last complete pricing), so a
         route of a node's solution worth at most ``target`` has rc_r <= target - z(y) -
         kappa * rc_min. The node's banned arcs get an infinite reduced cost; the listing
-        counts the subset-row penalties, and keeps a cheapest order of every customer set
-        within the limit. Since any solution better than the incumbent made of listed
-        routes is a solution of the level, the MILP's optimum settles the node whatever
-        its fleet: no better solution lies there, or the MILP found it.
+        counts the subset-row penalties (a capacity cut's dual is a term of its arcs), and
+        keeps a cheapest order of every customer set whose cheapest orders are within the
+        limit: so are those of a set in a solution within it. Since any solution better
+        than the incumbent made of listed routes is a solution of the level, the MILP's
+        optimum settles the node whatever its fleet: no better solution lies there, or
+        the MILP found it.
         """
         info = self.stats.setdefault("enumeration", {})
         point = lp.point
@@ -519,9 +521,6 @@ class _Search:
             return False
         if self.spec.name == "served" or self.instance.speeds is not None:
             info["skipped"] = "served level or per-leg speeds"
-            return False
-        if any(abs(point.duals[row]) > 1e-12 for _, row in self.master.capacity_cuts):
-            info["skipped"] = "a capacity cut's dual is not 0 (its arcs are not per head)"
             return False
         # HiGHS may leave a dual of the wrong sign on a row's infinite side (noise): set
         # to 0 it makes the duals sign-feasible and moves any column's reduced cost by at

@@ -127,19 +127,20 @@ class ReducedCostLimit:
     ``completion[j, b]`` is at most the reduced cost of any way back to the depot from
     customer j served from time bucket ``b = int((start - t0) * per_bucket)`` (the last
     bucket beyond): :func:`milp_uav.routing.labelling.completion_bounds`. A label whose
-    reduced cost plus its completion bound exceeds the limit is not extended. Labels with
-    the same customers differ in ``arc_reduced`` as they differ in cost only when every
-    arc's reduced cost is its cost less terms of its head (and of the depot's arcs): the
-    caller's duals must be of that kind, or the dominance by cost would not hold.
+    reduced cost plus its completion bound exceeds the limit is not extended. With
+    ``subset_rows``, a route's reduced cost also holds its subset-row penalties.
 
-    With ``subset_rows``, a route's reduced cost also holds its subset-row penalties,
-    which depend on the order of its customers. Dominance still compares cost alone, and
-    what is promised is then: for every customer set whose cheapest orders are all within
-    the limit, one of them is listed. Every partial route of such an order is within the
-    limit (the penalties only grow along a route), and a label that dominates one,
-    completed the same way, is another cheapest order of the set. A caller bounding the
-    routes of solutions (set partitioning) meets the condition: a cheapest order can
-    replace a solution's order of the same set at no more cost.
+    Dominance still compares cost (with time and resource) alone, so what is promised is:
+    for every customer set whose cheapest orders are all within the limit, one of them is
+    listed. Every partial route of such an order is within the limit with its completion
+    bound (the penalties only grow along a route), and a label that dominates one,
+    completed the same way, is another cheapest order of the set. When every arc's
+    reduced cost is its cost less terms of its head (and of the depot's arcs), orders of
+    one set differ in reduced cost as they differ in cost, and the list is then exactly
+    the sets within the limit. A caller bounding the routes of solutions (set
+    partitioning, with any valid cuts) meets the condition in general: a cheapest order
+    can replace a solution's order of the same set at no more cost, so it lies in a
+    solution as good.
     """
 
     arc_reduced: NDArray[np.float64]

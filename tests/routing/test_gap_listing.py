@@ -96,17 +96,34 @@ def _limit_for(inst: RoutingInstance, arc: np.ndarray, rng: np.random.Generator,
     return bound, t0, per_bucket
 
 
+def _entering(arc: np.ndarray, rng: np.random.Generator, count: int) -> np.ndarray:
+    """Capacity cuts' duals (>= 0) as the master prices them: less on every arc into
+    each cut's random set from outside it (so orders of one set differ in reduced cost
+    by more than their cost)."""
+    n = arc.shape[0]
+    out = arc.copy()
+    scale = float(np.abs(arc[np.isfinite(arc)]).mean())
+    for _ in range(count):
+        inside = rng.random(n) < 0.5
+        inside[0] = False
+        out[np.outer(~inside, inside)] -= rng.uniform(0.0, scale)
+    return out
+
+
 @pytest.mark.parametrize("seed", range(16))
-def test_the_listing_with_cuts_keeps_every_set_within_the_limit(seed: int) -> None:
-    """Random duals and cuts, the limit the median of the sets' reduced costs (cheapest
-    order, its penalties counted): every set within it is listed, and every listed route
-    is a cheapest order within it."""
+@pytest.mark.parametrize("capacity_cuts", [0, 3])
+def test_the_listing_with_cuts_keeps_every_set_within_the_limit(
+    seed: int, capacity_cuts: int
+) -> None:
+    """Random duals, subset-row cuts (and capacity cuts), the limit the median of the
+    sets' reduced costs (cheapest order, its penalties counted): every set within it is
+    listed with a cheapest order, and every listed route is within it."""
     inst = random_instance(3000 + seed)
     rng = np.random.default_rng(seed)
     n = inst.n_nodes
     if n < 4 or not [j for j in inst.customers if j not in unreachable_customers(inst)]:
         pytest.skip("too few reachable customers for a cut")
-    arc = _duals(inst, rng)
+    arc = _entering(_duals(inst, rng), rng, capacity_cuts)
     cuts, penalties = _random_cuts(n, rng, 6)
     penalties *= float(np.mean(inst.cost))
     cheapest = best_route_per_subset(inst)
@@ -139,7 +156,7 @@ def test_the_listing_with_cuts_keeps_every_set_within_the_limit(seed: int) -> No
 def _random_limit(inst: RoutingInstance, rng: np.random.Generator) -> ReducedCostLimit:
     """Random duals, cuts, banned arcs and limit, for the kernel against the loop."""
     n = inst.n_nodes
-    arc = _duals(inst, rng)
+    arc = _entering(_duals(inst, rng), rng, int(rng.integers(0, 3)))
     banned = rng.random((n, n)) < 0.1
     np.fill_diagonal(banned, False)
     arc[banned] = np.inf
