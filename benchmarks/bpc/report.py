@@ -127,6 +127,54 @@ def rerun_table(
     return markdown_table(out, list(out[0])) if out else "no rerun rows"
 
 
+UAV_600S_NOTE = (
+    "Two of the four are now proven within 600 s: at 160 s in 161.3 s (13 UAVs, 921.9322 "
+    "kJ) and at 180 s in 228.7 s (12 UAVs, 865.4241 kJ), both the incumbents the run "
+    "before ended with, unproven. At 140 s the energy gap is 0.39 % (0.30 % before): the "
+    "root's gap is 2 % there, and the nodes the best-bound search takes next have limits "
+    "of about 3 kJ, where a listing holds 1,500-3,000 routes and its MILP takes 1-4 s "
+    "(one run of 600 s outside the benchmark: about 80 nodes settled so, the bound still 1030.3 "
+    "kJ). At 120 s the vehicles level stays at 20 UAVs against a bound of 19. The target "
+    "(proven within 600 s) is met on two of these four rows."
+)
+UAV_600S_MORE_NOTE = "(filled in below)"
+SOLOMON_50_NOTE = (
+    "Two of the ten are proven, as before: R108 in 30.1 s and 5 nodes (85.5 s and 51 "
+    "nodes before; the listing no longer skips a node where a capacity cut's dual is not "
+    "0), RC103 in 74.3 s (64.4 s). The eight others are still not proven within 100 s; on "
+    "each, the search never left the root (one node): its pricing and cut rounds took the "
+    "whole time, so no listing below the root ran, and their differences are those of two "
+    "runs of the same root on a shared machine (load 2.71 at the start of this run, with "
+    "the UAV run of 600 s beside it)."
+)
+
+
+def solomon_rerun(rows: list[dict[str, str]], before: list[dict[str, str]]) -> str:
+    """Each rerun Solomon row's status, bound and time beside the earlier row's."""
+    earlier = {(r["instance"], r["customers"], r["router"]): r for r in before}
+    out = []
+    for r in rows:
+        old = earlier.get((r["instance"], r["customers"], r["router"]))
+        if old is None:
+            continue
+        out.append(
+            {
+                "instance": r["instance"],
+                "published": r["published"],
+                "objective": r["objective"],
+                "bound": r["bound"],
+                "status": r["status"],
+                "time_s": r["time_s"],
+                "before: objective": old["objective"],
+                "bound ": old["bound"],
+                "status ": old["status"],
+                "time_s ": old["time_s"],
+                "matches_published": r["matches_published"],
+            }
+        )
+    return markdown_table(out, list(out[0])) if out else "no rerun rows"
+
+
 def main() -> None:
     solomon = read_rows(HERE / "solomon.csv")
     uav = read_rows(HERE / "uav.csv")
@@ -193,16 +241,49 @@ def main() -> None:
         "",
         "### 600 s per run, the issue's limit",
         "",
-        "Four rows of the 90-CH field that 120 s left closest to a proof, rerun with "
-        "`--time-limit 600` into `uav_600s.csv` on 2026-12-21 (the branch-price-and-cut of "
-        "ff0a990; command and machine facts in `uav_exact_uav_600s_run.json`; another job "
-        "of one process shared the machine), beside their 120 s values above. None is "
-        "proven within 600 s: the target is **not met** on these rows. At 160 s the energy "
-        "gap is 0.013 % (120 J), at 180 s 0.16 %, at 140 s 0.30 %; at 120 s the vehicles "
-        "level stays at 20 UAVs against a bound of 19.",
+        "Four rows of the 90-CH field that 120 s left closest to a proof, with "
+        "`--time-limit 600` (command and machine facts in `uav_exact_uav_600s_run.json`, "
+        "rows in `uav_600s.csv`), rerun on 2026-12-22 on the code of fb69138, where the "
+        "routes in a node's gap are listed below the root too, with the subset-row "
+        "penalties in their reduced costs, by compiled code (`[BPC.enum]` of "
+        "`formulations/p4-branch-price-cut.md`); beside the run of 2026-12-21 on the code "
+        "of ff0a990, which listed the root's gap only, in Python and without the penalties "
+        "(`uav_600s_2026-12-21.csv`, `uav_600s_2026-12-21_run.json`; another job of one "
+        "process shared the machine during both runs). " + UAV_600S_NOTE,
+        "",
+        rerun_table(
+            read_rows(HERE / "uav_600s.csv"),
+            read_rows(HERE / "uav_600s_2026-12-21.csv"),
+            "2026-12-21",
+        )
+        if (HERE / "uav_600s.csv").exists()
+        else "not run yet",
+        "",
+        "### The same rows at 120 s",
         "",
         rerun_table(read_rows(HERE / "uav_600s.csv"), uav, "at 120 s")
         if (HERE / "uav_600s.csv").exists()
+        else "not run yet",
+        "",
+        "### 600 s per run at the longer deadlines",
+        "",
+        "The 90-CH field at 200, 220 and 240 s with `--time-limit 600` on the code of "
+        "fb69138 (`uav_600s_more.csv`, `uav_exact_uav_600s_more_run.json`), beside their "
+        "120 s rows above (code of 53def3d). " + UAV_600S_MORE_NOTE,
+        "",
+        rerun_table(read_rows(HERE / "uav_600s_more.csv"), uav, "at 120 s")
+        if (HERE / "uav_600s_more.csv").exists()
+        else "not run yet",
+        "",
+        "## Solomon 50: the rows unproven in 100 s, with the listing below the root",
+        "",
+        "The eight 50-customer instances `bpc` did not prove within 100 s, and the two it "
+        "took longest to prove, rerun on the code of fb69138 (`solomon_50_node_listing.csv`; "
+        "command and machine facts in `solomon_bpc_50_solomon_50_node_listing_run.json`), "
+        "beside their rows in `solomon.csv`. " + SOLOMON_50_NOTE,
+        "",
+        solomon_rerun(read_rows(HERE / "solomon_50_node_listing.csv"), solomon)
+        if (HERE / "solomon_50_node_listing.csv").exists()
         else "not run yet",
         "",
     ]

@@ -92,7 +92,7 @@ def solomon(args: argparse.Namespace) -> None:
             (r["instance"], int(r["customers"])): float(r["optimal_distance"])
             for r in csv.DictReader(handle)
         }
-    log = CsvLog(HERE / "solomon.csv", SOLOMON_FIELDS, resume=args.resume)
+    log = CsvLog(HERE / (args.out or "solomon.csv"), SOLOMON_FIELDS, resume=args.resume)
     for n in args.customers:
         limit = args.time_limit or DEFAULT_LIMITS.get(n, 600.0)
         for (name, customers), optimum in sorted(published.items()):
@@ -209,7 +209,9 @@ def main() -> None:
         default=None,
         help="uav: only these fields (range400-90, range400-128; default both)",
     )
-    parser.add_argument("--out", default=None, help="uav: the CSV beside this script (uav.csv)")
+    parser.add_argument(
+        "--out", default=None, help="the CSV beside this script (uav.csv, solomon.csv)"
+    )
     parser.add_argument("--resume", action="store_true")
     args = parser.parse_args()
     started = time.perf_counter()
@@ -218,10 +220,10 @@ def main() -> None:
     info["total_s"] = round(time.perf_counter() - started, 1)
     info["peak_memory_mb"] = peak_memory_mb()
     suffix = "_".join(args.routers)
-    if args.part == "uav" and args.out:
-        suffix += "_" + Path(args.out).stem
     if args.part == "solomon":
         suffix += "_" + "_".join(str(n) for n in args.customers)
+    if args.out:
+        suffix += "_" + Path(args.out).stem
     (HERE / f"{args.part}_{suffix}_run.json").write_text(json.dumps(info, indent=1) + "\n")
 
 
