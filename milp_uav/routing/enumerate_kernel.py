@@ -143,7 +143,6 @@ def list_routes(
     n_fronts = 0
     level = _new_level(256, words)
     n_level = 0
-    index = Dict.empty(key_type=_KEY3, value_type=types.int64)
     t0 = ready[0] + svc[0]
     for j in customers:
         s = max(t0 + tt[0, j], ready[j])
@@ -172,7 +171,6 @@ def list_routes(
             f_head, f_tail = _grow_f(f_head, 2 * n_fronts), _grow_f(f_tail, 2 * n_fronts)
         f_lo[n_fronts], f_hi[n_fronts], f_last[n_fronts] = lo, hi, j
         f_head[n_fronts], f_tail[n_fronts] = n_level, n_level
-        index[(lo, hi, j)] = n_fronts
         n_fronts += 1
         n_level += 1
         n_paths += 1
