@@ -137,7 +137,13 @@ UAV_600S_NOTE = (
     "kJ). At 120 s the vehicles level stays at 20 UAVs against a bound of 19. The target "
     "(proven within 600 s) is met on two of these four rows."
 )
-UAV_600S_MORE_NOTE = "(filled in below)"
+UAV_600S_MORE_NOTE = (
+    "At 200 and 220 s the field is proven optimal (11 UAVs; 847.5892 kJ in 234.1 s, "
+    "844.0106 kJ in 231.1 s); at 220 s both levels ended at their roots (2 nodes in all; "
+    "which step closed them is not in the benchmark's rows). At 240 s the vehicles level is proven (11 UAVs) "
+    "and the energy gap is 0.42 % (843.239 against 839.6827 kJ). At 120 s all three had "
+    "ended with the vehicles level open (13, 12 and 12 UAVs against 11)."
+)
 SOLOMON_50_NOTE = (
     "Two of the ten are proven, as before: R108 in 30.1 s and 5 nodes (85.5 s and 51 "
     "nodes before; the listing no longer skips a node where a capacity cut's dual is not "
