@@ -246,9 +246,9 @@ def test_the_listing_closes_some_levels() -> None:
 def test_node_listings_settle_nodes_and_agree_with_set_partitioning(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """Fields of 18 CHs, a route budget of 60 so that the root's listing fails and the
-    listing below it is tried at every node (with the subset-row cuts in its reduced
-    costs): optima as set partitioning's over every route, and some nodes settled."""
+    """Fields of 18 CHs, a root budget of 60 routes so that the root's listing fails, and
+    the listing below it (its own budget, the subset-row cuts in its reduced costs) tried
+    at every node: optima as set partitioning's over every route, and some nodes settled."""
     from uav_instances import random_uav_instance
 
     import milp_uav.routing.branch_price_cut as bpc
