@@ -4,7 +4,8 @@ It runs the same steps, in the same order, as the Python enumeration of
 :mod:`milp_uav.routing.enumerate` with a :class:`~milp_uav.routing.enumerate.ReducedCostLimit`
 (breadth first by route length; per level, the labels of each (customer set, last
 customer) in the order their fronts were opened, each front in the order its labels were
-made; the same pruning, dominance and tolerances), so the two list the same routes. It
+made; the same pruning, dominance and tolerances), so the two list the same routes
+(only the clock is read less often: every 64 fronts). It
 is what lets the listing of the routes in a gap [BPC.enum] run on fields of about a
 hundred CHs, where the Python loop makes some ten thousand labels a second.
 
