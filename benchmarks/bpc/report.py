@@ -144,6 +144,12 @@ UAV_600S_MORE_NOTE = (
     "and the energy gap is 0.42 % (843.239 against 839.6827 kJ). At 120 s all three had "
     "ended with the vehicles level open (13, 12 and 12 UAVs against 11)."
 )
+UAV_600S_128_NOTE = (
+    "Neither row is proven within 600 s, but both vehicles levels are now (16 UAVs at "
+    "160 s, 15 at 180 s, one fewer than at 120 s); the energy gaps are 1.22 % and 1.06 %. "
+    "The 160 s run took 617.3 s for its limit of 600 s: the 17 s beyond are not "
+    "explained (not examined)."
+)
 SOLOMON_50_NOTE = (
     "Two of the ten are proven, as before: R108 in 30.1 s and 5 nodes (85.5 s and 51 "
     "nodes before; the listing no longer skips a node where a capacity cut's dual is not "
@@ -279,6 +285,16 @@ def main() -> None:
         "",
         rerun_table(read_rows(HERE / "uav_600s_more.csv"), uav, "at 120 s")
         if (HERE / "uav_600s_more.csv").exists()
+        else "not run yet",
+        "",
+        "### 600 s per run on the 128-CH field",
+        "",
+        "The whole 128-CH field at 160 and 180 s with `--time-limit 600` on the code of "
+        "b45cd9a (`uav_600s_128.csv`, `uav_exact_uav_600s_128_run.json`), beside their "
+        "120 s rows above. " + UAV_600S_128_NOTE,
+        "",
+        rerun_table(read_rows(HERE / "uav_600s_128.csv"), uav, "at 120 s")
+        if (HERE / "uav_600s_128.csv").exists()
         else "not run yet",
         "",
         "## Solomon 50: the rows unproven in 100 s, with the listing below the root",
