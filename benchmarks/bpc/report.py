@@ -187,6 +187,12 @@ def solomon_rerun(rows: list[dict[str, str]], before: list[dict[str, str]]) -> s
     return markdown_table(out, list(out[0])) if out else "no rerun rows"
 
 
+def _beside(name: str, before: list[dict[str, str]], label: str) -> str:
+    """The rerun table of the CSV ``name`` beside this script, if it was run."""
+    path = HERE / name
+    return rerun_table(read_rows(path), before, label) if path.exists() else "not run yet"
+
+
 def main() -> None:
     solomon = read_rows(HERE / "solomon.csv")
     uav = read_rows(HERE / "uav.csv")
@@ -263,19 +269,11 @@ def main() -> None:
         "(`uav_600s_2026-12-21.csv`, `uav_600s_2026-12-21_run.json`; another job of one "
         "process shared the machine during both runs). " + UAV_600S_NOTE,
         "",
-        rerun_table(
-            read_rows(HERE / "uav_600s.csv"),
-            read_rows(HERE / "uav_600s_2026-12-21.csv"),
-            "2026-12-21",
-        )
-        if (HERE / "uav_600s.csv").exists()
-        else "not run yet",
+        _beside("uav_600s.csv", read_rows(HERE / "uav_600s_2026-12-21.csv"), "2026-12-21"),
         "",
         "### The same rows at 120 s",
         "",
-        rerun_table(read_rows(HERE / "uav_600s.csv"), uav, "at 120 s")
-        if (HERE / "uav_600s.csv").exists()
-        else "not run yet",
+        _beside("uav_600s.csv", uav, "at 120 s"),
         "",
         "### 600 s per run at the longer deadlines",
         "",
@@ -283,9 +281,7 @@ def main() -> None:
         "fb69138 (`uav_600s_more.csv`, `uav_exact_uav_600s_more_run.json`), beside their "
         "120 s rows above (code of 53def3d). " + UAV_600S_MORE_NOTE,
         "",
-        rerun_table(read_rows(HERE / "uav_600s_more.csv"), uav, "at 120 s")
-        if (HERE / "uav_600s_more.csv").exists()
-        else "not run yet",
+        _beside("uav_600s_more.csv", uav, "at 120 s"),
         "",
         "### 600 s per run on the 128-CH field",
         "",
@@ -293,9 +289,7 @@ def main() -> None:
         "b45cd9a (`uav_600s_128.csv`, `uav_exact_uav_600s_128_run.json`), beside their "
         "120 s rows above. " + UAV_600S_128_NOTE,
         "",
-        rerun_table(read_rows(HERE / "uav_600s_128.csv"), uav, "at 120 s")
-        if (HERE / "uav_600s_128.csv").exists()
-        else "not run yet",
+        _beside("uav_600s_128.csv", uav, "at 120 s"),
         "",
         "## Solomon 50: the rows unproven in 100 s, with the listing below the root",
         "",

@@ -16,13 +16,14 @@ are bit sets of as many words as the cuts of positive penalty need.
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numba
 import numpy as np
 from numba import types
 from numba.typed import Dict
+
+from milp_uav.routing.labelling import grow_1d, grow_2d, perf_now
 
 MAX_CUSTOMERS = 128
 _CLOCK_EVERY = 64  # fronts extended between two looks at the clock
@@ -32,13 +33,6 @@ COMPLETE, ROUTE_BUDGET, LENGTH_LIMIT, TIME_BUDGET, LABEL_BUDGET = 0, 1, 2, 3, 4
 
 _KEY3 = types.UniTuple(types.int64, 3)
 _KEY2 = types.UniTuple(types.int64, 2)
-
-
-@numba.njit(cache=True)
-def _now() -> float:
-    with numba.objmode(now="float64"):
-        now = time.perf_counter()
-    return now
 
 
 @numba.njit(cache=True)
@@ -59,20 +53,6 @@ def _with(lo: Any, hi: Any, j: int) -> tuple[Any, Any]:
 
 
 @numba.njit(cache=True)
-def _grow_f(a: Any, size: int) -> Any:
-    out = np.empty(size, dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
-@numba.njit(cache=True)
-def _grow_2(a: Any, size: int) -> Any:
-    out = np.empty((size, a.shape[1]), dtype=a.dtype)
-    out[: a.shape[0]] = a
-    return out
-
-
-@numba.njit(cache=True)
 def _new_level(size: int, words: int) -> Any:
     return (
         np.empty(size),  # 0 service start
@@ -88,13 +68,13 @@ def _new_level(size: int, words: int) -> Any:
 @numba.njit(cache=True)
 def _grow_level(level: Any, size: int) -> Any:
     return (
-        _grow_f(level[0], size),
-        _grow_f(level[1], size),
-        _grow_f(level[2], size),
-        _grow_f(level[3], size),
-        _grow_f(level[4], size),
-        _grow_f(level[5], size),
-        _grow_2(level[6], size),
+        grow_1d(level[0], size),
+        grow_1d(level[1], size),
+        grow_1d(level[2], size),
+        grow_1d(level[3], size),
+        grow_1d(level[4], size),
+        grow_1d(level[5], size),
+        grow_2d(level[6], size),
     )
 
 
@@ -153,7 +133,7 @@ def list_routes(
         if arc_reduced[0, j] + completion[j, max(bucket, 0)] > limit:
             continue
         if n_paths == parent.shape[0]:
-            parent, node = _grow_f(parent, 2 * n_paths), _grow_f(node, 2 * n_paths)
+            parent, node = grow_1d(parent, 2 * n_paths), grow_1d(node, 2 * n_paths)
         parent[n_paths], node[n_paths] = 0, j
         if n_level == level[0].shape[0]:
             level = _grow_level(level, 2 * n_level)
@@ -165,11 +145,11 @@ def list_routes(
             level[6][n_level, w] = hit[j, w]  # a first visit: count 1 in its cuts
         if n_fronts == f_lo.shape[0]:
             f_lo, f_hi, f_last = (
-                _grow_f(f_lo, 2 * n_fronts),
-                _grow_f(f_hi, 2 * n_fronts),
-                _grow_f(f_last, 2 * n_fronts),
+                grow_1d(f_lo, 2 * n_fronts),
+                grow_1d(f_hi, 2 * n_fronts),
+                grow_1d(f_last, 2 * n_fronts),
             )
-            f_head, f_tail = _grow_f(f_head, 2 * n_fronts), _grow_f(f_tail, 2 * n_fronts)
+            f_head, f_tail = grow_1d(f_head, 2 * n_fronts), grow_1d(f_tail, 2 * n_fronts)
         f_lo[n_fronts], f_hi[n_fronts], f_last[n_fronts] = lo, hi, j
         f_head[n_fronts], f_tail[n_fronts] = n_level, n_level
         n_fronts += 1
@@ -207,14 +187,14 @@ def list_routes(
                         if n_best == b_lo.shape[0]:
                             grown = 2 * n_best
                             b_lo, b_hi, b_lid = (
-                                _grow_f(b_lo, grown),
-                                _grow_f(b_hi, grown),
-                                _grow_f(b_lid, grown),
+                                grow_1d(b_lo, grown),
+                                grow_1d(b_hi, grown),
+                                grow_1d(b_lid, grown),
                             )
                             b_cost, b_res, b_ret = (
-                                _grow_f(b_cost, grown),
-                                _grow_f(b_res, grown),
-                                _grow_f(b_ret, grown),
+                                grow_1d(b_cost, grown),
+                                grow_1d(b_res, grown),
+                                grow_1d(b_ret, grown),
                             )
                         at = n_best
                         best_at[key2] = at
@@ -242,7 +222,7 @@ def list_routes(
         n_groups = 0
         index = Dict.empty(key_type=_KEY3, value_type=types.int64)
         for f in range(n_fronts):
-            if f % _CLOCK_EVERY == 0 and _now() > deadline:
+            if f % _CLOCK_EVERY == 0 and perf_now() > deadline:
                 stop = TIME_BUDGET
                 break
             if max_labels >= 0 and n_paths - 1 > max_labels:
@@ -321,18 +301,18 @@ def list_routes(
                         if n_groups == g_lo.shape[0]:
                             grown = 2 * n_groups
                             g_lo, g_hi, g_last = (
-                                _grow_f(g_lo, grown),
-                                _grow_f(g_hi, grown),
-                                _grow_f(g_last, grown),
+                                grow_1d(g_lo, grown),
+                                grow_1d(g_hi, grown),
+                                grow_1d(g_last, grown),
                             )
-                            g_head, g_tail = _grow_f(g_head, grown), _grow_f(g_tail, grown)
+                            g_head, g_tail = grow_1d(g_head, grown), grow_1d(g_tail, grown)
                         g = n_groups
                         index[key] = g
                         g_lo[g], g_hi[g], g_last[g] = nlo, nhi, j
                         g_head[g], g_tail[g] = -1, -1
                         n_groups += 1
                     if n_paths == parent.shape[0]:
-                        parent, node = _grow_f(parent, 2 * n_paths), _grow_f(node, 2 * n_paths)
+                        parent, node = grow_1d(parent, 2 * n_paths), grow_1d(node, 2 * n_paths)
                     parent[n_paths], node[n_paths] = lid, j
                     if n_next == nxt[0].shape[0]:
                         nxt = _grow_level(nxt, 2 * n_next)

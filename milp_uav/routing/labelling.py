@@ -341,7 +341,7 @@ def warm_up() -> None:
                 price_routes(data, arc_reduced, allowed, sets, penalties)
                 memory = np.ones((len(sets), 4), dtype=bool)
                 price_routes(data, arc_reduced, allowed, sets, penalties, memory)
-            completion_bounds(data, arc_reduced, allowed)
+            bounds = completion_bounds(data, arc_reduced, allowed)
         # the listing of the routes in a gap, with and without subset-row cuts
         from milp_uav.routing.enumerate import (
             ReducedCostLimit,
@@ -349,7 +349,6 @@ def warm_up() -> None:
             enumerate_routes,
         )
 
-        bounds = completion_bounds(data, arc_reduced, allowed)
         rows = SubsetRowPenalties.of(cut[0], np.ones((1, 4), dtype=bool), cut[1], 4)
         for subset_rows in (None, rows):
             limit = ReducedCostLimit(arc_reduced, *bounds, 1.0, subset_rows)
@@ -369,7 +368,7 @@ _Store = tuple[_F, _I, _U, _U, _I]
 
 
 @numba.njit(cache=True)
-def _now() -> float:
+def perf_now() -> float:
     with numba.objmode(now="float64"):
         now = time.perf_counter()
     return now
@@ -377,7 +376,7 @@ def _now() -> float:
 
 # growth copies by loops: a slice assignment compiles several times slower
 @numba.njit(cache=True)
-def _grow_1d(a: _A, size: int) -> _A:
+def grow_1d(a: _A, size: int) -> _A:
     out = np.empty(size, dtype=a.dtype)
     for k in range(a.shape[0]):
         out[k] = a[k]
@@ -385,7 +384,7 @@ def _grow_1d(a: _A, size: int) -> _A:
 
 
 @numba.njit(cache=True)
-def _grow_2d(a: _A, size: int) -> _A:
+def grow_2d(a: _A, size: int) -> _A:
     out = np.empty((size, a.shape[1]), dtype=a.dtype)
     for k in range(a.shape[0]):
         for c in range(a.shape[1]):
@@ -408,11 +407,11 @@ def _new_store(size: int, words: int) -> _Store:
 def _grown(store: _Store, size: int) -> _Store:
     floats, links, mems, srcs, heap = store
     return (
-        _grow_2d(floats, size),
-        _grow_2d(links, size),
-        _grow_1d(mems, size),
-        _grow_2d(srcs, size),
-        _grow_1d(heap, size),
+        grow_2d(floats, size),
+        grow_2d(links, size),
+        grow_1d(mems, size),
+        grow_2d(srcs, size),
+        grow_1d(heap, size),
     )
 
 
@@ -670,7 +669,7 @@ def _extend(
         home = allowed[j, 0] and rj + res[j, 0] <= cap and s + svc[j] + tt[j, 0] <= horizon
         floats[new, 3] = cj + arc[j, 0] if home else np.inf
         if kept == fmems.shape[0]:
-            vals, fmems = _grow_2d(vals, 2 * kept), _grow_1d(fmems, 2 * kept)
+            vals, fmems = grow_2d(vals, 2 * kept), grow_1d(fmems, 2 * kept)
             fronts[0][j], fronts[1][j] = vals, fmems
         vals[kept, 0], vals[kept, 1], vals[kept, 2], vals[kept, 3] = s, rj, cj, new
         fmems[kept] = mj
@@ -710,7 +709,7 @@ def _label(
         heap_size -= 1
         if not store[1][lid, 2]:
             continue
-        if extended % _CLOCK_EVERY == 0 and _now() > deadline:
+        if extended % _CLOCK_EVERY == 0 and perf_now() > deadline:
             return n_labels, False, store[0][:, 3], store[1][:, 0], store[1][:, 1]
         extended += 1
         if n_labels + width > size and size <= max_labels:
